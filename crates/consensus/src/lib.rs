@@ -1,0 +1,37 @@
+//! The two consensus protocols of chapter 3 as transport-agnostic state
+//! machines: the diameter-round max-merge of the cost matrix (Alg. 3.1) and
+//! the diameter-round hyperplane union (Alg. 3.4), plus the decision digest
+//! exchange. They talk to peers through the [`Link`] trait only; the
+//! iceoryx2 implementation lives in the `bus` crate, and tests use an
+//! in-process link.
+#![warn(missing_docs)]
+
+mod wire;
+
+pub use wire::{CostRow, Envelope, GroupSummary, PROTOCOL_VERSION, Payload, Phase};
+
+use std::time::Duration;
+
+/// Why a link operation failed. Transport errors are fatal to the round;
+/// malformed input is never an error here (a link drops and counts it).
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    /// The transport itself failed (shared memory gone, socket closed, …).
+    #[error("transport failed: {0}")]
+    Transport(String),
+}
+
+/// A broadcast link to the other agents of the swarm (one per agent).
+///
+/// `send` reaches every agent subscribed to the swarm bus (neighbourhood
+/// filtering by `r_com` is done by the protocol, not the link). `recv`
+/// blocks until one envelope arrives or `timeout` passes; envelopes that do
+/// not decode, or carry another mission id or protocol version, are
+/// dropped (and counted) by the link, never returned. A link never returns
+/// the agent's own envelopes.
+pub trait Link {
+    /// Broadcasts one envelope.
+    fn send(&mut self, env: &Envelope) -> Result<(), LinkError>;
+    /// The next envelope from another agent, or `None` after `timeout`.
+    fn recv(&mut self, timeout: Duration) -> Result<Option<Envelope>, LinkError>;
+}

@@ -1,0 +1,96 @@
+//! The messages agents exchange on the swarm bus (DESIGN §3): every one
+//! carries protocol version, mission id, step, phase, round, sender, group
+//! and sender position.
+
+use serde::{Deserialize, Serialize};
+
+/// Bumped on every incompatible change of [`Envelope`] or [`Payload`].
+pub const PROTOCOL_VERSION: u16 = 1;
+
+/// Which exchange of a planning step a message belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Phase {
+    /// Start barrier / membership announcement before step 0.
+    Hello,
+    /// Liveness only.
+    Heartbeat,
+    /// Alg. 3.1: cost-matrix max-merge.
+    Costs,
+    /// Alg. 3.4: hyperplane union.
+    Region,
+    /// Digest of the optimized decision.
+    Decision,
+    /// What the merge test (eq. 3-9/3-10) needs from the other group.
+    Groups,
+}
+
+/// One robot's row of the cost matrix (eq. 3-4) in compact form: only the
+/// obstacle part `(R_det − d_θ)·w_d` (or `+∞` when `d_θ < d_s`) of the bins
+/// where it is non-zero. The deviation part `|α − θ|·w_a` is computed by
+/// every member from the agreed centre, so it never travels.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CostRow {
+    /// Robot (agent id) the row belongs to.
+    pub robot: u32,
+    /// That robot's position when it computed the row (world frame, m).
+    pub position: [f64; 3],
+    /// `(bin, obstacle cost)` pairs, bins strictly increasing.
+    pub bins: Vec<(u16, f64)>,
+}
+
+/// A group's summary for the merge test across groups (eq. 3-9, 3-10).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GroupSummary {
+    /// Group id (the smallest member id).
+    pub group: u32,
+    /// Members, increasing.
+    pub members: Vec<u32>,
+    /// Agreed centre of the group (m).
+    pub center: [f64; 3],
+    /// Agreed heading θ* of the group (rad), `None` when holding.
+    pub heading: Option<f64>,
+}
+
+/// The payload of one envelope.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Payload {
+    /// Start barrier: the sender is connected; `ready` lists who it has heard.
+    Hello {
+        /// Agent ids the sender has heard from so far.
+        heard: Vec<u32>,
+    },
+    /// Liveness only.
+    Heartbeat,
+    /// Alg. 3.1: rows of the cost matrix known to the sender (new ones only
+    /// under delta flooding).
+    Costs(Vec<CostRow>),
+    /// Alg. 3.4: hyperplanes `[a_x, a_y, a_z, b]` with `‖a‖ = 1`.
+    Region(Vec<[f64; 4]>),
+    /// Digest of the sender's decision for this step.
+    Decision(u64),
+    /// The sender group's summary.
+    Groups(GroupSummary),
+}
+
+/// Header + payload of every swarm message.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Envelope {
+    /// [`PROTOCOL_VERSION`] of the sender.
+    pub version: u16,
+    /// Mission id hash (missions never trust each other's messages).
+    pub mission: u64,
+    /// Planning step.
+    pub step: u64,
+    /// Exchange within the step.
+    pub phase: Phase,
+    /// Round within the exchange (1 ..= d).
+    pub round: u32,
+    /// Sender agent id.
+    pub sender: u32,
+    /// Sender's group id.
+    pub group: u32,
+    /// Sender position (world frame, m).
+    pub position: [f64; 3],
+    /// The message.
+    pub payload: Payload,
+}

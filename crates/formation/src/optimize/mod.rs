@@ -1,0 +1,1 @@
+//! Formation optimization (§3.6).
