@@ -34,4 +34,9 @@ pub trait Link {
     fn send(&mut self, env: &Envelope) -> Result<(), LinkError>;
     /// The next envelope from another agent, or `None` after `timeout`.
     fn recv(&mut self, timeout: Duration) -> Result<Option<Envelope>, LinkError>;
+    /// Largest encoded envelope the link can carry (bytes); protocols
+    /// split their payload into several envelopes above it.
+    fn max_message_len(&self) -> usize {
+        usize::MAX
+    }
 }

@@ -4,3 +4,6 @@
 mod polytope;
 
 pub use polytope::Polytope;
+mod union;
+
+pub use union::{Row3, same_row, union_rows};
