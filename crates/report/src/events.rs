@@ -1,0 +1,113 @@
+//! One JSON object per line on a child's stdout; the launcher reads them.
+//! Logs (tracing) go to stderr, so stdout carries only these.
+
+use serde::{Deserialize, Serialize};
+
+/// What `worldsim` reports.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum WorldEvent {
+    /// Services are open; the first sense messages are out.
+    Ready {
+        /// Number of UAVs in the world.
+        uavs: usize,
+    },
+    /// One planning period was simulated (lockstep) or one tick elapsed (realtime).
+    Step {
+        /// Planning step whose commands were applied.
+        step: u64,
+        /// Simulated time at the end of the period (s).
+        t: f64,
+        /// Every UAV's position at `t` (m).
+        positions: Vec<[f64; 3]>,
+        /// UAVs whose commands for `step` did not arrive in time.
+        late: Vec<u32>,
+        /// Collision events so far.
+        collisions: usize,
+    },
+    /// A collision episode started.
+    Collision {
+        /// Simulated time (s).
+        t: f64,
+        /// UAV ids involved (one for obstacle/ground, two for UAV–UAV).
+        uavs: Vec<u32>,
+        /// `obstacle`, `ground` or `uav`.
+        kind: String,
+        /// Penetration depth (m).
+        penetration: f64,
+    },
+    /// Final statistics, printed once on exit.
+    Done {
+        /// Simulated time (s).
+        t: f64,
+        /// Collision events over the flight.
+        collisions: usize,
+        /// Minimum clearance between any UAV body and any obstacle (m).
+        min_obstacle_clearance_m: f64,
+        /// Minimum centre distance between two UAVs (m).
+        min_separation_m: f64,
+    },
+}
+
+/// What an `agent` reports once per planning step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AgentStep {
+    /// Agent id.
+    pub id: u32,
+    /// Planning step.
+    pub step: u64,
+    /// Simulated time of the sense message the step used (s).
+    pub t: f64,
+    /// Group id (smallest member id).
+    pub group: u32,
+    /// Members of the group, increasing.
+    pub members: Vec<u32>,
+    /// Whether the swarm is split into groups.
+    pub split: bool,
+    /// Agreed heading (deg), `None` when holding.
+    pub heading_deg: Option<f64>,
+    /// Waypoint of the group (m).
+    pub waypoint: [f64; 3],
+    /// Formation size (m).
+    pub size: f64,
+    /// Formation rotation (rad).
+    pub rotation: f64,
+    /// `polygon` or `lattice`.
+    pub shape: String,
+    /// Rows of the merged region.
+    pub hyperplanes: usize,
+    /// Own planning time for the step, consensus waits excluded (ms).
+    pub planning_ms: f64,
+    /// Wall time of the whole step, sense to command (ms).
+    pub step_wall_ms: f64,
+    /// Wall time of each consensus round of the step (µs).
+    pub round_us: Vec<u64>,
+    /// Digest mismatches seen in this step's decision exchange.
+    pub disagreements: u32,
+    /// The step's events: `split`, `merge`, `switch`, `reassign`, `hold`, `infeasible`.
+    pub events: Vec<String>,
+    /// Own target (m).
+    pub target: [f64; 3],
+}
+
+/// One line of an agent's stdout.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum AgentEvent {
+    /// Connected to the swarm (start barrier passed).
+    Ready {
+        /// Agent id.
+        id: u32,
+    },
+    /// A planning step.
+    Step(AgentStep),
+    /// The agent stops (reason in text).
+    Exit {
+        /// Agent id.
+        id: u32,
+        /// Why.
+        reason: String,
+        /// Rejected swarm messages per reason.
+        rejected: std::collections::BTreeMap<String, u64>,
+    },
+}

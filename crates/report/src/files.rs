@@ -1,0 +1,137 @@
+//! The output files of DESIGN §8: `summary.json`, `steps.csv`, and reading
+//! `trajectory.csv` (written by worldsim).
+
+use crate::events::AgentStep;
+use crate::metrics::Stats;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::{BufRead, Write};
+use std::path::Path;
+
+/// Mission outcome (DESIGN §8).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// The formation centre reached the goal.
+    ReachedGoal,
+    /// A UAV collided.
+    Collision,
+    /// `max_steps` or `run.timeout_s` passed.
+    Timeout,
+    /// No progress towards the goal for many steps.
+    Deadlock,
+    /// Every agent process is gone.
+    AllAgentsLost,
+    /// The simulator process died.
+    SimulatorLost,
+    /// The user interrupted the mission.
+    Interrupted,
+}
+
+/// `summary.json` (DESIGN §8; extra fields are additions).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Mission id.
+    pub mission: String,
+    /// UAV count.
+    pub uavs: usize,
+    /// Outcome.
+    pub outcome: Outcome,
+    /// `outcome == reached_goal`.
+    pub reached_goal: bool,
+    /// Simulated mission time (s).
+    pub mission_time_s: f64,
+    /// Planning steps flown.
+    pub steps: u64,
+    /// Collision events.
+    pub collisions: usize,
+    /// Minimum UAV-body clearance to obstacles (m).
+    pub min_obstacle_clearance_m: f64,
+    /// Minimum UAV centre distance (m).
+    pub min_separation_m: f64,
+    /// Path length per UAV (m), from trajectory.csv.
+    pub path_length_m: Vec<f64>,
+    /// Split events.
+    pub splits: u32,
+    /// Merge events.
+    pub merges: u32,
+    /// Ids of lost agents.
+    pub agents_lost: Vec<u32>,
+    /// Decision digest mismatches.
+    pub disagreements: u64,
+    /// Per-agent planning time per step (ms).
+    pub planning_ms: Stats,
+    /// Per-agent wall time per step (ms).
+    pub step_wall_ms: Stats,
+    /// Consensus round wall time (µs).
+    pub consensus_round_us: Stats,
+    /// Chapter 5 δ_t (m).
+    pub delta_t_m: f64,
+    /// Chapter 5 δ_s (m).
+    pub delta_s_m: f64,
+    /// Chapter 5 δ_r (rad).
+    pub delta_r_rad: f64,
+    /// Rejected swarm messages per reason, summed over agents.
+    pub rejected_messages: BTreeMap<String, u64>,
+}
+
+/// The header of `steps.csv` (DESIGN §8).
+pub const STEPS_HEADER: &str = "step,t,group,members,split,heading_deg,waypoint_x,waypoint_y,waypoint_z,size,rotation,shape,hyperplanes,planning_ms";
+
+/// One row per group per step: the record of the group's smallest-id
+/// member that reported (records are expected sorted by step, group).
+pub fn write_steps_csv(path: &Path, rows: &[&AgentStep]) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(f, "{STEPS_HEADER}")?;
+    for r in rows {
+        let members: Vec<String> = r.members.iter().map(u32::to_string).collect();
+        let heading = r.heading_deg.map(|h| format!("{h:.3}")).unwrap_or_default();
+        writeln!(
+            f,
+            "{},{:.4},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.5},{},{},{:.3}",
+            r.step,
+            r.t,
+            r.group,
+            members.join(" "),
+            u8::from(r.split),
+            heading,
+            r.waypoint[0],
+            r.waypoint[1],
+            r.waypoint[2],
+            r.size,
+            r.rotation,
+            r.shape,
+            r.hyperplanes,
+            r.planning_ms
+        )?;
+    }
+    f.flush()
+}
+
+/// The header of `trajectory.csv` (DESIGN §8).
+pub const TRAJECTORY_HEADER: &str = "t,uav,x,y,z,vx,vy,vz";
+
+/// Every UAV's sampled positions from `trajectory.csv`, indexed by UAV id.
+pub fn read_trajectory(path: &Path, uavs: usize) -> std::io::Result<Vec<Vec<[f64; 3]>>> {
+    let f = std::io::BufReader::new(std::fs::File::open(path)?);
+    let mut out = vec![Vec::new(); uavs];
+    for line in f.lines().skip(1) {
+        let line = line?;
+        let v: Vec<&str> = line.split(',').collect();
+        if v.len() < 5 {
+            continue;
+        }
+        let (Ok(id), Ok(x), Ok(y), Ok(z)) = (
+            v[1].parse::<usize>(),
+            v[2].parse(),
+            v[3].parse(),
+            v[4].parse(),
+        ) else {
+            continue;
+        };
+        if let Some(p) = out.get_mut(id) {
+            p.push([x, y, z]);
+        }
+    }
+    Ok(out)
+}
