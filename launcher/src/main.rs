@@ -1,1 +1,27 @@
-fn main() {}
+//! `launcher`: validates a scenario, spawns `worldsim` and one `agent` per
+//! UAV, supervises the mission and writes its results (DESIGN §1, §8).
+//!
+//! Exit codes: 0 mission succeeded, 1 mission failed, 2 bad input.
+
+mod children;
+mod cli;
+mod mission;
+mod output;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = cli::Cli::parse();
+    let result = match cli.command {
+        cli::Command::Validate(args) => cli::validate(&args),
+        cli::Command::Run(args) => mission::run(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("launcher: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

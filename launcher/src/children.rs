@@ -1,0 +1,139 @@
+//! The mission's child processes: spawned with tokio, stdout lines
+//! forwarded to one channel, stderr to a log file per child, and always
+//! terminated and reaped (SIGTERM, then SIGKILL after a grace period;
+//! `kill_on_drop` covers every other exit path).
+
+use anyhow::{Context, Result};
+use std::path::Path;
+use std::process::Stdio;
+use std::time::Duration;
+use tokio::io::{AsyncBufReadExt, BufReader};
+use tokio::process::{Child, Command};
+use tokio::sync::mpsc;
+
+/// Who a line or an exit came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Role {
+    /// The simulator.
+    World,
+    /// Agent with this id.
+    Agent(u32),
+}
+
+impl std::fmt::Display for Role {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Role::World => write!(f, "worldsim"),
+            Role::Agent(i) => write!(f, "agent-{i}"),
+        }
+    }
+}
+
+/// Something a child did.
+#[derive(Debug)]
+pub enum ChildMsg {
+    /// One stdout line.
+    Line(Role, String),
+    /// The child's stdout closed (it exited or is exiting).
+    Closed(Role),
+}
+
+/// The running children of one mission.
+pub struct Children {
+    procs: Vec<(Role, Child)>,
+    tx: mpsc::UnboundedSender<ChildMsg>,
+}
+
+impl Children {
+    /// An empty set whose children will report on `tx`.
+    pub fn new(tx: mpsc::UnboundedSender<ChildMsg>) -> Self {
+        Self { procs: Vec::new(), tx }
+    }
+
+    /// Spawns `program args…` as `role`, stderr to `log`.
+    pub fn spawn(&mut self, role: Role, program: &Path, args: &[String], log: &Path) -> Result<()> {
+        let log = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+        let mut child = Command::new(program)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::from(log))
+            .kill_on_drop(true)
+            .spawn()
+            .with_context(|| format!("starting {role} ({})", program.display()))?;
+        let stdout = child.stdout.take().context("child stdout")?;
+        let tx = self.tx.clone();
+        tokio::spawn(async move {
+            let mut lines = BufReader::new(stdout).lines();
+            while let Ok(Some(line)) = lines.next_line().await {
+                if tx.send(ChildMsg::Line(role, line)).is_err() {
+                    return;
+                }
+            }
+            let _ = tx.send(ChildMsg::Closed(role));
+        });
+        self.procs.push((role, child));
+        Ok(())
+    }
+
+    /// Process id of `role`, if it is still running.
+    pub fn pid(&self, role: Role) -> Option<u32> {
+        self.procs.iter().find(|(r, _)| *r == role).and_then(|(_, c)| c.id())
+    }
+
+    /// Sends `signal` to `role` (no-op if it is gone).
+    pub fn signal(&self, role: Role, signal: i32) {
+        if let Some(pid) = self.pid(role) {
+            // SAFETY: kill(2) with a pid we spawned and have not reaped yet.
+            unsafe {
+                libc::kill(pid as i32, signal);
+            }
+        }
+    }
+
+    /// Roles whose process has exited (reaped here), with their status text.
+    pub fn reap_exited(&mut self) -> Vec<(Role, String)> {
+        let mut gone = Vec::new();
+        self.procs.retain_mut(|(role, child)| match child.try_wait() {
+            Ok(Some(status)) => {
+                gone.push((*role, status.to_string()));
+                false
+            }
+            _ => true,
+        });
+        gone
+    }
+
+    /// Terminates every child matching `which` (SIGTERM, then SIGKILL after
+    /// `grace`) and reaps them.
+    pub async fn stop(&mut self, which: impl Fn(Role) -> bool, grace: Duration) {
+        for (role, child) in &self.procs {
+            if which(*role) {
+                if let Some(pid) = child.id() {
+                    // SAFETY: as in `signal`.
+                    unsafe {
+                        libc::kill(pid as i32, libc::SIGTERM);
+                    }
+                }
+            }
+        }
+        let deadline = tokio::time::Instant::now() + grace;
+        for (role, child) in self.procs.iter_mut() {
+            if !which(*role) {
+                continue;
+            }
+            if tokio::time::timeout_at(deadline, child.wait()).await.is_err() {
+                let _ = child.start_kill();
+                let _ = child.wait().await;
+            }
+        }
+        self.procs.retain(|(role, _)| !which(*role));
+    }
+
+    /// Stops everything: agents first, then the simulator (so that it can
+    /// write its final statistics).
+    pub async fn stop_all(&mut self, grace: Duration) {
+        self.stop(|r| matches!(r, Role::Agent(_)), grace).await;
+        self.stop(|r| r == Role::World, grace).await;
+    }
+}

@@ -1,0 +1,77 @@
+//! Command line (DESIGN §8).
+
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Distributed formation control of a UAV swarm: one process per UAV.
+#[derive(Parser)]
+#[command(version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Fly a mission: worldsim + one agent process per UAV.
+    Run(RunArgs),
+    /// Check a scenario file and print what it describes.
+    Validate(ValidateArgs),
+}
+
+#[derive(Args, Clone, Debug)]
+pub struct RunArgs {
+    /// Scenario file (TOML). Omitted: the built-in forest scenario.
+    pub config: Option<PathBuf>,
+    /// Output directory (default: runs/<mission>-<timestamp>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Override mission.uavs.
+    #[arg(long)]
+    pub uavs: Option<usize>,
+    /// Override mission.seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Mission id for the shared-memory services (default: mission.name).
+    #[arg(long)]
+    pub mission_id: Option<String>,
+    /// Directory holding the `agent` and `worldsim` binaries
+    /// (default: the launcher's own directory).
+    #[arg(long, env = "FORMATION_BIN_DIR")]
+    pub bin_dir: Option<PathBuf>,
+    /// Print progress even when stderr is not a terminal.
+    #[arg(long)]
+    pub progress: bool,
+}
+
+#[derive(Args, Clone, Debug)]
+pub struct ValidateArgs {
+    /// Scenario file (TOML).
+    pub config: PathBuf,
+}
+
+/// `launcher validate CONFIG`: exit 0 and a one-paragraph description, or
+/// exit 2 and the error naming file, line and key.
+pub fn validate(args: &ValidateArgs) -> Result<ExitCode> {
+    match config::load(&args.config) {
+        Ok(s) => {
+            let world = s.world()?;
+            println!(
+                "{}: mission '{}', {} UAVs, {} obstacles, start {:?} → goal {:?}: valid",
+                args.config.display(),
+                s.mission.name,
+                s.mission.uavs,
+                world.obstacles.len(),
+                s.mission.start,
+                s.mission.goal
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e) => {
+            eprintln!("{e}");
+            Ok(ExitCode::from(2))
+        }
+    }
+}

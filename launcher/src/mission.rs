@@ -1,0 +1,239 @@
+//! `launcher run`: one mission from start to results.
+
+use crate::children::{ChildMsg, Children, Role};
+use crate::cli::RunArgs;
+use crate::output::{self, Flight};
+use anyhow::{Context, Result, bail};
+use report::events::{AgentEvent, WorldEvent};
+use report::files::Outcome;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+use tokio::sync::mpsc;
+
+/// Steps without the distance to the goal shrinking by [`PROGRESS_M`]
+/// after which the mission is declared deadlocked.
+const DEADLOCK_STEPS: u64 = 60;
+/// Progress (m) that resets the deadlock counter.
+const PROGRESS_M: f64 = 0.25;
+/// Wall time the simulator may stay silent before the mission is stopped.
+const SILENCE: Duration = Duration::from_secs(30);
+/// Grace period between SIGTERM and SIGKILL.
+const GRACE: Duration = Duration::from_secs(5);
+
+/// Everything a mission needs before the first process starts.
+pub struct Plan {
+    pub scenario: config::Scenario,
+    pub mission_id: String,
+    pub out: PathBuf,
+    pub config_path: PathBuf,
+    pub overrides: Vec<String>,
+    pub bin_dir: PathBuf,
+    pub progress: bool,
+}
+
+/// Loads, validates and prepares; bad input is exit 2 before anything starts.
+pub fn run(args: RunArgs) -> Result<ExitCode> {
+    let plan = match prepare(&args) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("launcher: {e:#}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let (outcome, flight) = rt.block_on(fly(&plan))?;
+    let summary = output::write_all(&plan, outcome, &flight)?;
+    eprintln!(
+        "{}: {:?} after {:.2} s ({} steps), {} collisions, paths {:.2}–{:.2} m, results in {}",
+        plan.mission_id,
+        summary.outcome,
+        summary.mission_time_s,
+        summary.steps,
+        summary.collisions,
+        summary.path_length_m.iter().copied().fold(f64::INFINITY, f64::min),
+        summary.path_length_m.iter().copied().fold(0.0, f64::max),
+        plan.out.display()
+    );
+    Ok(if summary.reached_goal { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+fn prepare(args: &RunArgs) -> Result<Plan> {
+    let (text, origin) = match &args.config {
+        Some(p) => (std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?, p.display().to_string()),
+        None => (config::FOREST_TOML.to_string(), "<built-in forest.toml>".to_string()),
+    };
+    let mut scenario = config::parse(&text, &origin).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut overrides = Vec::new();
+    if let Some(n) = args.uavs {
+        scenario.set("mission.uavs", &n.to_string()).map_err(|e| anyhow::anyhow!("--uavs: {e}"))?;
+        overrides.extend(["--uavs".to_string(), n.to_string()]);
+    }
+    if let Some(s) = args.seed {
+        scenario.set("mission.seed", &s.to_string()).map_err(|e| anyhow::anyhow!("--seed: {e}"))?;
+        overrides.extend(["--seed".to_string(), s.to_string()]);
+    }
+    let mission_id = args.mission_id.clone().unwrap_or_else(|| scenario.mission.name.clone());
+    bus::mission::validate_mission_id(&mission_id).map_err(|e| anyhow::anyhow!("--mission-id: {e}"))?;
+    let out = match &args.out {
+        Some(o) => o.clone(),
+        None => PathBuf::from("runs").join(format!("{mission_id}-{}", timestamp())),
+    };
+    std::fs::create_dir_all(out.join("logs")).with_context(|| format!("creating {}", out.display()))?;
+    let config_path = out.join("scenario.toml");
+    std::fs::write(&config_path, &text).with_context(|| format!("writing {}", config_path.display()))?;
+    let world = scenario.world().map_err(|e| anyhow::anyhow!("{e}"))?;
+    std::fs::write(out.join("world.json"), world.to_json()).context("writing world.json")?;
+    let bin_dir = match &args.bin_dir {
+        Some(d) => d.clone(),
+        None => std::env::current_exe()?.parent().context("launcher has no directory")?.to_path_buf(),
+    };
+    for b in ["agent", "worldsim"] {
+        if !bin_dir.join(b).is_file() {
+            bail!("{} not found in {} (build the workspace: cargo build --release)", b, bin_dir.display());
+        }
+    }
+    let progress = args.progress || std::io::stderr().is_terminal();
+    Ok(Plan { scenario, mission_id, out, config_path, overrides, bin_dir, progress })
+}
+
+fn timestamp() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    format!("{secs}")
+}
+
+fn common_args(plan: &Plan) -> Vec<String> {
+    let mut a = vec![
+        "--config".to_string(),
+        plan.config_path.display().to_string(),
+        "--mission-id".to_string(),
+        plan.mission_id.clone(),
+    ];
+    a.extend(plan.overrides.iter().cloned());
+    a
+}
+
+/// Spawns and supervises; returns the outcome and what was recorded.
+async fn fly(plan: &Plan) -> Result<(Outcome, Flight)> {
+    let n = plan.scenario.mission.uavs;
+    let (tx, mut rx) = mpsc::unbounded_channel();
+    let mut children = Children::new(tx);
+    let mut flight = Flight::new(n);
+    if let Err(e) = bus::liveness::cleanup_stale(&plan.mission_id) {
+        eprintln!("launcher: cleaning stale resources of {}: {e}", plan.mission_id);
+    }
+    let mut world_args = common_args(plan);
+    world_args.extend(["--out".to_string(), plan.out.display().to_string()]);
+    children.spawn(Role::World, &plan.bin_dir.join("worldsim"), &world_args, &plan.out.join("logs/worldsim.log"))?;
+    for id in 0..n {
+        let mut a = common_args(plan);
+        a.extend(["--id".to_string(), id.to_string()]);
+        children.spawn(Role::Agent(id as u32), &plan.bin_dir.join("agent"), &a, &plan.out.join(format!("logs/agent-{id}.log")))?;
+    }
+    let outcome = supervise(plan, &mut children, &mut rx, &mut flight).await;
+    children.stop_all(GRACE).await;
+    // Drain what the children printed while stopping (worldsim's `done`).
+    while let Ok(msg) = rx.try_recv() {
+        if let ChildMsg::Line(role, line) = msg {
+            absorb(role, &line, &mut flight);
+        }
+    }
+    if let Err(e) = bus::liveness::cleanup_stale(&plan.mission_id) {
+        eprintln!("launcher: cleaning resources of {}: {e}", plan.mission_id);
+    }
+    if plan.progress {
+        eprintln!();
+    }
+    Ok((outcome?, flight))
+}
+
+fn absorb(role: Role, line: &str, flight: &mut Flight) {
+    match role {
+        Role::World => match serde_json::from_str::<WorldEvent>(line) {
+            Ok(e) => flight.world(e),
+            Err(_) => eprintln!("worldsim: {line}"),
+        },
+        Role::Agent(_) => match serde_json::from_str::<AgentEvent>(line) {
+            Ok(e) => flight.agent(e),
+            Err(_) => eprintln!("{role}: {line}"),
+        },
+    }
+}
+
+async fn supervise(
+    plan: &Plan,
+    children: &mut Children,
+    rx: &mut mpsc::UnboundedReceiver<ChildMsg>,
+    flight: &mut Flight,
+) -> Result<Outcome> {
+    let s = &plan.scenario;
+    let goal = s.mission.goal;
+    let started = Instant::now();
+    let timeout = Duration::from_secs_f64(s.run.timeout_s as f64);
+    let mut best = f64::INFINITY;
+    let mut best_step = 0u64;
+    let mut last_heard = Instant::now();
+    let mut tick = tokio::time::interval(Duration::from_millis(200));
+    let ctrl_c = tokio::signal::ctrl_c();
+    tokio::pin!(ctrl_c);
+    loop {
+        tokio::select! {
+            _ = &mut ctrl_c => return Ok(Outcome::Interrupted),
+            _ = tick.tick() => {
+                for (role, status) in children.reap_exited() {
+                    match role {
+                        Role::World => {
+                            eprintln!("launcher: worldsim exited ({status})");
+                            return Ok(Outcome::SimulatorLost);
+                        }
+                        Role::Agent(id) => {
+                            eprintln!("launcher: agent {id} exited ({status})");
+                            flight.lost(id);
+                            if flight.lost_count() == s.mission.uavs {
+                                return Ok(Outcome::AllAgentsLost);
+                            }
+                        }
+                    }
+                }
+                if started.elapsed() > timeout {
+                    return Ok(Outcome::Timeout);
+                }
+                if last_heard.elapsed() > SILENCE {
+                    eprintln!("launcher: no simulator step for {} s", SILENCE.as_secs());
+                    return Ok(Outcome::Deadlock);
+                }
+            }
+            msg = rx.recv() => {
+                let Some(msg) = msg else { return Ok(Outcome::SimulatorLost) };
+                let ChildMsg::Line(role, line) = msg else { continue };
+                absorb(role, &line, flight);
+                if role != Role::World {
+                    continue;
+                }
+                let Some((step, _t, positions)) = flight.last_world_step() else { continue };
+                last_heard = Instant::now();
+                if flight.collisions() > 0 {
+                    return Ok(Outcome::Collision);
+                }
+                let centre = flight.live_centre(positions);
+                let dist = ((centre[0] - goal[0]).powi(2) + (centre[1] - goal[1]).powi(2) + (centre[2] - goal[2]).powi(2)).sqrt();
+                if plan.progress {
+                    eprint!("\rstep {step:4} | distance to goal {dist:6.2} m | groups {} | lost {}   ", flight.groups_now(), flight.lost_count());
+                }
+                if dist <= s.mission.goal_tolerance {
+                    return Ok(Outcome::ReachedGoal);
+                }
+                if dist < best - PROGRESS_M {
+                    best = dist;
+                    best_step = step;
+                } else if step > best_step + DEADLOCK_STEPS {
+                    return Ok(Outcome::Deadlock);
+                }
+                if step + 1 >= s.mission.max_steps as u64 {
+                    return Ok(Outcome::Timeout);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,161 @@
+//! What the launcher records during a mission and the files it writes at
+//! the end (DESIGN §8).
+
+use crate::mission::Plan;
+use anyhow::{Context, Result};
+use report::events::{AgentEvent, AgentStep, WorldEvent};
+use report::files::{self, Outcome, Summary};
+use report::metrics::{self, Stats};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Everything the children reported.
+pub struct Flight {
+    uavs: usize,
+    world_steps: Vec<(u64, f64, Vec<[f64; 3]>)>,
+    agent_steps: BTreeMap<(u64, u32), AgentStep>,
+    collisions: usize,
+    done: Option<(f64, usize, f64, f64)>,
+    lost: BTreeMap<u32, u64>,
+    rejected: BTreeMap<String, u64>,
+}
+
+impl Flight {
+    pub fn new(uavs: usize) -> Self {
+        Self {
+            uavs,
+            world_steps: Vec::new(),
+            agent_steps: BTreeMap::new(),
+            collisions: 0,
+            done: None,
+            lost: BTreeMap::new(),
+            rejected: BTreeMap::new(),
+        }
+    }
+
+    pub fn world(&mut self, e: WorldEvent) {
+        match e {
+            WorldEvent::Ready { .. } => {}
+            WorldEvent::Step { step, t, positions, collisions, .. } => {
+                self.collisions = self.collisions.max(collisions);
+                self.world_steps.push((step, t, positions));
+            }
+            WorldEvent::Collision { t, uavs, kind, penetration } => {
+                eprintln!("\ncollision at t = {t:.3} s: {kind} {uavs:?}, penetration {penetration:.3} m");
+                self.collisions += 1;
+            }
+            WorldEvent::Done { t, collisions, min_obstacle_clearance_m, min_separation_m } => {
+                self.collisions = self.collisions.max(collisions);
+                self.done = Some((t, collisions, min_obstacle_clearance_m, min_separation_m));
+            }
+        }
+    }
+
+    pub fn agent(&mut self, e: AgentEvent) {
+        match e {
+            AgentEvent::Ready { .. } => {}
+            AgentEvent::Step(s) => {
+                self.agent_steps.insert((s.step, s.id), s);
+            }
+            AgentEvent::Exit { rejected, .. } => {
+                for (k, v) in rejected {
+                    *self.rejected.entry(k).or_default() += v;
+                }
+            }
+        }
+    }
+
+    pub fn lost(&mut self, id: u32) {
+        let step = self.world_steps.last().map(|s| s.0).unwrap_or(0);
+        self.lost.entry(id).or_insert(step);
+    }
+
+    pub fn lost_count(&self) -> usize {
+        self.lost.len()
+    }
+
+    pub fn collisions(&self) -> usize {
+        self.collisions
+    }
+
+    pub fn last_world_step(&self) -> Option<(u64, f64, &[[f64; 3]])> {
+        self.world_steps.last().map(|(s, t, p)| (*s, *t, p.as_slice()))
+    }
+
+    /// Mean position of the UAVs whose agents are alive.
+    pub fn live_centre(&self, positions: &[[f64; 3]]) -> [f64; 3] {
+        let live: Vec<&[f64; 3]> =
+            positions.iter().enumerate().filter(|(i, _)| !self.lost.contains_key(&(*i as u32))).map(|(_, p)| p).collect();
+        let n = live.len().max(1) as f64;
+        let mut c = [0.0; 3];
+        for p in live {
+            for k in 0..3 {
+                c[k] += p[k] / n;
+            }
+        }
+        c
+    }
+
+    /// Number of groups in the latest agent step.
+    pub fn groups_now(&self) -> usize {
+        let Some(((last, _), _)) = self.agent_steps.last_key_value() else { return 1 };
+        self.agent_steps.range((*last, 0)..).map(|(_, s)| s.group).collect::<BTreeSet<_>>().len()
+    }
+
+    /// One record per (step, group): the smallest-id member that reported.
+    fn group_rows(&self) -> Vec<&AgentStep> {
+        let mut seen = BTreeSet::new();
+        self.agent_steps.values().filter(|s| seen.insert((s.step, s.group))).collect()
+    }
+}
+
+/// Writes steps.csv and summary.json; returns the summary.
+pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summary> {
+    let s = &plan.scenario;
+    let rows = flight.group_rows();
+    files::write_steps_csv(&plan.out.join("steps.csv"), &rows).context("writing steps.csv")?;
+    let traj = files::read_trajectory(&plan.out.join("trajectory.csv"), flight.uavs).unwrap_or_default();
+    let path_length_m: Vec<f64> =
+        (0..flight.uavs).map(|i| traj.get(i).map(|p| metrics::path_length(p)).unwrap_or(0.0)).collect();
+    let count = |ev: &str| -> u32 {
+        let mut seen = BTreeSet::new();
+        flight.agent_steps.values().filter(|r| r.events.iter().any(|e| e == ev) && seen.insert(r.step)).count() as u32
+    };
+    let all: Vec<&AgentStep> = flight.agent_steps.values().collect();
+    let planning: Vec<f64> = all.iter().map(|r| r.planning_ms).collect();
+    let wall: Vec<f64> = all.iter().map(|r| r.step_wall_ms).collect();
+    let rounds: Vec<f64> = all.iter().flat_map(|r| r.round_us.iter().map(|&u| u as f64)).collect();
+    let centres: Vec<([f64; 3], f64, f64)> = rows.iter().map(|r| (r.waypoint, r.size, r.rotation)).collect();
+    let (dt, ds, dr) = metrics::deltas(&centres, s.mission.start, s.mission.goal, s.formation.s_pref);
+    let (t_end, collisions, clearance, separation) = flight.done.unwrap_or((
+        flight.last_world_step().map(|w| w.1).unwrap_or(0.0),
+        flight.collisions,
+        f64::NAN,
+        f64::NAN,
+    ));
+    let summary = Summary {
+        mission: plan.mission_id.clone(),
+        uavs: flight.uavs,
+        outcome,
+        reached_goal: outcome == Outcome::ReachedGoal,
+        mission_time_s: flight.last_world_step().map(|w| w.1).unwrap_or(t_end),
+        steps: flight.world_steps.len() as u64,
+        collisions: collisions.max(flight.collisions),
+        min_obstacle_clearance_m: clearance,
+        min_separation_m: separation,
+        path_length_m,
+        splits: count("split"),
+        merges: count("merge"),
+        agents_lost: flight.lost.keys().copied().collect(),
+        disagreements: all.iter().map(|r| u64::from(r.disagreements)).sum(),
+        planning_ms: Stats::of(&planning),
+        step_wall_ms: Stats::of(&wall),
+        consensus_round_us: Stats::of(&rounds),
+        delta_t_m: dt,
+        delta_s_m: ds,
+        delta_r_rad: dr,
+        rejected_messages: flight.rejected.clone(),
+    };
+    let json = serde_json::to_string_pretty(&summary)?;
+    std::fs::write(plan.out.join("summary.json"), json + "\n").context("writing summary.json")?;
+    Ok(summary)
+}
