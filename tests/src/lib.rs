@@ -1,1 +1,112 @@
-//! End-to-end tests live in tests/tests/.
+//! Helpers for the end-to-end tests in `tests/`: run the real `launcher`
+//! binary (built by `cargo build --release`) on a scenario with a unique
+//! mission id, and read what it wrote.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Directory holding the workspace binaries of the profile the tests were
+/// built with (`target/<profile>/`, next to `deps/` where test binaries live).
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe.parent().and_then(Path::parent).expect("target/<profile>").to_path_buf();
+    for b in ["launcher", "agent", "worldsim"] {
+        assert!(
+            dir.join(b).is_file(),
+            "{} missing in {}: build the binaries first (cargo build --workspace --release --bins)",
+            b,
+            dir.display()
+        );
+    }
+    dir
+}
+
+/// The workspace root.
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
+}
+
+/// A mission id unique to this test and process.
+pub fn mission_id(test: &str) -> String {
+    format!("t-{}-{}", test.replace('_', "-"), std::process::id())
+}
+
+/// What one `launcher run` produced.
+pub struct Run {
+    /// Exit code of the launcher.
+    pub code: i32,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Parsed summary.json.
+    pub summary: Value,
+    /// Launcher's stderr.
+    pub stderr: String,
+}
+
+impl Run {
+    /// steps.csv as rows of (header → value) maps.
+    pub fn steps(&self) -> Vec<std::collections::BTreeMap<String, String>> {
+        let text = std::fs::read_to_string(self.out.join("steps.csv")).expect("steps.csv");
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+        lines
+            .map(|l| header.iter().map(|h| h.to_string()).zip(l.split(',').map(str::to_string)).collect())
+            .collect()
+    }
+}
+
+/// Runs `launcher run <config> --mission-id <id> --out <tmp> <extra…>`.
+pub fn launch(test: &str, config: &str, extra: &[&str]) -> Run {
+    let bins = bin_dir();
+    let id = mission_id(test);
+    let out = std::env::temp_dir().join(format!("formation-e2e-{id}"));
+    let _ = std::fs::remove_dir_all(&out);
+    let cfg = root().join(config);
+    let output = Command::new(bins.join("launcher"))
+        .arg("run")
+        .arg(&cfg)
+        .args(["--mission-id", &id, "--out"])
+        .arg(&out)
+        .args(extra)
+        .output()
+        .expect("launcher starts");
+    let stderr = String::from_utf8_lossy(&output.stderr).to_string();
+    let summary = std::fs::read_to_string(out.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(Value::Null);
+    assert_no_leftovers(&id);
+    Run { code: output.status.code().unwrap_or(-1), out, summary, stderr }
+}
+
+/// No process of this mission is running and no iceoryx2 file names it.
+pub fn assert_no_leftovers(mission: &str) {
+    let mut left = Vec::new();
+    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+        walk(Path::new(dir), mission, &mut left);
+    }
+    assert!(left.is_empty(), "leftover iceoryx2 files of {mission}: {left:?}");
+    let procs = std::fs::read_dir("/proc").expect("/proc");
+    for p in procs.flatten() {
+        if let Ok(cmd) = std::fs::read(p.path().join("cmdline")) {
+            let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+            if cmd.contains(&format!("--mission-id {mission} ")) {
+                panic!("leftover process of {mission}: {cmd}");
+            }
+        }
+    }
+}
+
+fn walk(dir: &Path, needle: &str, out: &mut Vec<PathBuf>) {
+    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    for e in rd.flatten() {
+        let p = e.path();
+        if p.to_string_lossy().contains(needle) {
+            out.push(p.clone());
+        }
+        if p.is_dir() {
+            walk(&p, needle, out);
+        }
+    }
+}
