@@ -1,9 +1,18 @@
 //! Obstacle-free convex region generation (§3.5): IRIS and the hyperplane
 //! union of Alg. 3.4.
 
+mod conic;
+mod ellipsoid;
+mod error;
+mod iris;
+mod mvie;
 mod polytope;
-
-pub use polytope::Polytope;
+mod separate;
 mod union;
 
+pub use ellipsoid::{Ellipsoid, unit_ball_volume};
+pub use error::RegionError;
+pub use iris::{IrisRegion, IrisSettings, Obstacles, iris};
+pub use mvie::{MvieSettings, mvie, mvie_from};
+pub use polytope::Polytope;
 pub use union::{Row3, same_row, union_rows};

@@ -1,0 +1,292 @@
+//! Maximum-volume inscribed ellipsoid (MVIE) of an H-polytope, the
+//! ellipsoid step of IRIS (Deits & Tedrake 2014; thesis §3.5, DESIGN §5).
+//!
+//! With `E = {L u + d : ‖u‖ ≤ 1}`, `L` lower-triangular with positive
+//! diagonal, `E ⊆ {x : aᵢᵀ x ≤ bᵢ}` ⇔ `‖Lᵀ aᵢ‖ ≤ bᵢ − aᵢᵀ d` (a second-order
+//! cone in `(L, d)`) and `log vol E = const + Σⱼ log Lⱼⱼ`. So
+//!
+//! ```text
+//! max Σⱼ tⱼ   s.t.  (bᵢ − aᵢᵀ d, Lᵀ aᵢ) ∈ SOC_{D+1}   for every facet i,
+//!                   (tⱼ, 1, Lⱼⱼ) ∈ K_exp  (⇔ tⱼ ≤ log Lⱼⱼ)  for j < D,
+//! ```
+//!
+//! which clarabel solves with its default features (no PSD cone).
+
+use clarabel::solver::SupportedConeT::{ExponentialConeT, SecondOrderConeT};
+use clarabel::solver::SolverStatus;
+use nalgebra::{SMatrix, SVector};
+
+use super::conic::{self, Accuracy, Triplets};
+use super::{Ellipsoid, Polytope, RegionError};
+
+/// Settings of the MVIE solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MvieSettings {
+    /// Relative and absolute duality-gap and feasibility tolerance of the
+    /// interior-point solver (dimensionless, problem scaled to O(1)).
+    pub tol: f64,
+    /// Iteration limit of the interior-point solver.
+    pub max_iter: u32,
+}
+
+impl Default for MvieSettings {
+    fn default() -> Self {
+        Self {
+            tol: 1e-7,
+            max_iter: 60,
+        }
+    }
+}
+
+impl MvieSettings {
+    /// Checks `0 < tol < 1` and `max_iter ≥ 1`.
+    pub fn validate(&self) -> Result<(), RegionError> {
+        if !(self.tol > 0.0 && self.tol < 1.0) {
+            return Err(RegionError::InvalidSettings("mvie tol must be in (0, 1)"));
+        }
+        if self.max_iter == 0 {
+            return Err(RegionError::InvalidSettings("mvie max_iter must be ≥ 1"));
+        }
+        Ok(())
+    }
+}
+
+/// Index of `Lᵢⱼ` (`i ≥ j`) in the variable vector.
+fn lidx(i: usize, j: usize) -> usize {
+    i * (i + 1) / 2 + j
+}
+
+/// The MVIE of `p` (see the module docs). The returned ellipsoid is
+/// shrunk, if needed, by the exact factor that makes `‖Lᵀ aᵢ‖ ≤ bᵢ − aᵢᵀ d`
+/// hold for every row, so it lies inside `p` whatever the solver tolerance.
+///
+/// Errors: [`RegionError::Unbounded`] for no rows or an unbounded `p`,
+/// [`RegionError::EmptyPolytope`] for an empty or flat `p`,
+/// [`RegionError::NonFinite`] for NaN/∞ rows.
+pub fn mvie<const D: usize>(
+    p: &Polytope<D>,
+    settings: &MvieSettings,
+) -> Result<Ellipsoid<D>, RegionError> {
+    mvie_from(p, &SVector::zeros(), settings)
+}
+
+/// [`mvie`] with the problem expressed around `origin` (any point near the
+/// region, e.g. the previous ellipsoid centre) and scaled by the mean facet
+/// distance from it, which keeps the conic program well conditioned far
+/// from the world origin.
+pub fn mvie_from<const D: usize>(
+    p: &Polytope<D>,
+    origin: &SVector<f64, D>,
+    settings: &MvieSettings,
+) -> Result<Ellipsoid<D>, RegionError> {
+    settings.validate()?;
+    if p.a.len() != p.b.len() {
+        return Err(RegionError::NonFinite("polytope a and b lengths differ"));
+    }
+    if p.is_empty() {
+        return Err(RegionError::Unbounded);
+    }
+    if !origin.iter().all(|v| v.is_finite())
+        || !p.b.iter().all(|v| v.is_finite())
+        || !p.a.iter().all(|a| a.iter().all(|v| v.is_finite()))
+    {
+        return Err(RegionError::NonFinite("polytope row or origin"));
+    }
+    // Shifted offsets b'ᵢ = bᵢ − aᵢᵀ c, scale σ = mean |b'ᵢ|.
+    let shifted: Vec<f64> = p.a.iter().zip(&p.b).map(|(a, b)| b - a.dot(origin)).collect();
+    let mut scale = shifted.iter().map(|v| v.abs()).sum::<f64>() / shifted.len() as f64;
+    if !(scale > 1e-12) {
+        scale = 1.0;
+    }
+
+    let nl = D * (D + 1) / 2;
+    let n = nl + 2 * D;
+    let m = p.len();
+    let rows = m * (D + 1) + 3 * D;
+    let mut at = Triplets::default();
+    let mut bv = vec![0.0; rows];
+    let mut cones = Vec::with_capacity(m + D);
+    for (f, a) in p.a.iter().enumerate() {
+        let r0 = f * (D + 1);
+        // s₀ = b'ᵢ/σ − aᵢᵀ d
+        for k in 0..D {
+            at.push(r0, nl + k, a[k]);
+        }
+        bv[r0] = shifted[f] / scale;
+        // s₁₊ₖ = (Lᵀ aᵢ)ₖ = Σ_{i ≥ k} L_{ik} a_i
+        for k in 0..D {
+            for i in k..D {
+                at.push(r0 + 1 + k, lidx(i, k), -a[i]);
+            }
+        }
+        cones.push(SecondOrderConeT(D + 1));
+    }
+    for j in 0..D {
+        let e = m * (D + 1) + 3 * j;
+        at.push(e, nl + D + j, -1.0);
+        bv[e + 1] = 1.0;
+        at.push(e + 2, lidx(j, j), -1.0);
+        cones.push(ExponentialConeT());
+    }
+    let mut q = vec![0.0; n];
+    for qj in q.iter_mut().skip(nl + D) {
+        *qj = -1.0;
+    }
+    let acc = Accuracy {
+        tol: settings.tol,
+        max_iter: settings.max_iter,
+    };
+    let sol = conic::solve(n, Triplets::default(), &q, at, &bv, &cones, acc)?;
+    match sol.status {
+        SolverStatus::Solved
+        | SolverStatus::AlmostSolved
+        | SolverStatus::MaxIterations
+        | SolverStatus::InsufficientProgress => {}
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            return Err(RegionError::EmptyPolytope);
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+            return Err(RegionError::Unbounded);
+        }
+        s => return Err(RegionError::Solver(format!("{s:?}"))),
+    }
+    let x = &sol.x;
+    // The log objective grows slowly, so an open polytope may come back
+    // "solved" with a diverging factor: in units of the mean facet distance
+    // no bounded polytope has an axis beyond 1e6.
+    if x[..nl + D].iter().any(|v| !(v.abs() < 1e6)) {
+        return Err(RegionError::Unbounded);
+    }
+    let mut l = SMatrix::<f64, D, D>::zeros();
+    for i in 0..D {
+        for j in 0..=i {
+            l[(i, j)] = x[lidx(i, j)] * scale;
+        }
+    }
+    let center = origin + SVector::<f64, D>::from_fn(|k, _| x[nl + k] * scale);
+    let mut e = Ellipsoid { center, l };
+    fit_inside(&mut e, p)?;
+    if matches!(
+        sol.status,
+        SolverStatus::MaxIterations | SolverStatus::InsufficientProgress
+    ) && !(e.volume() > 0.0)
+    {
+        return Err(RegionError::Solver(format!("{:?}", sol.status)));
+    }
+    Ok(e)
+}
+
+/// Scales `L` by `s = min(1, minᵢ (bᵢ − aᵢᵀ d) / ‖Lᵀ aᵢ‖)` so that the
+/// ellipsoid satisfies every row exactly; fails if the centre is outside or
+/// the factor is degenerate.
+fn fit_inside<const D: usize>(e: &mut Ellipsoid<D>, p: &Polytope<D>) -> Result<(), RegionError> {
+    if !e.center.iter().all(|v| v.is_finite()) || !e.l.iter().all(|v| v.is_finite()) {
+        return Err(RegionError::Solver("non-finite solution".into()));
+    }
+    // Enforce the representation: positive diagonal.
+    for j in 0..D {
+        if !(e.l[(j, j)] > 0.0) {
+            return Err(RegionError::EmptyPolytope);
+        }
+    }
+    let mut s: f64 = 1.0;
+    for (a, b) in p.a.iter().zip(&p.b) {
+        let room = b - a.dot(&e.center);
+        if !(room > 0.0) {
+            return Err(RegionError::EmptyPolytope);
+        }
+        let reach = (e.l.transpose() * a).norm();
+        if reach > room {
+            s = s.min(room / reach);
+        }
+    }
+    if s < 1.0 {
+        // a hair more than needed, against rounding in the check above
+        e.l *= s * (1.0 - 1e-12);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Vector2, Vector3};
+    use std::f64::consts::PI;
+
+    #[test]
+    fn unit_square_is_unit_disc() {
+        let p = Polytope::from_box(&Vector2::new(-1.0, -1.0), &Vector2::new(1.0, 1.0));
+        let e = mvie(&p, &MvieSettings::default()).unwrap();
+        assert!((e.volume() - PI).abs() / PI < 1e-4, "{}", e.volume());
+        assert!(e.center.norm() < 1e-4);
+    }
+
+    #[test]
+    fn box_3d_gives_half_sides() {
+        let lo = Vector3::new(1.0, -2.0, 10.0);
+        let hi = Vector3::new(3.0, 4.0, 11.0);
+        let p = Polytope::from_box(&lo, &hi);
+        let e = mvie(&p, &MvieSettings::default()).unwrap();
+        let half = (hi - lo) / 2.0;
+        // shape matrix L Lᵀ = diag(half²)
+        let m = e.l * e.l.transpose();
+        for i in 0..3 {
+            for j in 0..3 {
+                let want = if i == j { half[i] * half[i] } else { 0.0 };
+                assert!((m[(i, j)] - want).abs() < 1e-4 * half.max() * half.max(), "{m}");
+            }
+        }
+        assert!((e.center - (hi + lo) / 2.0).norm() < 1e-4);
+        let want = 4.0 / 3.0 * PI * half.product();
+        assert!((e.volume() - want).abs() / want < 1e-4);
+    }
+
+    #[test]
+    fn triangle_steiner_inellipse() {
+        // Max inscribed ellipse of a triangle (Steiner inellipse): area π/(3√3)·area,
+        // centred at the centroid.
+        let v = [
+            Vector2::new(0.0, 0.0),
+            Vector2::new(4.0, 0.0),
+            Vector2::new(1.0, 3.0),
+        ];
+        let mut p = Polytope::new();
+        for k in 0..3 {
+            let (u, w) = (v[k], v[(k + 1) % 3]);
+            let edge = w - u;
+            let mut n = Vector2::new(edge.y, -edge.x);
+            let third = v[(k + 2) % 3];
+            if n.dot(&(third - u)) > 0.0 {
+                n = -n;
+            }
+            p.push(n, n.dot(&u));
+        }
+        let e = mvie(&p, &MvieSettings::default()).unwrap();
+        let area = 0.5 * 4.0 * 3.0;
+        let want = PI / (3.0 * 3f64.sqrt()) * area;
+        assert!((e.volume() - want).abs() / want < 1e-4, "{} vs {want}", e.volume());
+        let centroid = (v[0] + v[1] + v[2]) / 3.0;
+        assert!((e.center - centroid).norm() < 1e-3);
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let s = MvieSettings::default();
+        assert_eq!(mvie(&Polytope::<2>::new(), &s), Err(RegionError::Unbounded));
+        let mut half = Polytope::<2>::new();
+        half.push(Vector2::new(1.0, 0.0), 1.0);
+        half.push(Vector2::new(-1.0, 0.0), 1.0);
+        assert_eq!(mvie(&half, &s), Err(RegionError::Unbounded));
+        let mut empty = Polytope::from_box(&Vector2::new(0.0, 0.0), &Vector2::new(1.0, 1.0));
+        empty.push(Vector2::new(1.0, 0.0), -1.0);
+        assert_eq!(mvie(&empty, &s), Err(RegionError::EmptyPolytope));
+        let mut nan = Polytope::from_box(&Vector2::new(0.0, 0.0), &Vector2::new(1.0, 1.0));
+        nan.b[0] = f64::NAN;
+        assert!(matches!(mvie(&nan, &s), Err(RegionError::NonFinite(_))));
+        let bad = MvieSettings { tol: 0.0, ..s };
+        assert!(matches!(
+            mvie(&Polytope::<2>::new(), &bad),
+            Err(RegionError::InvalidSettings(_))
+        ));
+    }
+}
