@@ -1,1 +1,512 @@
-//! TODO
+//! Assignment to target positions (§3.7): the linear bottleneck assignment
+//! problem (LBAP), with ties broken by the minimum total cost.
+//!
+//! Given the `n × n` cost matrix `c_ij` (the distance from UAV `i` to target
+//! `j`), find the permutation `π` that minimizes
+//!
+//! ```text
+//! b(π) = max_i c_{i π(i)}                        (bottleneck, the longest path)
+//! ```
+//!
+//! and, among all permutations with the optimal bottleneck `b*`, the one
+//! that minimizes the total `Σ_i c_{i π(i)}`.
+//!
+//! Method (exact, `O(n³)` worst case):
+//! 1. `b*` is one of the matrix entries and at least
+//!    `max(max_i min_j c_ij, max_j min_i c_ij)`. Bisect over the candidate
+//!    entries (median selection, no full sort); an entry `t` is feasible when
+//!    the bipartite graph of the entries `≤ t` has a perfect matching.
+//!    Matchings are grown by BFS augmenting paths and warm-started from the
+//!    maximum matching of the largest infeasible threshold (a matching of a
+//!    smaller threshold is one of every larger threshold).
+//! 2. Min-sum assignment (shortest augmenting paths with potentials, the
+//!    Hungarian / Jonker–Volgenant scheme) on the entries `≤ b*`; the others
+//!    are forbidden.
+//!
+//! Deterministic: same matrix, same assignment, bit for bit.
+
+use nalgebra::Vector3;
+use thiserror::Error;
+
+/// The result of [`bottleneck_assignment`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Assignment {
+    /// `target_of[i]`: the target (column) of UAV (row) `i`; a permutation.
+    pub target_of: Vec<usize>,
+    /// `b* = max_i c_{i, target_of[i]}` (`0` for an empty problem).
+    pub bottleneck: f64,
+    /// `Σ_i c_{i, target_of[i]}`, minimal among the bottleneck-optimal
+    /// assignments.
+    pub total: f64,
+}
+
+/// Why [`bottleneck_assignment`] has no answer.
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum AssignError {
+    /// Row `row` has `len` entries but the matrix has `n` rows.
+    #[error("cost matrix is not square: row {row} has {len} entries, expected {n}")]
+    NotSquare {
+        /// Offending row.
+        row: usize,
+        /// Its length.
+        len: usize,
+        /// Number of rows.
+        n: usize,
+    },
+    /// Entry `(row, col)` is NaN or `−∞` (`+∞` is allowed: a forbidden pair).
+    #[error("cost ({row}, {col}) is NaN or -inf")]
+    InvalidCost {
+        /// Row of the entry.
+        row: usize,
+        /// Column of the entry.
+        col: usize,
+    },
+    /// Every assignment uses a forbidden (`+∞`) pair.
+    #[error("no assignment with finite cost exists")]
+    Infeasible,
+}
+
+/// The cost matrix of §3.7: `c_ij = ‖from_i − to_j‖` (m).
+pub fn distance_matrix(from: &[Vector3<f64>], to: &[Vector3<f64>]) -> Vec<Vec<f64>> {
+    from.iter()
+        .map(|a| to.iter().map(|b| (a - b).norm()).collect())
+        .collect()
+}
+
+/// §3.7: the exact linear bottleneck assignment of the square matrix
+/// `cost` (rows = UAVs, columns = targets), ties broken by minimum total
+/// cost (see the module docs). `+∞` entries are forbidden pairs. A `0 × 0`
+/// matrix gives the empty assignment.
+///
+/// # Errors
+/// [`AssignError::NotSquare`], [`AssignError::InvalidCost`] (NaN, `−∞`),
+/// [`AssignError::Infeasible`] (no permutation avoids the `+∞` entries).
+pub fn bottleneck_assignment(cost: &[Vec<f64>]) -> Result<Assignment, AssignError> {
+    let n = cost.len();
+    let mut c = Vec::with_capacity(n * n);
+    for (row, r) in cost.iter().enumerate() {
+        if r.len() != n {
+            return Err(AssignError::NotSquare {
+                row,
+                len: r.len(),
+                n,
+            });
+        }
+        for (col, &x) in r.iter().enumerate() {
+            if x.is_nan() || x == f64::NEG_INFINITY {
+                return Err(AssignError::InvalidCost { row, col });
+            }
+        }
+        c.extend_from_slice(r);
+    }
+    if n == 0 {
+        return Ok(Assignment {
+            target_of: Vec::new(),
+            bottleneck: 0.0,
+            total: 0.0,
+        });
+    }
+    let b_star = bottleneck_value(&c, n).ok_or(AssignError::Infeasible)?;
+    let target_of = min_sum(&c, n, b_star).ok_or(AssignError::Infeasible)?;
+    let mut bottleneck = f64::NEG_INFINITY;
+    let mut total = 0.0;
+    for (i, &j) in target_of.iter().enumerate() {
+        bottleneck = bottleneck.max(c[i * n + j]);
+        total += c[i * n + j];
+    }
+    Ok(Assignment {
+        target_of,
+        bottleneck,
+        total,
+    })
+}
+
+/// Step 1: the optimal bottleneck `b*`, or `None` when no perfect matching
+/// of finite entries exists.
+fn bottleneck_value(c: &[f64], n: usize) -> Option<f64> {
+    // Lower bound: every row and every column needs one entry.
+    let mut lb = f64::NEG_INFINITY;
+    for i in 0..n {
+        let row_min = c[i * n..(i + 1) * n].iter().copied().fold(f64::INFINITY, f64::min);
+        let col_min = (0..n).map(|k| c[k * n + i]).fold(f64::INFINITY, f64::min);
+        lb = lb.max(row_min).max(col_min);
+    }
+    if !lb.is_finite() {
+        return None;
+    }
+    let mut cand: Vec<f64> = c.iter().copied().filter(|&x| x >= lb && x.is_finite()).collect();
+    let mut matcher = Matcher::new(n);
+    let mut base = vec![usize::MAX; n]; // matching (row → col) of the last infeasible threshold
+    let mut best = None;
+    // Try the lower bound first: it is often the answer.
+    let m = matcher.grow(c, lb, &base);
+    if m.iter().all(|&j| j != usize::MAX) {
+        return Some(lb);
+    }
+    base = m;
+    cand.retain(|&x| x > lb);
+    while !cand.is_empty() {
+        let mid = cand.len() / 2;
+        let (_, &mut t, _) = cand.select_nth_unstable_by(mid, f64::total_cmp);
+        let m = matcher.grow(c, t, &base);
+        if m.iter().all(|&j| j != usize::MAX) {
+            best = Some(t);
+            cand.retain(|&x| x < t);
+        } else {
+            base = m;
+            cand.retain(|&x| x > t);
+        }
+    }
+    best
+}
+
+/// Maximum bipartite matching on the entries `≤ t` by BFS augmenting paths.
+struct Matcher {
+    row_of: Vec<usize>,
+    parent: Vec<usize>,
+    queue: Vec<usize>,
+}
+
+impl Matcher {
+    fn new(n: usize) -> Self {
+        Self {
+            row_of: vec![usize::MAX; n],
+            parent: vec![usize::MAX; n],
+            queue: Vec::with_capacity(n),
+        }
+    }
+
+    /// A maximum matching (row → col, `usize::MAX` = free) of the graph of
+    /// entries `≤ t`, grown from `start` (which must be a matching of that
+    /// graph).
+    fn grow(&mut self, c: &[f64], t: f64, start: &[usize]) -> Vec<usize> {
+        let n = start.len();
+        let mut col_of = start.to_vec();
+        self.row_of.iter_mut().for_each(|r| *r = usize::MAX);
+        for (i, &j) in col_of.iter().enumerate() {
+            if j != usize::MAX {
+                self.row_of[j] = i;
+            }
+        }
+        for root in 0..n {
+            if col_of[root] != usize::MAX {
+                continue;
+            }
+            // BFS over rows; parent[col] = row that reached col.
+            self.parent.iter_mut().for_each(|p| *p = usize::MAX);
+            self.queue.clear();
+            self.queue.push(root);
+            let mut head = 0;
+            let mut free_col = usize::MAX;
+            'bfs: while head < self.queue.len() {
+                let i = self.queue[head];
+                head += 1;
+                for j in 0..n {
+                    if self.parent[j] != usize::MAX || c[i * n + j] > t {
+                        continue;
+                    }
+                    self.parent[j] = i;
+                    let r = self.row_of[j];
+                    if r == usize::MAX {
+                        free_col = j;
+                        break 'bfs;
+                    }
+                    self.queue.push(r);
+                }
+            }
+            // Flip the path back to the root.
+            let mut j = free_col;
+            while j != usize::MAX {
+                let i = self.parent[j];
+                let prev = col_of[i];
+                col_of[i] = j;
+                self.row_of[j] = i;
+                j = prev;
+            }
+        }
+        col_of
+    }
+}
+
+/// Step 2: min-sum perfect matching using only entries `≤ limit`
+/// (shortest augmenting paths with row/column potentials). `None` when no
+/// perfect matching exists on those entries.
+fn min_sum(c: &[f64], n: usize, limit: f64) -> Option<Vec<usize>> {
+    let cost = |i: usize, j: usize| {
+        let x = c[i * n + j];
+        if x <= limit { x } else { f64::INFINITY }
+    };
+    // 1-based columns; column 0 is the virtual start.
+    let mut u = vec![0.0; n + 1];
+    let mut v = vec![0.0; n + 1];
+    let mut row_of = vec![0usize; n + 1]; // row_of[j] = 1-based row on column j
+    let mut way = vec![0usize; n + 1];
+    let mut minv = vec![f64::INFINITY; n + 1];
+    let mut used = vec![false; n + 1];
+    for i in 1..=n {
+        row_of[0] = i;
+        let mut j0 = 0;
+        minv.iter_mut().for_each(|m| *m = f64::INFINITY);
+        used.iter_mut().for_each(|b| *b = false);
+        loop {
+            used[j0] = true;
+            let i0 = row_of[j0];
+            let mut delta = f64::INFINITY;
+            let mut j1 = usize::MAX;
+            for j in 1..=n {
+                if used[j] {
+                    continue;
+                }
+                let cur = cost(i0 - 1, j - 1) - u[i0] - v[j];
+                if cur < minv[j] {
+                    minv[j] = cur;
+                    way[j] = j0;
+                }
+                if minv[j] < delta {
+                    delta = minv[j];
+                    j1 = j;
+                }
+            }
+            if j1 == usize::MAX || !delta.is_finite() {
+                return None;
+            }
+            for j in 0..=n {
+                if used[j] {
+                    u[row_of[j]] += delta;
+                    v[j] -= delta;
+                } else {
+                    minv[j] -= delta;
+                }
+            }
+            j0 = j1;
+            if row_of[j0] == 0 {
+                break;
+            }
+        }
+        loop {
+            let j1 = way[j0];
+            row_of[j0] = row_of[j1];
+            j0 = j1;
+            if j0 == 0 {
+                break;
+            }
+        }
+    }
+    let mut target_of = vec![0; n];
+    for j in 1..=n {
+        target_of[row_of[j] - 1] = j - 1;
+    }
+    Some(target_of)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Tables 3.8 and 3.9: UAVs sit on T₃, T₁, T₄, T₂; new targets T'₁ … T'₄.
+    fn table_3_8_data() -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        let p = |x, y| Vector3::new(x, y, 0.0);
+        let t = [p(10.0, 1.0), p(5.0, 1.0), p(5.0, 6.0), p(10.0, 6.0)];
+        let uavs = vec![t[2], t[0], t[3], t[1]];
+        let next = vec![p(9.0, 7.0), p(6.0, 7.0), p(6.0, 10.0), p(9.0, 10.0)];
+        (uavs, next)
+    }
+
+    #[test]
+    fn table_3_8_assignment() {
+        let (uavs, targets) = table_3_8_data();
+        let c = distance_matrix(&uavs, &targets);
+        let printed = [
+            [4.12, 1.41, 4.12, 5.66],
+            [6.08, 7.21, 9.85, 9.06],
+            [1.41, 4.12, 5.66, 4.12],
+            [7.21, 6.08, 9.06, 9.85],
+        ];
+        for i in 0..4 {
+            for j in 0..4 {
+                assert!((c[i][j] - printed[i][j]).abs() < 0.01, "({i}, {j}) = {}", c[i][j]);
+            }
+        }
+        let a = bottleneck_assignment(&c).unwrap();
+        assert!((a.bottleneck - 6.08).abs() < 0.005);
+        assert!((a.bottleneck - 37f64.sqrt()).abs() < 1e-12);
+        // Table 3.10: UAV1 → T'3, UAV2 → T'1, UAV3 → T'4, UAV4 → T'2.
+        assert_eq!(a.target_of, vec![2, 0, 3, 1]);
+        assert!((a.total - (2.0 * 17f64.sqrt() + 2.0 * 37f64.sqrt())).abs() < 1e-12);
+    }
+
+    /// Brute force: the optimal bottleneck and the minimal total among the
+    /// bottleneck-optimal permutations (`None` if every one hits `∞`).
+    fn brute_force(c: &[Vec<f64>]) -> Option<(f64, f64)> {
+        fn rec(c: &[Vec<f64>], i: usize, used: &mut [bool], mx: f64, sum: f64, best: &mut Option<(f64, f64)>) {
+            let n = c.len();
+            if i == n {
+                let better = match *best {
+                    None => true,
+                    Some((b, s)) => mx < b || (mx == b && sum < s),
+                };
+                if better && mx.is_finite() {
+                    *best = Some((mx, sum));
+                }
+                return;
+            }
+            for j in 0..n {
+                if !used[j] {
+                    used[j] = true;
+                    rec(c, i + 1, used, mx.max(c[i][j]), sum + c[i][j], best);
+                    used[j] = false;
+                }
+            }
+        }
+        let mut best = None;
+        rec(c, 0, &mut vec![false; c.len()], f64::NEG_INFINITY, 0.0, &mut best);
+        best
+    }
+
+    fn check(c: &[Vec<f64>], case: &str) {
+        let n = c.len();
+        match (bottleneck_assignment(c), brute_force(c)) {
+            (Ok(a), Some((b, s))) => {
+                let mut seen = vec![false; n];
+                for &j in &a.target_of {
+                    assert!(!seen[j], "{case}: not a permutation");
+                    seen[j] = true;
+                }
+                let mx = (0..n).map(|i| c[i][a.target_of[i]]).fold(f64::NEG_INFINITY, f64::max);
+                let sum: f64 = (0..n).map(|i| c[i][a.target_of[i]]).sum();
+                assert_eq!(mx, b, "{case}: bottleneck");
+                assert_eq!(a.bottleneck, b, "{case}");
+                assert!((sum - s).abs() <= 1e-9 * s.abs().max(1.0), "{case}: total {sum} vs {s}");
+                assert!((a.total - sum).abs() <= 1e-9 * s.abs().max(1.0), "{case}");
+            }
+            (Err(AssignError::Infeasible), None) => {}
+            (got, want) => panic!("{case}: {got:?} vs brute force {want:?}"),
+        }
+    }
+
+    #[test]
+    fn brute_force_agrees() {
+        let mut rng = ChaCha8Rng::seed_from_u64(38);
+        for case in 0..600 {
+            let n = 1 + case % 7;
+            let kind = case % 4;
+            let c: Vec<Vec<f64>> = (0..n)
+                .map(|_| {
+                    (0..n)
+                        .map(|_| match kind {
+                            // Many ties: small integers.
+                            0 => rng.random_range(0..4) as f64,
+                            1 => rng.random_range(0..10) as f64,
+                            // Continuous, with some forbidden pairs.
+                            2 => {
+                                if rng.random_bool(0.15) {
+                                    f64::INFINITY
+                                } else {
+                                    rng.random_range(-5.0..5.0)
+                                }
+                            }
+                            _ => rng.random_range(0.0..20.0),
+                        })
+                        .collect()
+                })
+                .collect();
+            check(&c, &format!("case {case} n {n} kind {kind}"));
+        }
+        // Distances between random points, as in flight.
+        for case in 0..100 {
+            let n = 2 + case % 6;
+            let mut pt = || Vector3::new(rng.random_range(0.0..5.0), rng.random_range(0.0..5.0), 1.5);
+            let a: Vec<_> = (0..n).map(|_| pt()).collect();
+            let b: Vec<_> = (0..n).map(|_| pt()).collect();
+            check(&distance_matrix(&a, &b), &format!("points {case}"));
+        }
+    }
+
+    #[test]
+    fn all_equal_costs_are_deterministic() {
+        let c = vec![vec![1.0; 5]; 5];
+        let a = bottleneck_assignment(&c).unwrap();
+        assert_eq!(a.bottleneck, 1.0);
+        assert_eq!(a.total, 5.0);
+        assert_eq!(bottleneck_assignment(&c).unwrap(), a);
+    }
+
+    #[test]
+    fn bottleneck_beats_min_sum() {
+        // Min-sum takes (0,0)+(1,1) = 0 + 10 = 10; LBAP takes 6 + 6 = 12.
+        let c = vec![vec![0.0, 6.0], vec![6.0, 10.0]];
+        let a = bottleneck_assignment(&c).unwrap();
+        assert_eq!(a.target_of, vec![1, 0]);
+        assert_eq!((a.bottleneck, a.total), (6.0, 12.0));
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        assert_eq!(
+            bottleneck_assignment(&[]).unwrap(),
+            Assignment { target_of: vec![], bottleneck: 0.0, total: 0.0 }
+        );
+        assert_eq!(
+            bottleneck_assignment(&[vec![]]),
+            Err(AssignError::NotSquare { row: 0, len: 0, n: 1 })
+        );
+        assert_eq!(
+            bottleneck_assignment(&[vec![1.0, 2.0], vec![3.0]]),
+            Err(AssignError::NotSquare { row: 1, len: 1, n: 2 })
+        );
+        assert_eq!(
+            bottleneck_assignment(&[vec![1.0, f64::NAN], vec![3.0, 4.0]]),
+            Err(AssignError::InvalidCost { row: 0, col: 1 })
+        );
+        assert_eq!(
+            bottleneck_assignment(&[vec![f64::NEG_INFINITY]]),
+            Err(AssignError::InvalidCost { row: 0, col: 0 })
+        );
+        let inf = f64::INFINITY;
+        assert_eq!(
+            bottleneck_assignment(&[vec![1.0, 2.0], vec![inf, inf]]),
+            Err(AssignError::Infeasible)
+        );
+        // Only the diagonal is allowed.
+        let a = bottleneck_assignment(&[vec![5.0, inf], vec![inf, 1.0]]).unwrap();
+        assert_eq!(a.target_of, vec![0, 1]);
+    }
+
+    #[test]
+    fn larger_instances_satisfy_the_bottleneck_certificate() {
+        // For n = 60, b* is a lower bound: no perfect matching exists on the
+        // entries < b* (checked by an independent Kuhn matching).
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..5 {
+            let n = 60;
+            let c: Vec<Vec<f64>> = (0..n)
+                .map(|_| (0..n).map(|_| rng.random_range(0..200) as f64).collect())
+                .collect();
+            let a = bottleneck_assignment(&c).unwrap();
+            let mx = (0..n).map(|i| c[i][a.target_of[i]]).fold(0.0, f64::max);
+            assert_eq!(mx, a.bottleneck);
+            assert!(kuhn_size(&c, |x| x < a.bottleneck) < n);
+            assert_eq!(kuhn_size(&c, |x| x <= a.bottleneck), n);
+        }
+    }
+
+    fn kuhn_size(c: &[Vec<f64>], ok: impl Fn(f64) -> bool + Copy) -> usize {
+        fn try_row(c: &[Vec<f64>], i: usize, seen: &mut [bool], m: &mut [Option<usize>], ok: impl Fn(f64) -> bool + Copy) -> bool {
+            for j in 0..c.len() {
+                if ok(c[i][j]) && !seen[j] {
+                    seen[j] = true;
+                    if m[j].is_none_or(|r| try_row(c, r, seen, m, ok)) {
+                        m[j] = Some(i);
+                        return true;
+                    }
+                }
+            }
+            false
+        }
+        let n = c.len();
+        let mut m = vec![None; n];
+        (0..n).filter(|&i| try_row(c, i, &mut vec![false; n], &mut m, ok)).count()
+    }
+}

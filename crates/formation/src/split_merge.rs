@@ -1,1 +1,438 @@
-//! TODO
+//! Splitting and merging conditions (§3.4): eq. (3-6) … (3-10), Alg. 3.2
+//! and Alg. 3.3.
+//!
+//! Everything here is in the XY plane (the caller projects 3-D positions).
+//! Angles are in radians from +x towards +y and are compared **on the
+//! circle**: "θ > α" in eq. (3-8)/(3-10) means that the signed wrapped
+//! difference `θ − α ∈ (−π, π]` is positive, i.e. θ turns left
+//! (counter-clockwise) of the goal direction.
+//!
+//! Merge distance. Eq. (3-10) asks `d_G < s_pref` for the distance between
+//! the two group centres. Two triangles of side `s_pref` side by side have
+//! their facing vertices at `d_G − s_pref`, so `d_G < s_pref` means
+//! interpenetrating groups, which groups that see each other as obstacles
+//! never reach. Here the threshold is [`merge_distance`]
+//! `= s_pref + ρ₁ + ρ₂`, with `ρ_k` the circumradius of group `k`'s shape at
+//! its size: the circles that enclose the two groups are less than `s_pref`
+//! apart. At that distance every UAV of one group is at least `s_pref`
+//! (`≥ s_lower`) from every UAV of the other (triangle inequality).
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+use crate::direction::wrap_angle;
+use crate::shape::{ShapeKind, offsets};
+
+/// `|σ| ≤ ZERO` counts as `σ = 0` (robot on the centre–goal line), m².
+const ZERO: f64 = 1e-9;
+
+/// Eq. (3-7): `σ = X̄_cX̄_G × X̄_cX̄_i`, the 2-D cross product of the
+/// centre → goal and centre → robot vectors (m²). `σ > 0`: the robot is on
+/// the left of the centre → goal line; `σ < 0`: on the right.
+pub fn sigma(center: &Vector2<f64>, goal: &Vector2<f64>, p: &Vector2<f64>) -> f64 {
+    let g = goal - center;
+    let r = p - center;
+    g.x * r.y - g.y * r.x
+}
+
+/// Eq. (3-8): `split_i` is true when a robot on the left wants to turn left
+/// (`σ > 0` and `θ* > α`), a robot on the right wants to turn right
+/// (`σ < 0` and `θ* < α`), or the robot is on the line (`|σ| ≤ 1e-9`).
+/// `θ* − α` is the signed wrapped difference in `(−π, π]`; NaN is false.
+pub fn split_condition(sigma: f64, theta_star: f64, alpha: f64) -> bool {
+    if sigma.abs() <= ZERO {
+        return true;
+    }
+    let turn = wrap_angle(theta_star - alpha);
+    (sigma > 0.0 && turn > 0.0) || (sigma < 0.0 && turn < 0.0)
+}
+
+/// The two groups of a split, by index into the positions given to
+/// [`split_decision`], each increasing.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Split {
+    /// Robots on the left of the centre → goal line (`σ > 0`).
+    pub left: Vec<usize>,
+    /// Robots on the right of the centre → goal line (`σ < 0`).
+    pub right: Vec<usize>,
+}
+
+/// Alg. 3.2: whether the team splits, and into which groups.
+///
+/// `positions` are the members' XY positions; the formation centre `X̄_c`
+/// is their mean and `α` the angle from it to `goal`. `best[i]` is robot
+/// `i`'s own best heading `θ*_i` (eq. 3-6; `None` when all its headings are
+/// `∞`). The team splits when eq. (3-8) holds for every robot. Robots with
+/// `σ = 0` go, in index order, to the currently smaller side (ties → right),
+/// so for a polygon the sides differ by at most one.
+///
+/// `None` (no split) when `n < 2`, `best.len() ≠ n`, some `best[i]` is
+/// `None` or the condition fails for some robot, the goal coincides with the
+/// centre (within 1e-9 m), an input is not finite, or a side would be empty.
+pub fn split_decision(
+    positions: &[Vector2<f64>],
+    goal: &Vector2<f64>,
+    best: &[Option<f64>],
+) -> Option<Split> {
+    let n = positions.len();
+    if n < 2 || best.len() != n {
+        return None;
+    }
+    let center = positions.iter().sum::<Vector2<f64>>() / n as f64;
+    if !center.iter().chain(goal.iter()).all(|v| v.is_finite()) || (goal - center).norm() <= 1e-9 {
+        return None;
+    }
+    let alpha = (goal.y - center.y).atan2(goal.x - center.x);
+    let mut left = Vec::new();
+    let mut right = Vec::new();
+    let mut on_line = Vec::new();
+    for (i, (p, b)) in positions.iter().zip(best).enumerate() {
+        let s = sigma(&center, goal, p);
+        if !split_condition(s, (*b)?, alpha) {
+            return None;
+        }
+        if s.abs() <= ZERO {
+            on_line.push(i);
+        } else if s > 0.0 {
+            left.push(i);
+        } else {
+            right.push(i);
+        }
+    }
+    for i in on_line {
+        if left.len() < right.len() {
+            left.push(i);
+        } else {
+            right.push(i);
+        }
+    }
+    if left.is_empty() || right.is_empty() {
+        return None;
+    }
+    left.sort_unstable();
+    right.sort_unstable();
+    Some(Split { left, right })
+}
+
+/// Eq. (3-10) for one group: true when the group is on the left
+/// (`σ_G > 0`) and turns right (`θ*_G < α`), or on the right (`σ_G < 0`)
+/// and turns left (`θ*_G > α`), and the centres are close:
+/// `d_G < merge_distance`. A group on the line (`|σ_G| ≤ 1e-9`) does not
+/// merge, as in the thesis. Angles compared on the circle; NaN is false.
+pub fn merge_condition(
+    sigma_g: f64,
+    heading_g: f64,
+    alpha: f64,
+    d_g: f64,
+    merge_distance: f64,
+) -> bool {
+    let turn = wrap_angle(heading_g - alpha);
+    let towards = (sigma_g > ZERO && turn < 0.0) || (sigma_g < -ZERO && turn > 0.0);
+    towards && d_g < merge_distance
+}
+
+/// The outline of a group for the merge distance: its shape, member count
+/// and size (m).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GroupOutline {
+    /// Shape the group flies.
+    pub kind: ShapeKind,
+    /// Number of members.
+    pub members: usize,
+    /// Formation size `s` (m, inter-robot distance).
+    pub size: f64,
+}
+
+impl GroupOutline {
+    /// `ρ`: the largest distance from the formation centre to a vertex at
+    /// size `s` (m), `s · max_i ‖v_i‖` over the unit offsets of §3.2. For a
+    /// polygon this is eq. (3-1)'s `r_c = s / (2 sin(π/n))`. NaN when the
+    /// size is negative or not finite (so no merge is ever allowed).
+    pub fn circumradius(&self) -> f64 {
+        if !self.size.is_finite() || self.size < 0.0 {
+            return f64::NAN;
+        }
+        let r = offsets(self.kind, self.members)
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max);
+        r * self.size
+    }
+}
+
+/// The merge threshold used for `d_G` in eq. (3-10) instead of the
+/// thesis's `s_pref` (see the module docs): `s_pref + ρ₁ + ρ₂` (m). When
+/// `d_G` is at this distance the enclosing circles of the groups are
+/// `s_pref` apart, so no UAV of one group is closer than `s_pref` to a UAV of
+/// the other.
+pub fn merge_distance(s_pref: f64, first: &GroupOutline, second: &GroupOutline) -> f64 {
+    s_pref + first.circumradius() + second.circumradius()
+}
+
+/// One group as seen by the merge test: centre (XY, m) and agreed heading
+/// `θ*_G` (rad; `None` when the group holds).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroupState {
+    /// Centre of the group (XY, m).
+    pub center: Vector2<f64>,
+    /// Heading the group agreed on (Alg. 3.1), `None` when it holds.
+    pub heading: Option<f64>,
+}
+
+/// Alg. 3.3 for two groups: `d_G = ‖X_c1 − X_c2‖` (eq. 3-9), `σ_Gk` of each
+/// group centre about the line from `overall_center` to `goal` (eq. 3-7),
+/// and `merge = merge_G1 ∧ merge_G2` (eq. 3-10) with the threshold
+/// `merge_distance` (m, see [`merge_distance`]). False when a group holds,
+/// or when the goal coincides with the overall centre (within 1e-9 m).
+pub fn merge_decision(
+    groups: &[GroupState; 2],
+    overall_center: &Vector2<f64>,
+    goal: &Vector2<f64>,
+    merge_distance: f64,
+) -> bool {
+    if (goal - overall_center).norm() <= 1e-9 {
+        return false;
+    }
+    let alpha = (goal.y - overall_center.y).atan2(goal.x - overall_center.x);
+    let d_g = (groups[0].center - groups[1].center).norm();
+    groups.iter().all(|g| {
+        g.heading.is_some_and(|h| {
+            merge_condition(
+                sigma(overall_center, goal, &g.center),
+                h,
+                alpha,
+                d_g,
+                merge_distance,
+            )
+        })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shape::{Frame, vertices};
+    use nalgebra::Vector3;
+
+    fn v(x: f64, y: f64) -> Vector2<f64> {
+        Vector2::new(x, y)
+    }
+
+    fn deg(x: f64) -> Option<f64> {
+        Some(x.to_radians())
+    }
+
+    /// Tables 3.2 and 3.3: hexagon of s = 1.5 around the origin, goal (0, 7).
+    fn table_3_2_data() -> (Vec<Vector2<f64>>, Vector2<f64>, Vec<Option<f64>>) {
+        let p = vec![
+            v(1.5, 0.0),
+            v(0.75, -1.3),
+            v(0.75, 1.3),
+            v(-0.75, -1.3),
+            v(-1.5, 0.0),
+            v(-0.75, 1.3),
+        ];
+        let best = [70.0, 75.0, 65.0, 105.0, 110.0, 115.0].map(deg).to_vec();
+        (p, v(0.0, 7.0), best)
+    }
+
+    #[test]
+    fn table_3_2_sigma() {
+        let (p, goal, _) = table_3_2_data();
+        let s: Vec<f64> = p.iter().map(|q| sigma(&v(0.0, 0.0), &goal, q)).collect();
+        let want = [-10.5, -5.25, -5.25, 5.25, 10.5, 5.25];
+        for (a, b) in s.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn table_3_2_split() {
+        let (p, goal, best) = table_3_2_data();
+        let split = split_decision(&p, &goal, &best).unwrap();
+        // Right = UAVs 1-3 (0-based 0, 1, 2), left = UAVs 4-6.
+        assert_eq!(split.right, vec![0, 1, 2]);
+        assert_eq!(split.left, vec![3, 4, 5]);
+    }
+
+    #[test]
+    fn table_3_4_odd_split() {
+        let p = vec![
+            v(1.28, 0.0),
+            v(0.39, -1.21),
+            v(-1.03, -0.75),
+            v(-1.03, 0.75),
+            v(0.39, 1.21),
+        ];
+        let best = [75.0, 70.0, 110.0, 105.0, 65.0].map(deg).to_vec();
+        let goal = v(0.0, 7.0);
+        let s: Vec<f64> = p.iter().map(|q| sigma(&v(0.0, 0.0), &goal, q)).collect();
+        for (a, b) in s.iter().zip([-8.96, -2.73, 7.21, 7.21, -2.73]) {
+            assert!((a - b).abs() < 1e-9, "{s:?}");
+        }
+        let split = split_decision(&p, &goal, &best).unwrap();
+        // Thesis numbering {1, 2, 5} and {3, 4}.
+        assert_eq!(split.right, vec![0, 1, 4]);
+        assert_eq!(split.left, vec![2, 3]);
+    }
+
+    #[test]
+    fn robot_on_the_line_goes_to_the_smaller_side() {
+        // Pentagon of eq. (3-1) heading +y: vertex 2 is on the axis behind.
+        let f = Frame::from_heading(std::f64::consts::FRAC_PI_2);
+        let p: Vec<Vector2<f64>> =
+            vertices(ShapeKind::Polygon, 5, &Vector3::zeros(), 1.5, 0.0, &f)
+                .iter()
+                .map(|x| x.xy())
+                .collect();
+        let goal = v(0.0, 10.0);
+        let c = p.iter().sum::<Vector2<f64>>() / 5.0;
+        assert!(sigma(&c, &goal, &p[2]).abs() <= 1e-9);
+        // On the line θ* does not matter: 90° (straight on) still splits.
+        let mut best: Vec<Option<f64>> = p
+            .iter()
+            .map(|q| if q.x > 1e-9 { deg(60.0) } else { deg(120.0) })
+            .collect();
+        best[2] = deg(90.0);
+        let split = split_decision(&p, &goal, &best).unwrap();
+        // Two each side; the tie goes right: sizes 3 and 2.
+        assert_eq!(split.right.len(), 3);
+        assert_eq!(split.left.len(), 2);
+        assert!(split.right.contains(&2));
+        for i in &split.left {
+            assert!(p[*i].x < 0.0);
+        }
+        assert!(split_condition(0.0, 1.0, 2.0));
+        assert!(split_condition(1e-10, -3.0, 2.0));
+    }
+
+    #[test]
+    fn one_robot_disagrees_no_split() {
+        let (p, goal, mut best) = table_3_2_data();
+        best[4] = deg(85.0); // a left robot turning right
+        assert_eq!(split_decision(&p, &goal, &best), None);
+        best[4] = None; // a blocked robot
+        assert_eq!(split_decision(&p, &goal, &best), None);
+        best[4] = deg(90.0); // straight on is not "left"
+        assert_eq!(split_decision(&p, &goal, &best), None);
+        // Degenerate inputs.
+        let (p, goal, best) = table_3_2_data();
+        assert_eq!(split_decision(&p[..1], &goal, &best[..1]), None);
+        assert_eq!(split_decision(&p, &goal, &best[..5]), None);
+        assert_eq!(split_decision(&p, &v(0.0, 0.0), &best), None);
+        assert_eq!(split_decision(&p, &v(f64::NAN, 1.0), &best), None);
+        // Both on the centre–goal line: the first goes right, the second left.
+        let q = [v(1.0, 1.0), v(1.0, -1.0)];
+        let split = split_decision(&q, &v(1.0, 9.0), &[deg(80.0), deg(80.0)]).unwrap();
+        assert_eq!((split.left, split.right), (vec![1], vec![0]));
+    }
+
+    #[test]
+    fn angles_compare_on_the_circle() {
+        // Goal towards −x (α = 180°): θ* = −170° is 10° left of α.
+        assert!(split_condition(1.0, (-170f64).to_radians(), std::f64::consts::PI));
+        assert!(!split_condition(-1.0, (-170f64).to_radians(), std::f64::consts::PI));
+        // α = 0 and θ* = 350°: 10° to the right.
+        assert!(split_condition(-1.0, 350f64.to_radians(), 0.0));
+        assert!(!split_condition(1.0, f64::NAN, 0.0));
+    }
+
+    /// Two 3-UAV triangles at s_pref = 1.4, flying +y side by side after a
+    /// trunk, centres `d` apart along x.
+    fn triangles(d: f64) -> [Vec<Vector3<f64>>; 2] {
+        let f = Frame::from_heading(std::f64::consts::FRAC_PI_2);
+        let put = |x: f64| vertices(ShapeKind::Polygon, 3, &Vector3::new(x, 0.0, 1.5), 1.4, 0.0, &f);
+        [put(-d / 2.0), put(d / 2.0)]
+    }
+
+    fn min_cross_distance(g: &[Vec<Vector3<f64>>; 2]) -> f64 {
+        let mut m = f64::INFINITY;
+        for a in &g[0] {
+            for b in &g[1] {
+                m = m.min((a - b).norm());
+            }
+        }
+        m
+    }
+
+    fn triangle() -> GroupOutline {
+        GroupOutline {
+            kind: ShapeKind::Polygon,
+            members: 3,
+            size: 1.4,
+        }
+    }
+
+    #[test]
+    fn merge_distance_of_two_triangles() {
+        let rho = triangle().circumradius();
+        assert!((rho - 1.4 / 3f64.sqrt()).abs() < 1e-12);
+        let t = merge_distance(1.4, &triangle(), &triangle());
+        assert!((t - (1.4 + 2.8 / 3f64.sqrt())).abs() < 1e-12);
+        // (b) At d_G = threshold no UAV of one group is within s_lower = 1 of
+        // the other, whatever the relative placement (sweep the bearing).
+        let f = Frame::from_heading(std::f64::consts::FRAC_PI_2);
+        for k in 0..72 {
+            let phi = (k as f64 * 5.0).to_radians();
+            let c2 = Vector3::new(t * phi.cos(), t * phi.sin(), 0.0);
+            let g = [
+                vertices(ShapeKind::Polygon, 3, &Vector3::zeros(), 1.4, 0.0, &f),
+                vertices(ShapeKind::Polygon, 3, &c2, 1.4, 0.0, &f),
+            ];
+            assert!(min_cross_distance(&g) >= 1.4 - 1e-9, "bearing {k}");
+        }
+        // The thesis's d_G < s_pref side by side: facing UAVs coincide.
+        assert!(min_cross_distance(&triangles(1.4)) < 1e-9);
+        // Bad sizes never allow a merge.
+        let bad = GroupOutline { size: f64::NAN, ..triangle() };
+        assert!(merge_distance(1.4, &bad, &triangle()).is_nan());
+    }
+
+    #[test]
+    fn merge_after_the_trunk() {
+        let goal = v(0.0, 20.0);
+        let center = v(0.0, 0.0);
+        let t = merge_distance(1.4, &triangle(), &triangle());
+        // (a) Side by side with outlines 1.38 m (≤ s_pref) apart, both
+        // turning towards each other: merge, and the facing UAVs are 1.6 m
+        // apart (≥ s_lower).
+        let d = 3.0;
+        assert!(d - 2.0 * triangle().circumradius() <= 1.4);
+        let groups = [
+            GroupState { center: v(-d / 2.0, 0.0), heading: deg(80.0) },
+            GroupState { center: v(d / 2.0, 0.0), heading: deg(100.0) },
+        ];
+        assert!(merge_decision(&groups, &center, &goal, t));
+        assert!((min_cross_distance(&triangles(d)) - 1.6).abs() < 1e-9);
+        // The thesis threshold (s_pref) would not merge them there.
+        assert!(!merge_decision(&groups, &center, &goal, 1.4));
+        // Too far apart.
+        let far = [
+            GroupState { center: v(-2.0, 0.0), ..groups[0] },
+            GroupState { center: v(2.0, 0.0), ..groups[1] },
+        ];
+        assert!(!merge_decision(&far, &center, &goal, t));
+        // One group turning away (left group going left).
+        let away = [GroupState { heading: deg(95.0), ..groups[0] }, groups[1]];
+        assert!(!merge_decision(&away, &center, &goal, t));
+        // Straight on is not "towards".
+        let straight = [GroupState { heading: deg(90.0), ..groups[0] }, groups[1]];
+        assert!(!merge_decision(&straight, &center, &goal, t));
+        // A holding group does not merge.
+        let hold = [GroupState { heading: None, ..groups[0] }, groups[1]];
+        assert!(!merge_decision(&hold, &center, &goal, t));
+        // Goal at the centre.
+        assert!(!merge_decision(&groups, &center, &center, t));
+    }
+
+    #[test]
+    fn merge_condition_cases() {
+        let a = 90f64.to_radians();
+        assert!(merge_condition(5.0, 80f64.to_radians(), a, 1.0, 2.0));
+        assert!(merge_condition(-5.0, 100f64.to_radians(), a, 1.0, 2.0));
+        assert!(!merge_condition(-5.0, 80f64.to_radians(), a, 1.0, 2.0));
+        assert!(!merge_condition(5.0, 80f64.to_radians(), a, 2.0, 2.0));
+        assert!(!merge_condition(0.0, 80f64.to_radians(), a, 1.0, 2.0));
+        assert!(!merge_condition(5.0, 80f64.to_radians(), a, f64::NAN, 2.0));
+    }
+}
