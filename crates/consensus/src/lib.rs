@@ -3,11 +3,36 @@
 //! the diameter-round hyperplane union (Alg. 3.4), plus the decision digest
 //! exchange. They talk to peers through the [`Link`] trait only; the
 //! iceoryx2 implementation lives in the `bus` crate, and tests use an
-//! in-process link.
+//! in-process link ([`testing`], feature `test-link`).
+//!
+//! Modules: [`graph`] (communication graph and diameter `d`, §3.1.7),
+//! [`max_merge`] (Alg. 3.1), [`union`] (Alg. 3.4), [`digest`] (decision
+//! digests), [`round`] (the `d`-round driver [`run_exchange`]),
+//! [`membership`] (the group and its agreed positions), [`wire`] (messages
+//! and their size bounds).
 #![warn(missing_docs)]
 
-mod wire;
+mod chunk;
+pub mod clock;
+pub mod digest;
+pub mod graph;
+pub mod max_merge;
+pub mod membership;
+pub mod protocol;
+pub mod round;
+#[cfg(any(test, feature = "test-link"))]
+pub mod testing;
+pub mod union;
+pub mod wire;
 
+pub use clock::{Clock, SystemClock, TickClock};
+pub use digest::{DigestFlood, Fnv1a, Tally, digest_f64s, tally};
+pub use graph::CommGraph;
+pub use max_merge::MaxMerge;
+pub use membership::Membership;
+pub use protocol::{Dissemination, Protocol, Reject};
+pub use round::{ConsensusError, ExchangeReport, Header, Inbox, RoundCtx, run_exchange};
+pub use union::HyperplaneUnion;
 pub use wire::{CostRow, Envelope, GroupSummary, PROTOCOL_VERSION, Payload, Phase};
 
 use std::time::Duration;

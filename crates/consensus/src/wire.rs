@@ -70,6 +70,64 @@ pub enum Payload {
     Decision(u64),
     /// The sender group's summary.
     Groups(GroupSummary),
+    /// Decision digests known to the sender, `(agent, digest)` with agents
+    /// strictly increasing (flooded over the group like the cost rows).
+    Digests(Vec<(u32, u64)>),
+    /// Part `index` of `count` of one round's message when it does not fit
+    /// in one envelope ([`Link::max_message_len`](crate::Link)); `body` is
+    /// never itself a `Part`. A round's message without a wrapper is part 0
+    /// of 1.
+    Part {
+        /// 0-based part number, `< count`.
+        index: u16,
+        /// Number of parts the sender sends in this round (≥ 1).
+        count: u16,
+        /// The part's content.
+        body: Box<Payload>,
+    },
+}
+
+/// Conservative bound on the encoded size of an envelope's header, including
+/// the payload tag, a [`Payload::Part`] wrapper and one vector length
+/// (bytes). The bincode-2 encodings are ≤ 82 bytes (fixed-width integers)
+/// and ≤ 71 bytes (standard varint configuration).
+pub const HEADER_BOUND: usize = 128;
+/// Bound on one [`CostRow`] without its bins (bincode: ≤ 36 bytes).
+pub const ROW_BOUND: usize = 64;
+/// Bound on one `(bin, cost)` pair of a [`CostRow`] (bincode: ≤ 11 bytes).
+pub const BIN_BOUND: usize = 16;
+/// Bound on one hyperplane `[f64; 4]` (bincode: 32 bytes).
+pub const PLANE_BOUND: usize = 40;
+/// Bound on one `(agent, digest)` pair (bincode: ≤ 14 bytes).
+pub const DIGEST_BOUND: usize = 16;
+
+/// Upper bound on the encoded size of one cost row (bytes):
+/// `ROW_BOUND + BIN_BOUND · |bins|`.
+pub fn row_len_bound(row: &CostRow) -> usize {
+    ROW_BOUND + BIN_BOUND * row.bins.len()
+}
+
+/// Upper bound on the encoded size of a payload without the header (bytes).
+pub fn payload_len_bound(payload: &Payload) -> usize {
+    match payload {
+        Payload::Hello { heard } => 4 * heard.len(),
+        Payload::Heartbeat => 0,
+        Payload::Costs(rows) => rows.iter().map(row_len_bound).sum(),
+        Payload::Region(planes) => PLANE_BOUND * planes.len(),
+        Payload::Decision(_) => 8,
+        Payload::Groups(g) => 64 + 8 * g.members.len(),
+        Payload::Digests(d) => DIGEST_BOUND * d.len(),
+        Payload::Part { body, .. } => payload_len_bound(body),
+    }
+}
+
+/// Upper bound on the encoded size of an envelope (bytes):
+/// [`HEADER_BOUND`] + [`payload_len_bound`]. Used to split messages below
+/// [`Link::max_message_len`](crate::Link) and to count bytes sent; the
+/// encoding itself lives in the `bus` crate, whose tests should check the
+/// bound against the real encoder.
+pub fn envelope_len_bound(env: &Envelope) -> usize {
+    HEADER_BOUND + payload_len_bound(&env.payload)
 }
 
 /// Header + payload of every swarm message.

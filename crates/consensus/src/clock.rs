@@ -1,0 +1,58 @@
+//! Injected clock (STYLE: the protocol never reads the wall clock itself),
+//! so round times are deterministic in tests and real in flight.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+/// A monotonic clock in microseconds.
+pub trait Clock {
+    /// Microseconds since an arbitrary fixed origin; never decreases.
+    fn now_us(&self) -> u64;
+}
+
+/// The host's monotonic clock ([`Instant`]), origin at construction.
+#[derive(Clone, Copy, Debug)]
+pub struct SystemClock {
+    origin: Instant,
+}
+
+impl SystemClock {
+    /// A clock whose origin is now.
+    pub fn new() -> Self {
+        Self { origin: Instant::now() }
+    }
+}
+
+impl Default for SystemClock {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Clock for SystemClock {
+    fn now_us(&self) -> u64 {
+        u64::try_from(self.origin.elapsed().as_micros()).unwrap_or(u64::MAX)
+    }
+}
+
+/// A deterministic clock that advances by `tick_us` on every reading (for
+/// tests: round times become a count of readings, and a deadline is always
+/// reached after finitely many readings).
+#[derive(Debug)]
+pub struct TickClock {
+    now: AtomicU64,
+    tick_us: u64,
+}
+
+impl TickClock {
+    /// Starts at 0 and advances `tick_us` per [`Clock::now_us`] call.
+    pub fn new(tick_us: u64) -> Self {
+        Self { now: AtomicU64::new(0), tick_us }
+    }
+}
+
+impl Clock for TickClock {
+    fn now_us(&self) -> u64 {
+        self.now.fetch_add(self.tick_us, Ordering::Relaxed)
+    }
+}

@@ -1,0 +1,239 @@
+//! The communication graph of a group (§3.1.7): robots `i`, `j` of the same
+//! group are neighbours iff `‖X_i − X_j‖ ≤ R_com`, so
+//! `M_i = { j ∈ V_i | ‖X_i − X_j‖ ≤ R_com }`. The diameter `d` of the graph
+//! (the longest shortest path, in hops) is the number of rounds of Alg. 3.1
+//! and Alg. 3.4.
+//!
+//! The positions are the ones every member agrees on (the previous step's
+//! shared positions), and members are sorted by id, so every member builds
+//! the same graph and the same `d`.
+
+use std::collections::{BTreeMap, VecDeque};
+
+/// Undirected communication graph over a group's members.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CommGraph {
+    /// Member ids, increasing.
+    ids: Vec<u32>,
+    /// Neighbours of `ids[k]` as indices into `ids`, increasing.
+    adj: Vec<Vec<usize>>,
+}
+
+impl CommGraph {
+    /// Builds the graph from `(id, position)` pairs and `r_com` (m). Edges:
+    /// `‖X_i − X_j‖ ≤ r_com`. A member with a non-finite position, or a
+    /// non-finite / negative `r_com`, has no edges (the comparison is false),
+    /// so it forms its own component. Duplicate ids keep the last position.
+    pub fn new(members: impl IntoIterator<Item = (u32, [f64; 3])>, r_com: f64) -> Self {
+        let by_id: BTreeMap<u32, [f64; 3]> = members.into_iter().collect();
+        let ids: Vec<u32> = by_id.keys().copied().collect();
+        let pos: Vec<[f64; 3]> = by_id.values().copied().collect();
+        let n = ids.len();
+        let mut adj = vec![Vec::new(); n];
+        for i in 0..n {
+            for j in (i + 1)..n {
+                let d2: f64 = (0..3).map(|k| (pos[i][k] - pos[j][k]).powi(2)).sum();
+                // `d ≤ r` as `d² ≤ r²` for r ≥ 0; NaN compares false.
+                if r_com >= 0.0 && d2 <= r_com * r_com {
+                    adj[i].push(j);
+                    adj[j].push(i);
+                }
+            }
+        }
+        Self { ids, adj }
+    }
+
+    /// Member ids, increasing.
+    pub fn ids(&self) -> &[u32] {
+        &self.ids
+    }
+
+    /// `M_i`: the neighbours of `id`, increasing (empty for an unknown id).
+    pub fn neighbours(&self, id: u32) -> Vec<u32> {
+        match self.index(id) {
+            Some(k) => self.adj[k].iter().map(|&j| self.ids[j]).collect(),
+            None => Vec::new(),
+        }
+    }
+
+    /// Connected components, each increasing, ordered by smallest id.
+    pub fn components(&self) -> Vec<Vec<u32>> {
+        let mut seen = vec![false; self.ids.len()];
+        let mut out = Vec::new();
+        for start in 0..self.ids.len() {
+            if seen[start] {
+                continue;
+            }
+            let dist = self.bfs(start);
+            let mut comp: Vec<u32> = Vec::new();
+            for (k, d) in dist.iter().enumerate() {
+                if d.is_some() {
+                    seen[k] = true;
+                    comp.push(self.ids[k]);
+                }
+            }
+            out.push(comp);
+        }
+        out
+    }
+
+    /// True when every member can reach every other (an empty or
+    /// single-member group is connected).
+    pub fn is_connected(&self) -> bool {
+        self.components().len() <= 1
+    }
+
+    /// Diameter `d` of the component that contains `id`: the largest hop
+    /// count of a shortest path between two of its members (0 for a single
+    /// agent). `None` for an unknown id. This is the number of rounds `id`
+    /// runs; each component of a disconnected group is handled separately.
+    pub fn component_diameter(&self, id: u32) -> Option<u32> {
+        let k = self.index(id)?;
+        let members: Vec<usize> = self
+            .bfs(k)
+            .iter()
+            .enumerate()
+            .filter_map(|(j, d)| d.map(|_| j))
+            .collect();
+        Some(members.iter().map(|&j| self.eccentricity(j)).max().unwrap_or(0))
+    }
+
+    /// Diameter of the whole graph, `None` when it is disconnected (then use
+    /// [`component_diameter`](Self::component_diameter)). 0 for ≤ 1 member.
+    pub fn diameter(&self) -> Option<u32> {
+        if !self.is_connected() {
+            return None;
+        }
+        Some((0..self.ids.len()).map(|k| self.eccentricity(k)).max().unwrap_or(0))
+    }
+
+    /// Hop distance between two members, `None` if unreachable or unknown.
+    pub fn hops(&self, from: u32, to: u32) -> Option<u32> {
+        let (a, b) = (self.index(from)?, self.index(to)?);
+        self.bfs(a)[b]
+    }
+
+    fn index(&self, id: u32) -> Option<usize> {
+        self.ids.binary_search(&id).ok()
+    }
+
+    fn eccentricity(&self, k: usize) -> u32 {
+        self.bfs(k).into_iter().flatten().max().unwrap_or(0)
+    }
+
+    /// Breadth-first hop distances from index `start`.
+    fn bfs(&self, start: usize) -> Vec<Option<u32>> {
+        let mut dist = vec![None; self.ids.len()];
+        dist[start] = Some(0);
+        let mut queue = VecDeque::from([start]);
+        while let Some(u) = queue.pop_front() {
+            let du = dist[u].unwrap_or(0);
+            for &v in &self.adj[u] {
+                if dist[v].is_none() {
+                    dist[v] = Some(du + 1);
+                    queue.push_back(v);
+                }
+            }
+        }
+        dist
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(n: u32, spacing: f64) -> Vec<(u32, [f64; 3])> {
+        (0..n).map(|i| (i, [i as f64 * spacing, 0.0, 0.0])).collect()
+    }
+
+    fn ring(n: u32, radius: f64) -> Vec<(u32, [f64; 3])> {
+        (0..n)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / n as f64;
+                (i, [radius * a.cos(), radius * a.sin(), 0.0])
+            })
+            .collect()
+    }
+
+    #[test]
+    fn line_diameter_is_n_minus_1() {
+        // Spacing 1, r_com 1.5: only consecutive agents are neighbours.
+        let g = CommGraph::new(line(5, 1.0), 1.5);
+        assert_eq!(g.diameter(), Some(4));
+        assert_eq!(g.neighbours(0), vec![1]);
+        assert_eq!(g.neighbours(2), vec![1, 3]);
+        assert_eq!(g.hops(0, 4), Some(4));
+        // r_com 2.0 reaches two hops along the line: d = ceil(4 / 2) = 2.
+        assert_eq!(CommGraph::new(line(5, 1.0), 2.0).diameter(), Some(2));
+    }
+
+    #[test]
+    fn edge_at_exactly_r_com() {
+        // ‖X_i − X_j‖ ≤ R_com includes equality (§3.1.7).
+        let g = CommGraph::new(line(2, 2.0), 2.0);
+        assert_eq!(g.neighbours(0), vec![1]);
+    }
+
+    #[test]
+    fn ring_diameter_is_floor_half_n() {
+        // Ring of radius 1: chord between consecutive agents 2 sin(π/n);
+        // r_com just above it connects only ring neighbours.
+        for n in [5u32, 6, 8] {
+            let chord = 2.0 * (std::f64::consts::PI / n as f64).sin();
+            let g = CommGraph::new(ring(n, 1.0), chord * 1.01);
+            assert_eq!(g.diameter(), Some(n / 2), "n = {n}");
+        }
+    }
+
+    #[test]
+    fn complete_and_star_and_single() {
+        let g = CommGraph::new(ring(6, 1.0), 10.0);
+        assert_eq!(g.diameter(), Some(1));
+        assert_eq!(g.neighbours(3), vec![0, 1, 2, 4, 5]);
+        // Star: hub 7 at the origin, leaves at distance 1 in four directions
+        // (leaf-to-leaf ≥ √2 > r_com = 1.2).
+        let star = vec![
+            (7, [0.0, 0.0, 0.0]),
+            (1, [1.0, 0.0, 0.0]),
+            (2, [-1.0, 0.0, 0.0]),
+            (3, [0.0, 1.0, 0.0]),
+            (4, [0.0, 0.0, 1.0]),
+        ];
+        let g = CommGraph::new(star, 1.2);
+        assert_eq!(g.diameter(), Some(2));
+        assert_eq!(g.neighbours(7), vec![1, 2, 3, 4]);
+        assert_eq!(g.neighbours(1), vec![7]);
+        let single = CommGraph::new([(9, [1.0, 2.0, 3.0])], 1.0);
+        assert_eq!(single.diameter(), Some(0));
+        assert_eq!(single.component_diameter(9), Some(0));
+        assert_eq!(CommGraph::new([], 1.0).diameter(), Some(0));
+    }
+
+    #[test]
+    fn split_graph_components() {
+        // Two lines {0,1,2} and {10,11} 100 m apart.
+        let mut m = line(3, 1.0);
+        m.push((10, [100.0, 0.0, 0.0]));
+        m.push((11, [101.0, 0.0, 0.0]));
+        let g = CommGraph::new(m, 1.5);
+        assert_eq!(g.components(), vec![vec![0, 1, 2], vec![10, 11]]);
+        assert!(!g.is_connected());
+        assert_eq!(g.diameter(), None);
+        assert_eq!(g.component_diameter(1), Some(2));
+        assert_eq!(g.component_diameter(11), Some(1));
+        assert_eq!(g.component_diameter(5), None);
+        assert_eq!(g.hops(0, 10), None);
+    }
+
+    #[test]
+    fn nan_position_is_isolated_and_order_does_not_matter() {
+        let mut m = line(3, 1.0);
+        m.push((3, [f64::NAN, 0.0, 0.0]));
+        let g = CommGraph::new(m.clone(), 1.5);
+        assert_eq!(g.components(), vec![vec![0, 1, 2], vec![3]]);
+        m.reverse();
+        assert_eq!(CommGraph::new(m, 1.5), g);
+        assert_eq!(CommGraph::new(line(3, 1.0), f64::NAN).components().len(), 3);
+    }
+}

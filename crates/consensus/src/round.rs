@@ -1,0 +1,411 @@
+//! The round driver shared by Alg. 3.1, Alg. 3.4 and the digest exchange:
+//! `for k = 1, …, d`: broadcast, receive from every neighbour `j ∈ M_i`,
+//! merge.
+//!
+//! A round ends when the whole round-`k` message of every neighbour has
+//! arrived, or when `round_timeout` passes (the round then completes with
+//! what arrived, and the silent neighbours are recorded in
+//! [`ExchangeReport::missing`]); nothing blocks longer than that. A
+//! neighbour is at most one round ahead of a waiting agent (it cannot finish
+//! round `k + 1` without the agent's round-`k + 1` message), so its early
+//! messages are kept in the [`Inbox`] until their round starts.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::Duration;
+
+use crate::clock::Clock;
+use crate::membership::Membership;
+use crate::protocol::{Protocol, Reject};
+use crate::wire::{Envelope, HEADER_BOUND, PROTOCOL_VERSION, Payload, Phase, envelope_len_bound};
+use crate::{Link, LinkError};
+
+/// Why an exchange could not run. Bad input from peers is never an error
+/// (it is dropped and counted); these are local faults.
+#[derive(Debug, thiserror::Error)]
+pub enum ConsensusError {
+    /// The link failed.
+    #[error(transparent)]
+    Link(#[from] LinkError),
+    /// The agent itself is not a member of the group it runs for.
+    #[error("agent {0} is not a member of its group")]
+    NotAMember(u32),
+    /// The link cannot carry one indivisible item with its header.
+    #[error("link carries {max_message_len} bytes, an item needs {needed}")]
+    MessageTooSmall {
+        /// [`Link::max_message_len`].
+        max_message_len: usize,
+        /// Header bound + the largest item (bytes).
+        needed: usize,
+    },
+    /// A round's message would need more than `u16::MAX` parts.
+    #[error("a round's message needs {0} parts (> 65535)")]
+    TooManyParts(usize),
+    /// The agent's own contribution is invalid (e.g. a NaN cost).
+    #[error("own contribution rejected: {0:?}")]
+    InvalidOwn(Reject),
+    /// Invalid protocol settings.
+    #[error("bad settings: {0}")]
+    BadSettings(String),
+}
+
+/// Who is talking about what: the header fields of every envelope the agent
+/// sends in one exchange.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Header {
+    /// Mission id hash.
+    pub mission: u64,
+    /// Planning step.
+    pub step: u64,
+    /// Exchange within the step.
+    pub phase: Phase,
+    /// This agent's id.
+    pub me: u32,
+    /// This agent's group id.
+    pub group: u32,
+    /// This agent's current position (world frame, m).
+    pub position: [f64; 3],
+}
+
+/// Everything [`run_exchange`] needs besides the link and the machine.
+pub struct RoundCtx<'a> {
+    /// Header of the envelopes sent.
+    pub header: Header,
+    /// The group `V_i` (includes `me`).
+    pub members: BTreeSet<u32>,
+    /// `M_i`: the only senders whose messages are merged.
+    pub neighbours: BTreeSet<u32>,
+    /// Number of rounds (the diameter `d` of the own component).
+    pub rounds: u32,
+    /// Longest wait for a round's messages.
+    pub round_timeout: Duration,
+    /// Clock for deadlines and round times.
+    pub clock: &'a dyn Clock,
+}
+
+impl<'a> RoundCtx<'a> {
+    /// Context from the agreed membership: neighbours `M_i` and
+    /// `rounds = d` of the component of `header.me` in the graph with
+    /// radius `r_com` (m).
+    pub fn new(
+        header: Header,
+        membership: &Membership,
+        r_com: f64,
+        round_timeout: Duration,
+        clock: &'a dyn Clock,
+    ) -> Result<Self, ConsensusError> {
+        let graph = membership.graph(r_com);
+        let rounds = graph.component_diameter(header.me).ok_or(ConsensusError::NotAMember(header.me))?;
+        Ok(Self {
+            header,
+            members: membership.ids().collect(),
+            neighbours: graph.neighbours(header.me).into_iter().collect(),
+            rounds,
+            round_timeout,
+            clock,
+        })
+    }
+}
+
+/// What one exchange did.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ExchangeReport {
+    /// Rounds run (`d`).
+    pub rounds: u32,
+    /// Time per round by the injected clock (µs): from the round's first
+    /// send to its completion.
+    pub round_us: Vec<u64>,
+    /// Neighbours whose message of some round did not (completely) arrive
+    /// before the timeout.
+    pub missing: BTreeSet<u32>,
+    /// Bytes sent, by [`envelope_len_bound`] (an upper bound).
+    pub bytes_sent: u64,
+    /// Envelopes sent.
+    pub envelopes_sent: u64,
+    /// Dropped envelopes / payloads per reason.
+    pub rejected: BTreeMap<Reject, u64>,
+}
+
+impl ExchangeReport {
+    /// Total dropped.
+    pub fn rejected_total(&self) -> u64 {
+        self.rejected.values().sum()
+    }
+
+    fn reject(&mut self, r: Reject) {
+        *self.rejected.entry(r).or_insert(0) += 1;
+    }
+}
+
+/// Envelopes that arrived early (a later round, phase or step), kept for
+/// their exchange. Bounded: beyond `cap` envelopes the newcomer is dropped
+/// and counted as [`Reject::InboxFull`].
+#[derive(Clone, Debug)]
+pub struct Inbox {
+    cap: usize,
+    step: u64,
+    /// Phases of `step` already run (their late messages are stale).
+    done: BTreeSet<Phase>,
+    held: BTreeMap<(u64, Phase, u32), Vec<Envelope>>,
+    len: usize,
+}
+
+impl Inbox {
+    /// An empty inbox holding at most `cap` envelopes.
+    pub fn new(cap: usize) -> Self {
+        Self { cap, step: 0, done: BTreeSet::new(), held: BTreeMap::new(), len: 0 }
+    }
+
+    /// Envelopes held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when nothing is held.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Removes and returns every held envelope of `(step, phase)`, by
+    /// round (for phases the agent handles itself, e.g. `Groups`).
+    pub fn take_phase(&mut self, step: u64, phase: Phase) -> Vec<Envelope> {
+        let keys: Vec<_> = self.held.range((step, phase, 0)..=(step, phase, u32::MAX)).map(|(k, _)| *k).collect();
+        let mut out = Vec::new();
+        for k in keys {
+            let v = self.held.remove(&k).unwrap_or_default();
+            self.len -= v.len();
+            out.extend(v);
+        }
+        out
+    }
+
+    fn take(&mut self, step: u64, phase: Phase, round: u32) -> Vec<Envelope> {
+        let v = self.held.remove(&(step, phase, round)).unwrap_or_default();
+        self.len -= v.len();
+        v
+    }
+
+    /// Starts `(step, phase)`: forgets older steps (their envelopes stale).
+    fn begin(&mut self, step: u64, report: &mut ExchangeReport) {
+        if step > self.step {
+            self.step = step;
+            self.done.clear();
+        }
+        let old: Vec<_> = self.held.range(..(step, Phase::Hello, 0)).map(|(k, _)| *k).collect();
+        for k in old {
+            for _ in self.take(k.0, k.1, k.2) {
+                report.reject(Reject::Stale);
+            }
+        }
+    }
+
+    /// Ends `(step, phase)`: its leftovers are stale.
+    fn finish(&mut self, step: u64, phase: Phase, report: &mut ExchangeReport) {
+        if step == self.step {
+            self.done.insert(phase);
+        }
+        for _ in self.take_phase(step, phase) {
+            report.reject(Reject::Stale);
+        }
+    }
+
+    fn hold(&mut self, env: Envelope, report: &mut ExchangeReport) {
+        if self.len >= self.cap {
+            report.reject(Reject::InboxFull);
+            return;
+        }
+        self.len += 1;
+        self.held.entry((env.step, env.phase, env.round)).or_default().push(env);
+    }
+}
+
+impl Default for Inbox {
+    /// Holds up to 4096 envelopes.
+    fn default() -> Self {
+        Self::new(4096)
+    }
+}
+
+/// Parts received from one neighbour in the current round.
+#[derive(Default)]
+struct Parts {
+    count: u16,
+    got: BTreeSet<u16>,
+}
+
+/// Runs `ctx.rounds` rounds of `machine` over `link` (Alg. 3.1 steps 3-9,
+/// Alg. 3.4 steps 3-7). Per round: broadcast `machine.outgoing(k)` (split
+/// into [`Payload::Part`]s when above the link's message size), then merge
+/// round-`k` messages from neighbours until each neighbour's message is
+/// complete or the timeout passes.
+///
+/// Dropped and counted, never merged: another mission or version, the own
+/// id, senders outside `ctx.members` or of another group, members that are
+/// not neighbours, past rounds/phases/steps, rounds outside `1 ..= d`,
+/// malformed parts, duplicate parts, non-finite sender positions, and
+/// payloads the machine rejects. Envelopes of a later round, phase or step
+/// go to `inbox`.
+pub fn run_exchange<L: Link, M: Protocol>(
+    link: &mut L,
+    ctx: &RoundCtx<'_>,
+    machine: &mut M,
+    inbox: &mut Inbox,
+) -> Result<ExchangeReport, ConsensusError> {
+    let h = ctx.header;
+    if !ctx.members.contains(&h.me) {
+        return Err(ConsensusError::NotAMember(h.me));
+    }
+    let max_message_len = link.max_message_len();
+    let budget = max_message_len.saturating_sub(HEADER_BOUND);
+    if budget < machine.min_payload_len() {
+        return Err(ConsensusError::MessageTooSmall {
+            max_message_len,
+            needed: HEADER_BOUND + machine.min_payload_len(),
+        });
+    }
+    let mut report = ExchangeReport { rounds: ctx.rounds, ..Default::default() };
+    inbox.begin(h.step, &mut report);
+    let timeout_us = u64::try_from(ctx.round_timeout.as_micros()).unwrap_or(u64::MAX);
+
+    for round in 1..=ctx.rounds {
+        let t0 = ctx.clock.now_us();
+        send_round(link, &h, round, machine.outgoing(round, budget), &mut report)?;
+
+        let mut parts: BTreeMap<u32, Parts> = BTreeMap::new();
+        let complete = |parts: &BTreeMap<u32, Parts>| {
+            ctx.neighbours
+                .iter()
+                .all(|j| parts.get(j).is_some_and(|p| p.got.len() == usize::from(p.count)))
+        };
+        for env in inbox.take(h.step, h.phase, round) {
+            handle(env, ctx, round, machine, &mut parts, inbox, &mut report);
+        }
+        let deadline = t0.saturating_add(timeout_us);
+        while !complete(&parts) {
+            let now = ctx.clock.now_us();
+            if now >= deadline {
+                break;
+            }
+            match link.recv(Duration::from_micros(deadline - now))? {
+                None => break,
+                Some(env) => handle(env, ctx, round, machine, &mut parts, inbox, &mut report),
+            }
+        }
+        for &j in &ctx.neighbours {
+            if !parts.get(&j).is_some_and(|p| p.got.len() == usize::from(p.count)) {
+                report.missing.insert(j);
+            }
+        }
+        report.round_us.push(ctx.clock.now_us().saturating_sub(t0));
+    }
+    inbox.finish(h.step, h.phase, &mut report);
+    Ok(report)
+}
+
+fn send_round<L: Link>(
+    link: &mut L,
+    h: &Header,
+    round: u32,
+    payloads: Vec<Payload>,
+    report: &mut ExchangeReport,
+) -> Result<(), ConsensusError> {
+    let n = payloads.len().max(1);
+    let count = u16::try_from(n).map_err(|_| ConsensusError::TooManyParts(n))?;
+    let payloads = if payloads.is_empty() { vec![Payload::Heartbeat] } else { payloads };
+    for (index, body) in payloads.into_iter().enumerate() {
+        let payload = if count == 1 {
+            body
+        } else {
+            // index < count ≤ u16::MAX.
+            Payload::Part { index: index as u16, count, body: Box::new(body) }
+        };
+        let env = Envelope {
+            version: PROTOCOL_VERSION,
+            mission: h.mission,
+            step: h.step,
+            phase: h.phase,
+            round,
+            sender: h.me,
+            group: h.group,
+            position: h.position,
+            payload,
+        };
+        report.bytes_sent += envelope_len_bound(&env) as u64;
+        report.envelopes_sent += 1;
+        link.send(&env)?;
+    }
+    Ok(())
+}
+
+/// Classifies one envelope: merge (current round), hold (later), or drop.
+fn handle<M: Protocol>(
+    env: Envelope,
+    ctx: &RoundCtx<'_>,
+    round: u32,
+    machine: &mut M,
+    parts: &mut BTreeMap<u32, Parts>,
+    inbox: &mut Inbox,
+    report: &mut ExchangeReport,
+) {
+    let h = &ctx.header;
+    if env.version != PROTOCOL_VERSION || env.mission != h.mission {
+        return report.reject(Reject::WrongMission);
+    }
+    if env.sender == h.me {
+        return report.reject(Reject::OwnId);
+    }
+    // Where does it belong in time?
+    let key = (env.step, env.phase);
+    if env.step < h.step || (env.step == h.step && env.phase != h.phase && inbox.done.contains(&env.phase)) {
+        return report.reject(Reject::Stale);
+    }
+    if key != (h.step, h.phase) {
+        return inbox.hold(env, report);
+    }
+    if env.round == 0 || env.round > ctx.rounds {
+        return report.reject(Reject::BadRound);
+    }
+    if env.round < round {
+        return report.reject(Reject::Stale);
+    }
+    if env.round > round {
+        return inbox.hold(env, report);
+    }
+    // Current round: who sent it?
+    if !ctx.members.contains(&env.sender) {
+        return report.reject(Reject::NotMember);
+    }
+    if env.group != h.group {
+        return report.reject(Reject::WrongGroup);
+    }
+    if !ctx.neighbours.contains(&env.sender) {
+        return report.reject(Reject::NotNeighbour);
+    }
+    if !env.position.iter().all(|v| v.is_finite()) {
+        return report.reject(Reject::BadPosition);
+    }
+    let (index, count, body) = match &env.payload {
+        Payload::Part { index, count, body } => {
+            if *count == 0 || index >= count || matches!(**body, Payload::Part { .. }) {
+                return report.reject(Reject::BadPart);
+            }
+            (*index, *count, &**body)
+        }
+        other => (0, 1, other),
+    };
+    if let Some(p) = parts.get(&env.sender) {
+        if p.count != count {
+            return report.reject(Reject::BadPart);
+        }
+        if p.got.contains(&index) {
+            return report.reject(Reject::Duplicate);
+        }
+    }
+    // An empty round message is sent as `Heartbeat` (see `send_round`).
+    if !matches!(body, Payload::Heartbeat) {
+        if let Err(r) = machine.absorb(env.sender, body) {
+            return report.reject(r);
+        }
+    }
+    let p = parts.entry(env.sender).or_insert_with(|| Parts { count, got: BTreeSet::new() });
+    p.got.insert(index);
+}

@@ -1,0 +1,141 @@
+//! Alg. 3.4 steps 3-7: `d` rounds of broadcast and duplicate-free union
+//! `A_i ← A_i ∪ A_j`, `b_i ← b_i ∪ b_j` of the hyperplanes (eq. 3-12).
+//!
+//! The state is the known rows `[a_x, a_y, a_z, b]` in the canonical order
+//! of [`formation::region::union_rows`], which also decides what a duplicate
+//! is ([`formation::region::same_row`] within `tol`). Exact duplicates (the
+//! world bounds every agent adds, a row forwarded along two paths) appear
+//! once, and every agent that received the same rows holds bit-identical
+//! rows. Two *different* rows within `tol` of each other are one row, and
+//! which of them is kept is the first to arrive, so such near-duplicates may
+//! leave agents with representatives that differ by at most `tol`.
+
+use formation::region::{Row3, union_rows};
+
+use crate::chunk::pack;
+use crate::protocol::{Dissemination, Protocol, Reject};
+use crate::wire::{PLANE_BOUND, Payload};
+use crate::ConsensusError;
+
+/// Default duplicate tolerance (max-norm on `[a, b]`).
+pub const DEFAULT_TOL: f64 = 1e-9;
+
+/// The hyperplane-union state machine of one agent (Alg. 3.4).
+#[derive(Clone, Debug)]
+pub struct HyperplaneUnion {
+    known: Vec<Row3>,
+    /// Rows added since the last `outgoing`.
+    fresh: Vec<Row3>,
+    mode: Dissemination,
+    tol: f64,
+    max_rows: usize,
+}
+
+impl HyperplaneUnion {
+    /// Step 2: the state holds the agent's own IRIS rows `own`. `tol` is the
+    /// duplicate tolerance, `max_rows` the most rows the whole group can
+    /// produce (a payload or state beyond it is rejected; e.g. n × the IRIS
+    /// row cap). Invalid own rows are an error.
+    pub fn new(
+        own: &[Row3],
+        mode: Dissemination,
+        tol: f64,
+        max_rows: usize,
+    ) -> Result<Self, ConsensusError> {
+        if !(tol.is_finite() && tol >= 0.0) || max_rows == 0 {
+            return Err(ConsensusError::BadSettings(format!("tol = {tol}, max_rows = {max_rows}")));
+        }
+        if own.len() > max_rows {
+            return Err(ConsensusError::InvalidOwn(Reject::TooLong));
+        }
+        own.iter().try_for_each(validate_plane).map_err(ConsensusError::InvalidOwn)?;
+        let mut s = Self { known: Vec::new(), fresh: Vec::new(), mode, tol, max_rows };
+        s.add(own);
+        Ok(s)
+    }
+
+    /// Step 8: the known rows `[A | b]`, canonical order.
+    pub fn rows(&self) -> &[Row3] {
+        &self.known
+    }
+
+    /// The known rows `[A | b]`, canonical order.
+    pub fn into_rows(self) -> Vec<Row3> {
+        self.known
+    }
+
+    fn add(&mut self, rows: &[Row3]) {
+        for r in rows {
+            if self.known.len() >= self.max_rows {
+                break;
+            }
+            if union_rows(&mut self.known, std::slice::from_ref(r), self.tol) == 1 {
+                self.fresh.push(*r);
+            }
+        }
+    }
+}
+
+/// A row is valid when finite with `|‖a‖ − 1| ≤ 1e-6` (the check of
+/// `union_rows`, made explicit so the whole payload is rejected).
+fn validate_plane(r: &Row3) -> Result<(), Reject> {
+    let norm = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+    if r.iter().all(|v| v.is_finite()) && (norm - 1.0).abs() <= 1e-6 {
+        Ok(())
+    } else {
+        Err(Reject::BadPlane)
+    }
+}
+
+impl Protocol for HyperplaneUnion {
+    /// Step 4: `Full` broadcasts every known row, `Delta` the rows added
+    /// since the previous round.
+    fn outgoing(&mut self, _round: u32, max_payload_len: usize) -> Vec<Payload> {
+        let rows = match self.mode {
+            Dissemination::Full => self.known.clone(),
+            Dissemination::Delta => self.fresh.clone(),
+        };
+        self.fresh.clear();
+        pack(&rows, |_| PLANE_BOUND, max_payload_len).into_iter().map(Payload::Region).collect()
+    }
+
+    /// Steps 5-6 for a `Region` payload of at most `max_rows` valid rows.
+    fn absorb(&mut self, _from: u32, payload: &Payload) -> Result<(), Reject> {
+        let Payload::Region(rows) = payload else {
+            return Err(Reject::WrongPayload);
+        };
+        if rows.len() > self.max_rows {
+            return Err(Reject::TooLong);
+        }
+        rows.iter().try_for_each(validate_plane)?;
+        self.add(rows);
+        Ok(())
+    }
+
+    fn min_payload_len(&self) -> usize {
+        PLANE_BOUND
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn duplicates_once_and_invalid_rejected() {
+        let x = [1.0, 0.0, 0.0, 2.0];
+        let y = [0.0, 1.0, 0.0, 3.0];
+        let mut u = HyperplaneUnion::new(&[y, x, x], Dissemination::Delta, DEFAULT_TOL, 100).unwrap();
+        assert_eq!(u.rows(), &[y, x]); // canonical (lexicographic) order
+        assert_eq!(u.outgoing(1, usize::MAX), vec![Payload::Region(vec![y, x])]);
+        let bad = Payload::Region(vec![[0.0, 0.0, 1.0, 1.0], [2.0, 0.0, 0.0, 1.0]]);
+        assert_eq!(u.absorb(1, &bad), Err(Reject::BadPlane));
+        let nan = Payload::Region(vec![[f64::NAN, 0.0, 1.0, 1.0]]);
+        assert_eq!(u.absorb(1, &nan), Err(Reject::BadPlane));
+        assert_eq!(u.rows().len(), 2);
+        u.absorb(1, &Payload::Region(vec![x, [0.0, 0.0, 1.0, 1.0]])).unwrap();
+        assert_eq!(u.rows().len(), 3);
+        assert_eq!(u.outgoing(2, usize::MAX), vec![Payload::Region(vec![[0.0, 0.0, 1.0, 1.0]])]);
+        assert!(HyperplaneUnion::new(&[[3.0, 0.0, 0.0, 1.0]], Dissemination::Full, 0.0, 10).is_err());
+    }
+}
