@@ -1,1 +1,26 @@
-//! placeholder
+//! The iceoryx2 transport of the swarm (DESIGN §1, §3, §6): the swarm bus
+//! ([`SwarmLink`], a [`consensus::Link`]), the worldsim ↔ agent services
+//! ([`world`]), mission naming ([`mission`]), liveness of the mission's
+//! processes ([`liveness`]) and the one wire encoding ([`wire`]).
+//!
+//! Every service of a mission is `fc/<mission>/…` under the iceoryx2 file
+//! prefix `iox2fc.<mission>.`, opened with one [`ServiceSettings`].
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod liveness;
+pub mod mission;
+pub mod port;
+pub mod swarm;
+pub mod wire;
+pub mod world;
+
+pub use error::{OpenError, RecvError, SendError};
+pub use liveness::{
+    CleanupReport, LivenessError, NodeInfo, NodeLiveness, Role, cleanup_stale, list_nodes,
+    mission_files,
+};
+pub use mission::{MissionError, MissionId, mission_hash};
+pub use port::{ChannelSpec, MemoryEstimate, MissionNode, ServiceSettings};
+pub use swarm::{RejectCounts, SwarmLink};
+pub use world::{CommandMsg, CommandPublisher, CommandSubscriber, SenseMsg, SensePublisher, SenseSubscriber};

@@ -1,0 +1,94 @@
+//! One error enum per operation family: opening ports, sending, receiving.
+//! Variants carry iceoryx2's error text (its errors are enums without
+//! payload; the text names the variant).
+
+use crate::mission::MissionError;
+use crate::wire::EncodeError;
+
+/// Why a node, service or port could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    /// The mission id is invalid.
+    #[error(transparent)]
+    Mission(#[from] MissionError),
+    /// The [`crate::ServiceSettings`] are inconsistent (the reason).
+    #[error("invalid service settings: {0}")]
+    Settings(String),
+    /// A name (node, service) was rejected by iceoryx2.
+    #[error("invalid iceoryx2 name {name:?}: {reason}")]
+    Name {
+        /// The offending name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// The iceoryx2 node could not be created.
+    #[error("cannot create node {name:?}: {reason}")]
+    Node {
+        /// Node name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// A service could not be opened or created (e.g. created by another
+    /// process with smaller limits: every process must use the same
+    /// settings).
+    #[error("cannot open service {service:?}: {reason}")]
+    Service {
+        /// Service name.
+        service: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// A port (publisher, subscriber, notifier, listener) could not be
+    /// created, e.g. because the service's port limit is reached.
+    #[error("cannot create {port} on {service:?}: {reason}")]
+    Port {
+        /// Which port kind.
+        port: &'static str,
+        /// Service name.
+        service: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// The WaitSet could not be created.
+    #[error("cannot create waitset: {0}")]
+    WaitSet(String),
+}
+
+/// Why a message could not be sent.
+#[derive(Debug, thiserror::Error)]
+pub enum SendError {
+    /// The message could not be encoded.
+    #[error(transparent)]
+    Encode(#[from] EncodeError),
+    /// The encoded message is longer than the service's slice limit.
+    #[error("message of {len} bytes exceeds the service limit of {max} bytes")]
+    TooLarge {
+        /// Encoded length (bytes).
+        len: usize,
+        /// The publisher's `initial_max_slice_len` (bytes).
+        max: usize,
+    },
+    /// No shared-memory sample could be loaned (iceoryx2's reason).
+    #[error("cannot loan a sample: {0}")]
+    Loan(String),
+    /// The sample could not be delivered (iceoryx2's reason).
+    #[error("cannot deliver the sample: {0}")]
+    Deliver(String),
+    /// The wake-up event could not be sent (iceoryx2's reason).
+    #[error("cannot notify listeners: {0}")]
+    Notify(String),
+}
+
+/// Why receiving failed (a malformed message is never an error: it is
+/// dropped and counted).
+#[derive(Debug, thiserror::Error)]
+pub enum RecvError {
+    /// Taking a sample from a subscriber failed (iceoryx2's reason).
+    #[error("cannot receive a sample: {0}")]
+    Receive(String),
+    /// Waiting for the wake-up event failed (iceoryx2's reason).
+    #[error("cannot wait for events: {0}")]
+    Wait(String),
+}

@@ -1,0 +1,238 @@
+//! Who is alive in a mission, and cleaning up after the dead (DESIGN §6).
+//!
+//! Every process of a mission opens its iceoryx2 node with the mission's
+//! file prefix ([`crate::MissionId::file_prefix`]) and a name after its
+//! [`Role`] (`agent-3`, `worldsim`, `launcher`, …), so `Node::list` on the
+//! mission's config sees exactly the nodes of that mission. A SIGKILLed
+//! process shows up [`NodeLiveness::Dead`] at once (its node monitor lock
+//! is gone); a hung one stays alive, which the protocol's heartbeat
+//! deadline catches.
+
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::mission::{MissionError, MissionId};
+use crate::port::Svc;
+
+/// What a process of a mission is; its node is named after it.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Role {
+    /// `agent-<id>`: the planner of one UAV.
+    Agent(u32),
+    /// `worldsim`.
+    Worldsim,
+    /// `launcher`.
+    Launcher,
+    /// Anything else (tests, tools); the name as given.
+    Other(String),
+}
+
+impl Role {
+    /// The iceoryx2 node name.
+    pub fn node_name(&self) -> String {
+        match self {
+            Role::Agent(id) => format!("agent-{id}"),
+            Role::Worldsim => "worldsim".into(),
+            Role::Launcher => "launcher".into(),
+            Role::Other(s) => s.clone(),
+        }
+    }
+}
+
+impl FromStr for Role {
+    type Err = std::convert::Infallible;
+    /// Parses a node name back; names that are not `agent-<u32>`,
+    /// `worldsim` or `launcher` become [`Role::Other`].
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(match s {
+            "worldsim" => Role::Worldsim,
+            "launcher" => Role::Launcher,
+            _ => match s.strip_prefix("agent-").and_then(|id| id.parse().ok()) {
+                Some(id) => Role::Agent(id),
+                None => Role::Other(s.to_owned()),
+            },
+        })
+    }
+}
+
+/// State of a node as iceoryx2 reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NodeLiveness {
+    /// Its process is running.
+    Alive,
+    /// Its process died without cleaning up; [`cleanup_stale`] removes it.
+    Dead,
+    /// This process may not inspect it.
+    Inaccessible,
+    /// Its files are inconsistent (being created or removed right now).
+    Undefined,
+}
+
+/// One node of a mission.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NodeInfo {
+    /// Role parsed from the node name (`None` when the details are unreadable).
+    pub role: Option<Role>,
+    /// Process id of the node's process, when readable.
+    pub pid: Option<i32>,
+    /// Alive or dead.
+    pub state: NodeLiveness,
+}
+
+/// Result of [`cleanup_stale`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CleanupReport {
+    /// Dead nodes whose resources were removed.
+    pub cleaned: usize,
+    /// Dead nodes that could not be removed (permissions, another process
+    /// cleaning them concurrently, version mismatch).
+    pub failed: usize,
+}
+
+/// Why listing or cleaning nodes failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LivenessError {
+    /// The mission id is invalid.
+    #[error(transparent)]
+    Mission(#[from] MissionError),
+    /// iceoryx2 could not list the nodes (its reason).
+    #[error("cannot list nodes: {0}")]
+    List(String),
+    /// Reading the file system failed.
+    #[error("cannot read {path}: {reason}")]
+    Io {
+        /// Directory being read.
+        path: PathBuf,
+        /// The OS error.
+        reason: String,
+    },
+}
+
+fn info<V: NodeView>(view: &V, state: NodeLiveness) -> NodeInfo {
+    let details = view.details().as_ref();
+    NodeInfo {
+        role: details.map(|d| d.name().as_str().parse().expect("infallible")),
+        pid: details.map(|d| d.process_id().value()),
+        state,
+    }
+}
+
+/// All nodes of `mission` with their state.
+pub fn list_nodes(mission: &str) -> Result<Vec<NodeInfo>, LivenessError> {
+    let config = MissionId::new(mission)?.iceoryx_config()?;
+    let mut out = Vec::new();
+    Node::<Svc>::list(&config, |state| {
+        out.push(match &state {
+            NodeState::Alive(v) => info(v, NodeLiveness::Alive),
+            NodeState::Dead(v) => info(v, NodeLiveness::Dead),
+            NodeState::Inaccessible(_) => NodeInfo {
+                role: None,
+                pid: None,
+                state: NodeLiveness::Inaccessible,
+            },
+            NodeState::Undefined(_) => NodeInfo {
+                role: None,
+                pid: None,
+                state: NodeLiveness::Undefined,
+            },
+        });
+        CallbackProgression::Continue
+    })
+    .map_err(|e| LivenessError::List(e.to_string()))?;
+    Ok(out)
+}
+
+/// Removes the stale resources (node files, its ports in every service,
+/// services nobody else uses) of every dead node of `mission`, and of
+/// that mission only (iceoryx2's dead-node cleanup on the mission's
+/// config). Used by the launcher at start and by tests at the end.
+pub fn cleanup_stale(mission: &str) -> Result<CleanupReport, LivenessError> {
+    let config = MissionId::new(mission)?.iceoryx_config()?;
+    let mut dead = Vec::new();
+    Node::<Svc>::list(&config, |state| {
+        if let NodeState::Dead(v) = state {
+            dead.push(v);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| LivenessError::List(e.to_string()))?;
+    let mut report = CleanupReport::default();
+    for view in dead {
+        match view.blocking_remove_stale_resources(std::time::Duration::from_secs(1)) {
+            Ok(()) => report.cleaned += 1,
+            Err(_) => report.failed += 1,
+        }
+    }
+    Ok(report)
+}
+
+/// Directories iceoryx2 0.10 puts files in on Linux: `/dev/shm` (shared
+/// memory) and the config root `/tmp/iceoryx2/` (node and service
+/// directories, searched recursively).
+fn search_roots(config: &Config) -> Vec<PathBuf> {
+    let root = String::from_utf8_lossy(config.global.root_path().as_bytes()).into_owned();
+    vec![PathBuf::from("/dev/shm"), PathBuf::from(root)]
+}
+
+fn collect(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) -> Result<(), LivenessError> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => {
+            return Err(LivenessError::Io {
+                path: dir.to_owned(),
+                reason: e.to_string(),
+            });
+        }
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let matches = entry.file_name().to_string_lossy().starts_with(prefix);
+        if matches {
+            out.push(path.clone());
+        }
+        if !matches && entry.file_type().is_ok_and(|t| t.is_dir()) {
+            collect(&path, prefix, out)?;
+        }
+    }
+    Ok(())
+}
+
+/// Every iceoryx2 file or directory of `mission` still on disk (names
+/// starting with the mission's file prefix under `/dev/shm` and the
+/// iceoryx2 root). Empty once every process of the mission has exited
+/// cleanly or [`cleanup_stale`] has run.
+pub fn mission_files(mission: &str) -> Result<Vec<PathBuf>, LivenessError> {
+    let id = MissionId::new(mission)?;
+    let config = id.iceoryx_config()?;
+    let prefix = id.file_prefix();
+    let mut out = Vec::new();
+    for root in search_roots(&config) {
+        collect(&root, &prefix, &mut out)?;
+    }
+    out.sort();
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn role_names_round_trip() {
+        for role in [
+            Role::Agent(0),
+            Role::Agent(127),
+            Role::Worldsim,
+            Role::Launcher,
+            Role::Other("probe".into()),
+        ] {
+            assert_eq!(role.node_name().parse::<Role>().unwrap(), role);
+        }
+        assert_eq!("agent-x".parse::<Role>().unwrap(), Role::Other("agent-x".into()));
+    }
+}
