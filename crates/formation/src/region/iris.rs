@@ -5,8 +5,7 @@
 
 use nalgebra::SVector;
 
-use super::conic::Accuracy;
-use super::mvie::mvie_from;
+use super::mvie::{fit_inside, mvie_from};
 use super::separate::separate;
 use super::{Ellipsoid, MvieSettings, Polytope, RegionError};
 
@@ -146,17 +145,13 @@ pub fn iris<const D: usize>(
         .filter(|vs| !vs.is_empty())
         .cloned()
         .collect();
-    let acc = Accuracy {
-        tol: settings.solver_tol,
-        max_iter: settings.solver_max_iter,
-    };
     let mvie_settings = settings.mvie_settings();
 
     let mut ellipsoid = Ellipsoid::ball(*seed, settings.initial_radius);
     let mut best: Option<(Polytope<D>, Ellipsoid<D>)> = None;
     let mut volumes = Vec::new();
     for k in 0..settings.max_iterations {
-        let planes = separate(&ellipsoid, &points, &polytopes, acc)?;
+        let planes = separate(&ellipsoid, &points, &polytopes)?;
         if planes.iter().any(|(a, b)| a.dot(seed) >= *b) {
             if k == 0 {
                 return Err(RegionError::SeedInObstacle);
@@ -171,11 +166,16 @@ pub fn iris<const D: usize>(
         let next = mvie_from(&polytope, &ellipsoid.center, &mvie_settings)?;
         let prev_volume = volumes.last().copied();
         let converged = match prev_volume {
-            Some(v) if next.volume() < v && fits(&ellipsoid, &polytope) => {
-                // keep E_{k−1}: it is inscribed in P_k and larger
-                volumes.push(v);
-                best = Some((polytope, ellipsoid.clone()));
-                break;
+            Some(v) if next.volume() < v => {
+                // Solver noise at convergence: E_{k−1} ⊆ P_k up to rounding,
+                // so keep it (fitted exactly into P_k) if it is larger.
+                let mut kept = ellipsoid.clone();
+                if fit_inside(&mut kept, &polytope).is_ok() && kept.volume() > next.volume() {
+                    volumes.push(kept.volume());
+                    best = Some((polytope, kept));
+                    break;
+                }
+                true
             }
             Some(v) => (next.volume() - v) < settings.volume_tol * v,
             None => false,
@@ -194,9 +194,4 @@ pub fn iris<const D: usize>(
         iterations: volumes.len(),
         volumes,
     })
-}
-
-/// True when `e` satisfies every row of `p` (support ≤ b).
-fn fits<const D: usize>(e: &Ellipsoid<D>, p: &Polytope<D>) -> bool {
-    p.a.iter().zip(&p.b).all(|(a, b)| e.support(a) <= *b)
 }

@@ -7,6 +7,7 @@ mod error;
 mod iris;
 mod mvie;
 mod polytope;
+mod rows;
 mod separate;
 mod union;
 
@@ -15,4 +16,5 @@ pub use error::RegionError;
 pub use iris::{IrisRegion, IrisSettings, Obstacles, iris};
 pub use mvie::{MvieSettings, mvie, mvie_from};
 pub use polytope::Polytope;
+pub use rows::{canonical, from_rows, remove_redundant, shrink, to_rows};
 pub use union::{Row3, same_row, union_rows};

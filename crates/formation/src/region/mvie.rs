@@ -179,7 +179,7 @@ pub fn mvie_from<const D: usize>(
 /// Scales `L` by `s = min(1, minᵢ (bᵢ − aᵢᵀ d) / ‖Lᵀ aᵢ‖)` so that the
 /// ellipsoid satisfies every row exactly; fails if the centre is outside or
 /// the factor is degenerate.
-fn fit_inside<const D: usize>(e: &mut Ellipsoid<D>, p: &Polytope<D>) -> Result<(), RegionError> {
+pub(crate) fn fit_inside<const D: usize>(e: &mut Ellipsoid<D>, p: &Polytope<D>) -> Result<(), RegionError> {
     if !e.center.iter().all(|v| v.is_finite()) || !e.l.iter().all(|v| v.is_finite()) {
         return Err(RegionError::Solver("non-finite solution".into()));
     }

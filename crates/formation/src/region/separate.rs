@@ -4,11 +4,8 @@
 //! taken greedily in order of ellipsoid distance, skipping obstacles that a
 //! previous plane already excludes.
 
-use clarabel::solver::SolverStatus;
-use clarabel::solver::SupportedConeT::{NonnegativeConeT, ZeroConeT};
 use nalgebra::SVector;
 
-use super::conic::{self, Accuracy, Triplets};
 use super::{Ellipsoid, RegionError};
 
 /// One row `aᵀ x ≤ b` with `‖a‖ = 1`.
@@ -47,49 +44,24 @@ pub(crate) fn point_plane<const D: usize>(
 }
 
 /// Closest point of `conv(vertices)` to the centre of `e` in the ellipsoid
-/// metric, by the QP `min ½ ‖V' λ‖²  s.t.  Σ λ = 1, λ ≥ 0` over the unit-space
-/// vertices `V' = L⁻¹ (V − d)`. Returns the metric distance and the plane
-/// `a ∝ L⁻ᵀ u*`, `b = minⱼ aᵀ vⱼ` (shifted onto the nearest vertex, so every
-/// vertex, hence the whole obstacle, satisfies `aᵀ x ≥ b` exactly).
+/// metric: the min-norm point of the unit-space vertices
+/// `V' = L⁻¹ (V − d)` ([`min_norm_point`]). Returns the metric distance and
+/// the plane `a ∝ L⁻ᵀ u*`, `b = minⱼ aᵀ vⱼ` (shifted onto the nearest vertex,
+/// so every vertex, hence the whole obstacle, satisfies `aᵀ x ≥ b` exactly).
 /// `None` when the obstacle contains the centre.
 pub(crate) fn polytope_plane<const D: usize>(
     e: &Ellipsoid<D>,
     vertices: &[SVector<f64, D>],
-    acc: Accuracy,
 ) -> Result<Option<(f64, Plane<D>)>, RegionError> {
     let vs: Vec<SVector<f64, D>> = vertices
         .iter()
         .map(|v| e.to_unit(v).ok_or(RegionError::Solver("singular ellipsoid".into())))
         .collect::<Result<_, _>>()?;
-    let ustar = if vs.len() == 1 {
-        vs[0]
-    } else {
-        let m = vs.len();
-        let mut p = Triplets::default();
-        for i in 0..m {
-            for j in i..m {
-                p.push(i, j, vs[i].dot(&vs[j]));
-            }
-        }
-        let mut a = Triplets::default();
-        let mut b = vec![0.0; m + 1];
-        for j in 0..m {
-            a.push(0, j, 1.0);
-            a.push(1 + j, j, -1.0);
-        }
-        b[0] = 1.0;
-        let cones = [ZeroConeT(1), NonnegativeConeT(m)];
-        let sol = conic::solve(m, p, &vec![0.0; m], a, &b, &cones, acc)?;
-        if !matches!(
-            sol.status,
-            SolverStatus::Solved | SolverStatus::AlmostSolved | SolverStatus::MaxIterations
-        ) {
-            return Err(RegionError::Solver(format!("closest point: {:?}", sol.status)));
-        }
-        vs.iter()
-            .zip(&sol.x)
-            .fold(SVector::<f64, D>::zeros(), |s, (v, l)| s + v * l.max(0.0))
-    };
+    let ustar = min_norm_point(&vs);
+    let scale = vs.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    if !(ustar.norm() > 1e-12 * scale) {
+        return Ok(None);
+    }
     let Some(a) = unit(back_substitute(e, &ustar)) else {
         return Ok(None);
     };
@@ -100,6 +72,91 @@ pub(crate) fn polytope_plane<const D: usize>(
     Ok(Some((ustar.norm(), (a, b))))
 }
 
+/// Wolfe's (1976) min-norm-point algorithm: the point of `conv(pts)`
+/// closest to the origin, exact up to rounding after finitely many steps.
+/// The corral `S` (at most `D + 1` affinely independent points) carries
+/// convex weights `λ`; a major step adds the point minimizing `xᵀ p`, minor
+/// steps move towards the affine minimizer of `S` and drop points whose
+/// weight reaches 0. `pts` must be non-empty.
+pub(crate) fn min_norm_point<const D: usize>(pts: &[SVector<f64, D>]) -> SVector<f64, D> {
+    let first = (0..pts.len())
+        .min_by(|&i, &j| pts[i].norm_squared().total_cmp(&pts[j].norm_squared()))
+        .unwrap_or(0);
+    let Some(&p0) = pts.get(first) else {
+        return SVector::zeros();
+    };
+    let big = pts.iter().map(|p| p.norm_squared()).fold(0.0, f64::max);
+    let eps = 1e-13 * big.max(f64::MIN_POSITIVE);
+    let mut s: Vec<usize> = vec![first];
+    let mut lam: Vec<f64> = vec![1.0];
+    let mut x = p0;
+    for _major in 0..100 {
+        // major: the most promising point
+        let j = (0..pts.len())
+            .min_by(|&i, &k| x.dot(&pts[i]).total_cmp(&x.dot(&pts[k])))
+            .unwrap_or(0);
+        if x.norm_squared() - x.dot(&pts[j]) <= eps || s.contains(&j) || s.len() > D {
+            break;
+        }
+        s.push(j);
+        lam.push(0.0);
+        for _minor in 0..=D + 1 {
+            let Some(mu) = affine_minimizer(pts, &s) else {
+                return x;
+            };
+            if mu.iter().all(|&m| m > 1e-15) {
+                lam = mu;
+                break;
+            }
+            let theta = lam
+                .iter()
+                .zip(&mu)
+                .filter(|(_, m)| **m <= 1e-15)
+                .map(|(l, m)| l / (l - m))
+                .fold(1.0, f64::min);
+            for (l, m) in lam.iter_mut().zip(&mu) {
+                *l = (1.0 - theta) * *l + theta * m;
+            }
+            let mut k = 0;
+            while k < s.len() {
+                if lam[k] <= 1e-15 {
+                    s.remove(k);
+                    lam.remove(k);
+                } else {
+                    k += 1;
+                }
+            }
+            let total: f64 = lam.iter().sum();
+            lam.iter_mut().for_each(|l| *l /= total);
+        }
+        x = s
+            .iter()
+            .zip(&lam)
+            .fold(SVector::zeros(), |acc, (&i, l)| acc + pts[i] * *l);
+    }
+    x
+}
+
+/// Weights `μ` (Σ μ = 1) of the point of minimum norm on the affine hull of
+/// `pts[s]`: `[G 1; 1ᵀ 0] [μ; ν] = [0; 1]` with `G` the Gram matrix.
+/// `None` when the system is singular (affinely dependent corral).
+fn affine_minimizer<const D: usize>(pts: &[SVector<f64, D>], s: &[usize]) -> Option<Vec<f64>> {
+    let n = s.len();
+    let mut m = nalgebra::DMatrix::<f64>::zeros(n + 1, n + 1);
+    let mut rhs = nalgebra::DVector::<f64>::zeros(n + 1);
+    for (r, &i) in s.iter().enumerate() {
+        for (c, &j) in s.iter().enumerate() {
+            m[(r, c)] = pts[i].dot(&pts[j]);
+        }
+        m[(r, n)] = 1.0;
+        m[(n, r)] = 1.0;
+    }
+    rhs[n] = 1.0;
+    let sol = m.lu().solve(&rhs)?;
+    let mu: Vec<f64> = sol.iter().take(n).copied().collect();
+    mu.iter().all(|v| v.is_finite()).then_some(mu)
+}
+
 /// IRIS's greedy separation. `points` are the candidate obstacle points,
 /// `polytopes` the vertex lists. Returns the planes in the order they were
 /// made; every point and every vertex of every polytope satisfies
@@ -108,7 +165,6 @@ pub(crate) fn separate<const D: usize>(
     e: &Ellipsoid<D>,
     points: &[SVector<f64, D>],
     polytopes: &[Vec<SVector<f64, D>>],
-    acc: Accuracy,
 ) -> Result<Vec<Plane<D>>, RegionError> {
     // (metric², index, unit-space image) of every point still to exclude.
     let mut rest: Vec<(f64, usize, SVector<f64, D>)> = Vec::with_capacity(points.len());
@@ -121,7 +177,7 @@ pub(crate) fn separate<const D: usize>(
         if vs.is_empty() {
             continue;
         }
-        match polytope_plane(e, vs, acc)? {
+        match polytope_plane(e, vs)? {
             Some((dist, plane)) => polys.push((dist * dist, k, plane)),
             None => return Err(RegionError::SeedInObstacle),
         }
