@@ -1,1 +1,16 @@
-//! Formation optimization (§3.6).
+//! Formation optimization (§3.6, eq. 3-13 … 3-18): a general SQP solver
+//! over the [`NlpProblem`] trait, the formation problem in its reduced
+//! five-variable and thesis `3n + 5` forms, and the entry points
+//! [`optimize_formation`] and [`optimize_candidates`].
+
+mod formation;
+mod problem;
+mod qp;
+mod sqp;
+
+pub use formation::{
+    FormationInput, FormationSolution, Formulation, OptimizeError, optimize_candidates,
+    optimize_formation, optimize_formation_in,
+};
+pub use problem::{ReducedProblem, VertexProblem, Weights};
+pub use sqp::{NlpProblem, Sqp, SqpError, SqpResult, SqpSettings, SqpStatus};

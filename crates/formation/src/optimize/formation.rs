@@ -1,0 +1,566 @@
+//! Entry points of §3.6: the formation of one shape (eq. 3-13 … 3-17) and
+//! the choice among candidate shapes with the switching cost (eq. 3-18,
+//! §3.6.4).
+//!
+//! One call runs [`Sqp`] from the nominal start `(X_G, s_pref, θ_pref)` and,
+//! because the rotation problem has two mirror local optima `±θ` (and
+//! `θ = 0` is a stationary point of a symmetric shape), from the seeds
+//! `θ = ±θ_max / 2`. If no start reaches a feasible point, a phase 1 decides
+//! feasibility: the shape fits at some size iff it fits at `s_lower`
+//! (the offsets have zero mean, so `hⱼ(θ) = maxᵢ aⱼᵀuᵢ(θ) ≥ 0` and shrinking
+//! never hurts), i.e. iff `maxθ t*(θ) ≥ 0` with the Chebyshev-type LP
+//!
+//! ```text
+//! t*(θ) = max_{c,t} t   s.t.   aⱼᵀ c + t ≤ bⱼ − shrink − s_lower hⱼ(θ)  ∀j
+//! ```
+//!
+//! `t*` is `L`-Lipschitz in `θ` with `L = s_lower maxᵢ |aᵢ|`, so a grid over
+//! `[−θ_max, θ_max]` refined by branch and bound either finds a feasible
+//! point or certifies infeasibility. Every returned solution is checked:
+//! its vertices (as placed by [`Frame::place`](crate::shape::Frame::place))
+//! violate no shrunk region row by more than `1e-8`.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use nalgebra::Vector3;
+use thiserror::Error;
+
+use super::problem::{Geometry, ReducedProblem, VertexProblem, Weights};
+use super::sqp::{Sqp, SqpError, SqpSettings, SqpStatus};
+use crate::region::Polytope;
+use crate::shape::{Frame, ShapeKind};
+
+/// Largest row violation of an accepted solution, m (the guarantee to the
+/// caller is `1e-7`; this leaves a margin).
+const ACCEPT: f64 = 1e-8;
+
+/// Everything one formation optimization needs (eq. 3-13 … 3-18).
+#[derive(Clone, Debug)]
+pub struct FormationInput<'a> {
+    /// Shape family of this candidate.
+    pub kind: ShapeKind,
+    /// Number of robots `n ≥ 1`.
+    pub n: usize,
+    /// Formation frame (forward towards the goal).
+    pub frame: Frame,
+    /// Intermediate waypoint `X_G`, m (eq. 3-15).
+    pub waypoint: Vector3<f64>,
+    /// Obstacle-free convex region `A x ≤ b` (eq. 3-11), unit-norm rows.
+    pub region: &'a Polytope<3>,
+    /// Distance by which every row is tightened (body radius + margin), m.
+    pub shrink: f64,
+    /// Cost weights of eq. (3-14).
+    pub weights: Weights,
+    /// Preferred size `s_pref`, m; also the upper bound on `s`.
+    pub s_pref: f64,
+    /// Lower bound on the size, m (`0 < s_lower ≤ s_pref`).
+    pub s_lower: f64,
+    /// Preferred rotation `θ_pref`, rad (eq. 3-17), `|θ_pref| ≤ θ_max`.
+    pub theta_pref: f64,
+    /// Bound on the rotation `|θ| ≤ θ_max`, rad (`≥ 0`).
+    pub theta_max: f64,
+    /// Switching cost `c_sw ≥ 0` added when `kind ≠ preferred` (eq. 3-18).
+    pub switch_cost: f64,
+    /// The preferred shape `F_pref` (eq. 3-18).
+    pub preferred: ShapeKind,
+}
+
+/// Which [`NlpProblem`](super::NlpProblem) the solver works on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Formulation {
+    /// Five variables `(c, s, θ)`, vertices eliminated (the fast path).
+    Reduced,
+    /// The thesis's `3n + 5` variables with `3n` shape equalities.
+    Vertices,
+}
+
+/// The optimized formation (§3.6).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FormationSolution {
+    /// Shape family.
+    pub kind: ShapeKind,
+    /// Formation centre `X_c`, m.
+    pub center: Vector3<f64>,
+    /// Size `s`, m.
+    pub size: f64,
+    /// Rotation `θ` about the forward axis, rad.
+    pub rotation: f64,
+    /// Total cost `J` of eq. (3-14), including `J_sw`.
+    pub cost: f64,
+    /// Target positions `xᵢ = c + s uᵢ(θ)`, one per robot.
+    pub vertices: Vec<Vector3<f64>>,
+    /// True when SQP converged to a KKT point; false when the returned
+    /// (feasible) point is the best of non-converged runs or of phase 1.
+    pub converged: bool,
+}
+
+/// Why no formation was returned.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum OptimizeError {
+    /// An input field is NaN, infinite or out of range.
+    #[error("invalid formation input `{field}`")]
+    InvalidInput {
+        /// The offending field.
+        field: &'static str,
+    },
+    /// The region cannot hold the shape at `s_lower` for any `|θ| ≤ θ_max`.
+    #[error("region cannot hold the formation at s_lower with |θ| ≤ θ_max")]
+    Infeasible,
+    /// `optimize_candidates` was given no candidate.
+    #[error("no candidate shapes")]
+    NoCandidates,
+    /// Phase 1 found the problem feasible but no feasible point survived the
+    /// final check (numerical failure).
+    #[error("no feasible formation found although the region is feasible")]
+    SolverFailed,
+    /// Bad SQP settings.
+    #[error(transparent)]
+    Sqp(#[from] SqpError),
+}
+
+/// Checks every field of `input` (see the field docs for the ranges).
+pub(crate) fn validate(input: &FormationInput) -> Result<(), OptimizeError> {
+    let bad = |field: &'static str| Err(OptimizeError::InvalidInput { field });
+    let unit = |v: &Vector3<f64>| v.iter().all(|c| c.is_finite()) && (v.norm() - 1.0).abs() < 1e-6;
+    if input.n == 0 {
+        return bad("n");
+    }
+    if !unit(&input.frame.forward) || !unit(&input.frame.right) {
+        return bad("frame");
+    }
+    if input.frame.forward.dot(&input.frame.right).abs() > 1e-6 {
+        return bad("frame");
+    }
+    if !input.waypoint.iter().all(|c| c.is_finite()) {
+        return bad("waypoint");
+    }
+    let r = input.region;
+    if r.a.len() != r.b.len()
+        || r.b.iter().any(|b| !b.is_finite())
+        || r.a.iter().any(|a| !a.iter().all(|c| c.is_finite()))
+    {
+        return bad("region");
+    }
+    let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+    if !nonneg(input.shrink) {
+        return bad("shrink");
+    }
+    let w = &input.weights;
+    if !nonneg(w.w_t) || !nonneg(w.w_s) || !nonneg(w.w_r) {
+        return bad("weights");
+    }
+    if !(input.s_lower.is_finite() && input.s_lower > 0.0) {
+        return bad("s_lower");
+    }
+    if !(input.s_pref.is_finite() && input.s_pref >= input.s_lower) {
+        return bad("s_pref");
+    }
+    if !nonneg(input.theta_max) {
+        return bad("theta_max");
+    }
+    if !(input.theta_pref.is_finite() && input.theta_pref.abs() <= input.theta_max) {
+        return bad("theta_pref");
+    }
+    if !nonneg(input.switch_cost) {
+        return bad("switch_cost");
+    }
+    Ok(())
+}
+
+/// A feasible point `(c, s, θ)` with its cost `J` (without `J_sw`).
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    c: Vector3<f64>,
+    s: f64,
+    theta: f64,
+    j: f64,
+    converged: bool,
+}
+
+/// `a` strictly better than `b`: lower cost; on a tie (within `1e-9` relative)
+/// smaller `|θ|`, then positive `θ`.
+fn better(a: &Candidate, b: &Candidate) -> bool {
+    let tol = 1e-10 + 1e-9 * b.j.abs();
+    if a.j < b.j - tol {
+        return true;
+    }
+    if a.j > b.j + tol {
+        return false;
+    }
+    let (ta, tb) = (a.theta.abs(), b.theta.abs());
+    if ta < tb - 1e-9 {
+        return true;
+    }
+    if ta > tb + 1e-9 {
+        return false;
+    }
+    a.theta > b.theta
+}
+
+/// The formation problem in the chosen formulation.
+enum Problem {
+    Reduced(ReducedProblem),
+    Vertices(VertexProblem),
+}
+
+impl Problem {
+    fn geo(&self) -> &Geometry {
+        match self {
+            Problem::Reduced(p) => &p.geo,
+            Problem::Vertices(p) => &p.geo,
+        }
+    }
+
+    /// SQP from `(c, s, θ)`; returns the last iterate and whether it converged.
+    fn run(
+        &self,
+        sqp: &Sqp,
+        c: &Vector3<f64>,
+        s: f64,
+        theta: f64,
+    ) -> Result<(Vector3<f64>, f64, f64, bool), SqpError> {
+        let (x, r) = match self {
+            Problem::Reduced(p) => {
+                let x0 = [c.x, c.y, c.z, s, theta];
+                let r = sqp.solve(p, &x0)?;
+                (p.unpack(&r.x), r)
+            }
+            Problem::Vertices(p) => {
+                let x0 = p.pack(c, s, theta);
+                let r = sqp.solve(p, &x0)?;
+                (p.unpack(&r.x), r)
+            }
+        };
+        Ok((x.0, x.1, x.2, r.status == SqpStatus::Converged))
+    }
+}
+
+/// Keeps `(c, s, θ)` if its placed vertices are feasible; otherwise tries
+/// the fixed-`θ` polish, which is a convex QP in `(c, s)`.
+fn accept(geo: &Geometry, c: Vector3<f64>, s: f64, theta: f64, converged: bool) -> Option<Candidate> {
+    let finite = c.iter().all(|v| v.is_finite()) && s.is_finite() && theta.is_finite();
+    if finite && geo.max_violation(&c, s, theta) <= ACCEPT {
+        return Some(Candidate {
+            c,
+            s,
+            theta,
+            j: geo.cost(&c, s, theta),
+            converged,
+        });
+    }
+    let theta = if theta.is_finite() {
+        theta.clamp(-geo.theta_max, geo.theta_max)
+    } else {
+        geo.theta_pref
+    };
+    let (c, s) = polish(geo, theta)?;
+    (geo.max_violation(&c, s, theta) <= ACCEPT).then(|| Candidate {
+        c,
+        s,
+        theta,
+        j: geo.cost(&c, s, theta),
+        converged: false,
+    })
+}
+
+/// Interior-point QPs leave a variable whose bound is active with a zero
+/// multiplier (e.g. `s = s_pref` when `∂J/∂s = 0`) a few `1e-6` inside the
+/// bound. Moves `s` and `θ` onto a bound or preferred value within `1e-5`
+/// when that stays feasible and does not raise `J`.
+fn snap(geo: &Geometry, cand: Candidate) -> Candidate {
+    let near = |v: f64, targets: &[f64]| {
+        targets
+            .iter()
+            .copied()
+            .find(|t| (v - t).abs() <= 1e-5)
+            .unwrap_or(v)
+    };
+    let s = near(cand.s, &[geo.s_pref, geo.s_lower]);
+    let theta = near(cand.theta, &[geo.theta_pref, geo.theta_max, -geo.theta_max]);
+    if s == cand.s && theta == cand.theta {
+        return cand;
+    }
+    let j = geo.cost(&cand.c, s, theta);
+    if j <= cand.j && geo.max_violation(&cand.c, s, theta) <= ACCEPT {
+        Candidate {
+            s,
+            theta,
+            j,
+            ..cand
+        }
+    } else {
+        cand
+    }
+}
+
+/// Optimal formation of one shape (eq. 3-13 … 3-18) with the reduced
+/// five-variable problem. See [`optimize_formation_in`].
+pub fn optimize_formation(
+    input: &FormationInput,
+    settings: &SqpSettings,
+) -> Result<FormationSolution, OptimizeError> {
+    optimize_formation_in(input, settings, Formulation::Reduced)
+}
+
+/// Optimal formation of one shape in the chosen [`Formulation`]: multi-start
+/// SQP (nominal, then `θ = ±θ_max/2`), phase 1 when no start is feasible,
+/// best feasible point by [`better`]'s order. `cost` includes `J_sw`
+/// (eq. 3-18). Deterministic: the same input gives bit-identical output.
+///
+/// Errors: [`OptimizeError::InvalidInput`], [`OptimizeError::Sqp`] for bad
+/// settings, [`OptimizeError::Infeasible`] when the shape does not fit at
+/// `s_lower` for any `|θ| ≤ θ_max`.
+pub fn optimize_formation_in(
+    input: &FormationInput,
+    settings: &SqpSettings,
+    formulation: Formulation,
+) -> Result<FormationSolution, OptimizeError> {
+    let sqp = Sqp::new(settings.clone())?;
+    let problem = match formulation {
+        Formulation::Reduced => Problem::Reduced(ReducedProblem::new(input)?),
+        Formulation::Vertices => Problem::Vertices(VertexProblem::new(input)?),
+    };
+    let geo = problem.geo();
+    let mut seeds = vec![geo.theta_pref];
+    for t in [0.5 * geo.theta_max, -0.5 * geo.theta_max] {
+        if !seeds.contains(&t) {
+            seeds.push(t);
+        }
+    }
+    let mut best: Option<Candidate> = None;
+    let consider = |best: &mut Option<Candidate>, cand: Option<Candidate>| {
+        if let Some(c) = cand {
+            if best.as_ref().is_none_or(|b| better(&c, b)) {
+                *best = Some(c);
+            }
+        }
+    };
+    for (k, &theta) in seeds.iter().enumerate() {
+        let (c, s, t, conv) = problem.run(&sqp, &geo.waypoint, geo.s_pref, theta)?;
+        consider(&mut best, accept(geo, c, s, t, conv));
+        // J ≥ 0: a zero-cost nominal solution is the global optimum.
+        if k == 0 && best.is_some_and(|b| b.j <= 0.0) {
+            break;
+        }
+    }
+    if best.is_none() {
+        let Some((c0, theta0)) = phase1(geo) else {
+            return Err(OptimizeError::Infeasible);
+        };
+        consider(&mut best, accept(geo, c0, geo.s_lower, theta0, false));
+        let (c, s, t, conv) = problem.run(&sqp, &c0, geo.s_lower, theta0)?;
+        consider(&mut best, accept(geo, c, s, t, conv));
+    }
+    let b = snap(geo, best.ok_or(OptimizeError::SolverFailed)?);
+    let vertices: Vec<Vector3<f64>> = geo
+        .offsets
+        .iter()
+        .map(|v| geo.frame.place(&b.c, b.s, b.theta, v))
+        .collect();
+    let j_sw = if input.kind == input.preferred {
+        0.0
+    } else {
+        input.switch_cost
+    };
+    Ok(FormationSolution {
+        kind: input.kind,
+        center: b.c,
+        size: b.s,
+        rotation: b.theta,
+        cost: b.j + j_sw,
+        vertices,
+        converged: b.converged,
+    })
+}
+
+/// §3.6.4: the best formation over candidate shapes by total cost `J + J_sw`.
+/// Infeasible candidates are skipped; ties (within `1e-9` relative) go to
+/// the preferred shape, then to the earlier input. Errors: `NoCandidates`
+/// for an empty slice, `Infeasible` when every candidate is, and any other
+/// error of a candidate at once.
+pub fn optimize_candidates(
+    inputs: &[FormationInput],
+    settings: &SqpSettings,
+) -> Result<FormationSolution, OptimizeError> {
+    if inputs.is_empty() {
+        return Err(OptimizeError::NoCandidates);
+    }
+    let mut best: Option<(FormationSolution, bool)> = None;
+    for input in inputs {
+        let sol = match optimize_formation(input, settings) {
+            Ok(s) => s,
+            Err(OptimizeError::Infeasible) => continue,
+            Err(e) => return Err(e),
+        };
+        let preferred = input.kind == input.preferred;
+        let replace = match &best {
+            None => true,
+            Some((b, b_pref)) => {
+                let tol = 1e-10 + 1e-9 * b.cost.abs();
+                sol.cost < b.cost - tol || (sol.cost <= b.cost + tol && preferred && !b_pref)
+            }
+        };
+        if replace {
+            best = Some((sol, preferred));
+        }
+    }
+    best.map(|b| b.0).ok_or(OptimizeError::Infeasible)
+}
+
+/// Solves the small convex QP `min ½ zᵀ diag(p) z + qᵀz  s.t.  A z ≤ b` in
+/// four variables with clarabel; `None` unless solved.
+fn small_qp(p: &[f64; 4], q: &[f64; 4], a: &[[f64; 4]], b: &[f64]) -> Option<[f64; 4]> {
+    let pm = CscMatrix::new(4, 4, vec![0, 1, 2, 3, 4], vec![0, 1, 2, 3], p.to_vec());
+    let (mut ai, mut aj, mut av) = (Vec::new(), Vec::new(), Vec::new());
+    for (r, row) in a.iter().enumerate() {
+        for (c, v) in row.iter().enumerate() {
+            if *v != 0.0 {
+                ai.push(r);
+                aj.push(c);
+                av.push(*v);
+            }
+        }
+    }
+    let am = CscMatrix::new_from_triplets(a.len(), 4, ai, aj, av);
+    let settings = DefaultSettings {
+        verbose: false,
+        tol_gap_abs: 1e-10,
+        tol_gap_rel: 1e-10,
+        tol_feas: 1e-10,
+        ..DefaultSettings::default()
+    };
+    let cones = [NonnegativeConeT(a.len())];
+    let mut solver = DefaultSolver::new(&pm, q, &am, b, &cones, settings).ok()?;
+    solver.solve();
+    let x = &solver.solution.x;
+    let ok = matches!(
+        solver.solution.status,
+        SolverStatus::Solved | SolverStatus::AlmostSolved
+    );
+    (ok && x.iter().all(|v| v.is_finite())).then(|| [x[0], x[1], x[2], x[3]])
+}
+
+/// Optimal `(c, s)` for a fixed `θ`: the convex QP
+/// `min w_t ‖c − X_G‖² + w_s (s − s_pref)²  s.t.  aⱼᵀc + s hⱼ(θ) ≤ rhsⱼ − 1e-9`,
+/// `s_lower ≤ s ≤ s_pref` (valid because `s > 0`).
+fn polish(geo: &Geometry, theta: f64) -> Option<(Vector3<f64>, f64)> {
+    let d = geo.cost_hessian_diag();
+    let p = [d[0], d[1], d[2], d[3]];
+    let w = &geo.weights;
+    let g = geo.waypoint * (-2.0 * w.w_t);
+    let q = [g.x, g.y, g.z, -2.0 * w.w_s * geo.s_pref];
+    let mut a: Vec<[f64; 4]> = Vec::with_capacity(geo.rows.len() + 2);
+    let mut b = Vec::with_capacity(geo.rows.len() + 2);
+    for r in &geo.rows {
+        a.push([r.a.x, r.a.y, r.a.z, geo.support(r, theta)]);
+        b.push(r.rhs - 1e-9);
+    }
+    a.push([0.0, 0.0, 0.0, 1.0]);
+    b.push(geo.s_pref);
+    a.push([0.0, 0.0, 0.0, -1.0]);
+    b.push(-geo.s_lower);
+    let z = small_qp(&p, &q, &a, &b)?;
+    Some((Vector3::new(z[0], z[1], z[2]), z[3].clamp(geo.s_lower, geo.s_pref)))
+}
+
+/// `t*(θ)` of the phase-1 LP (module docs): returns an upper estimate of
+/// `t*`, the exact depth of the returned centre, and the centre.
+fn depth(geo: &Geometry, theta: f64) -> (f64, f64, Vector3<f64>) {
+    const EPS: f64 = 1e-9; // regularization that makes the centre unique
+    let p = [2.0 * EPS, 2.0 * EPS, 2.0 * EPS, 0.0];
+    let g = geo.waypoint * (-2.0 * EPS);
+    let q = [g.x, g.y, g.z, -1.0];
+    let mut a: Vec<[f64; 4]> = Vec::with_capacity(geo.rows.len() + 1);
+    let mut b = Vec::with_capacity(geo.rows.len() + 1);
+    let mut rhs = Vec::with_capacity(geo.rows.len());
+    for r in &geo.rows {
+        let h = r.rhs - geo.s_lower * geo.support(r, theta);
+        a.push([r.a.x, r.a.y, r.a.z, 1.0]);
+        b.push(h);
+        rhs.push(h);
+    }
+    a.push([0.0, 0.0, 0.0, 1.0]);
+    b.push(1.0);
+    let exact = |c: &Vector3<f64>| {
+        geo.rows
+            .iter()
+            .zip(&rhs)
+            .map(|(r, h)| h - r.a.dot(c))
+            .fold(1.0, f64::min)
+    };
+    match small_qp(&p, &q, &a, &b) {
+        Some(z) => {
+            let c = Vector3::new(z[0], z[1], z[2]);
+            let t = exact(&c);
+            (z[3].max(t) + 1e-8, t, c)
+        }
+        None => (f64::INFINITY, exact(&geo.waypoint), geo.waypoint),
+    }
+}
+
+/// Phase 1 (module docs): a centre and rotation at which the shape fits at
+/// `s_lower` (slack ≥ −1e-9), or `None` when `max_θ t*(θ) < 0` is certified
+/// (or not decided within the budget of LPs).
+fn phase1(geo: &Geometry) -> Option<(Vector3<f64>, f64)> {
+    const FEAS: f64 = -1e-9;
+    const BUDGET: usize = 400;
+    let lip = geo.s_lower * geo.offsets.iter().fold(0.0f64, |m, v| m.max(v.x.abs()));
+    let tm = geo.theta_max;
+    let k = if tm > 0.0 {
+        ((2.0 * tm / 0.05).ceil() as usize).max(2) + 1
+    } else {
+        1
+    };
+    let thetas: Vec<f64> = (0..k)
+        .map(|i| {
+            if k == 1 {
+                0.0
+            } else {
+                -tm + 2.0 * tm * i as f64 / (k - 1) as f64
+            }
+        })
+        .collect();
+    let mut upper = Vec::with_capacity(k);
+    let mut found: Option<(f64, Vector3<f64>, f64)> = None;
+    for &t in &thetas {
+        let (up, exact, c) = depth(geo, t);
+        upper.push(up);
+        if exact >= FEAS && found.is_none_or(|f| exact > f.0) {
+            found = Some((exact, c, t));
+        }
+    }
+    if let Some((_, c, t)) = found {
+        return Some((c, t));
+    }
+    // Branch and bound over the intervals between grid points.
+    let bound = |ua: f64, ub: f64, w: f64| 0.5 * (ua + ub) + 0.5 * lip * w;
+    let mut open: Vec<(f64, f64, f64, f64)> = (1..k)
+        .map(|i| (thetas[i - 1], thetas[i], upper[i - 1], upper[i]))
+        .filter(|&(a, b, ua, ub)| bound(ua, ub, b - a) >= FEAS)
+        .collect();
+    let mut evals = k;
+    while evals < BUDGET {
+        let Some(pick) = (0..open.len()).max_by(|&i, &j| {
+            let (a, b, ua, ub) = open[i];
+            let (c, d, uc, ud) = open[j];
+            bound(ua, ub, b - a)
+                .total_cmp(&bound(uc, ud, d - c))
+                .then(j.cmp(&i))
+        }) else {
+            return None;
+        };
+        let (a, b, ua, ub) = open.swap_remove(pick);
+        let m = 0.5 * (a + b);
+        let (um, exact, c) = depth(geo, m);
+        evals += 1;
+        if exact >= FEAS {
+            return Some((c, m));
+        }
+        for (l, r, ul, ur) in [(a, m, ua, um), (m, b, um, ub)] {
+            if r - l > 1e-12 && bound(ul, ur, r - l) >= FEAS {
+                open.push((l, r, ul, ur));
+            }
+        }
+    }
+    None
+}

@@ -1,0 +1,253 @@
+//! The QP subproblem of one SQP iteration, solved with clarabel.
+//!
+//! ```text
+//! min_d  ½ dᵀ B d + gᵀ d
+//! s.t.   c_E + J_E d = 0,   c_I + J_I d ≤ 0,   lo ≤ d ≤ hi
+//! ```
+//!
+//! clarabel's standard form is `min ½ xᵀPx + qᵀx  s.t.  A x + s = b, s ∈ K`
+//! with `K = {0}ᵐᴱ × ℝ₊ᵐ`, i.e. `A x ≤ b` on the non-negative rows, and its
+//! dual `z` satisfies `P x + q + Aᵀ z = 0`, so `z` are the Lagrange
+//! multipliers of the rows with the usual sign (`z ≥ 0` on `≤` rows).
+//!
+//! **Constraint screening.** Only a working set of inequality rows is handed
+//! to clarabel; after each solve every dropped row is checked at the
+//! solution and the violated ones are added before solving again. The QP is
+//! convex, so a solution of the reduced QP that satisfies every dropped row
+//! is a solution of the full QP: screening changes the speed, not the answer.
+//!
+//! **Elastic mode.** When the linearization is inconsistent the rows are
+//! relaxed with non-negative slacks penalised in L1 with weight `ρ`:
+//! `c_E + J_E d = p − q`, `c_I + J_I d ≤ t`, `min … + ρ (Σp + Σq + Σt)`,
+//! which is always feasible (the bounds on `d` contain 0).
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+    ZeroConeT,
+};
+use nalgebra::DMatrix;
+
+/// Data of one QP subproblem (borrowed from the SQP workspace).
+pub(crate) struct QpData<'a> {
+    /// Hessian approximation `B` (symmetric, `n × n`).
+    pub hess: &'a DMatrix<f64>,
+    /// Objective gradient `g`.
+    pub grad: &'a [f64],
+    /// Equality Jacobian `J_E` (`m_E × n`).
+    pub jeq: &'a DMatrix<f64>,
+    /// Equality values `c_E`.
+    pub ceq: &'a [f64],
+    /// Inequality Jacobian `J_I` (`m_I × n`).
+    pub jin: &'a DMatrix<f64>,
+    /// Inequality values `c_I`.
+    pub cin: &'a [f64],
+    /// Lower bounds on `d` (may be `−∞`).
+    pub lo: &'a [f64],
+    /// Upper bounds on `d` (may be `+∞`).
+    pub hi: &'a [f64],
+}
+
+/// Outcome of a QP solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum QpStatus {
+    /// `d` and the multipliers are valid.
+    Solved,
+    /// The (non-elastic) QP has no feasible point.
+    Infeasible,
+    /// clarabel failed (numerical trouble, iteration limit).
+    Failed,
+}
+
+/// Step and multipliers (full length; zero for rows outside the working set).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct QpSolution {
+    /// The step `d`.
+    pub d: Vec<f64>,
+    /// Multipliers of the equality rows.
+    pub lam_eq: Vec<f64>,
+    /// Multipliers of the inequality rows (`≥ 0`).
+    pub lam_in: Vec<f64>,
+}
+
+/// Value of row `k` of `c + J d`.
+pub(crate) fn linearized(j: &DMatrix<f64>, c: &[f64], k: usize, d: &[f64]) -> f64 {
+    let mut v = c[k];
+    for (col, dj) in d.iter().enumerate() {
+        v += j[(k, col)] * dj;
+    }
+    v
+}
+
+/// Solves the QP with the inequality rows marked in `working` (grown as
+/// needed, see the module docs). `elastic = Some(ρ)` solves the elastic
+/// relaxation instead.
+pub(crate) fn solve_qp(
+    qp: &QpData,
+    working: &mut [bool],
+    elastic: Option<f64>,
+    max_iter: u32,
+    out: &mut QpSolution,
+) -> QpStatus {
+    let n = qp.grad.len();
+    out.d.resize(n, 0.0);
+    out.lam_eq.resize(qp.ceq.len(), 0.0);
+    out.lam_in.resize(qp.cin.len(), 0.0);
+    loop {
+        let status = solve_once(qp, working, elastic, max_iter, out);
+        if status != QpStatus::Solved {
+            return status;
+        }
+        let mut grown = false;
+        for (k, w) in working.iter_mut().enumerate() {
+            if !*w && linearized(qp.jin, qp.cin, k, &out.d) > 0.0 {
+                *w = true;
+                grown = true;
+            }
+        }
+        if !grown {
+            return QpStatus::Solved;
+        }
+    }
+}
+
+fn solve_once(
+    qp: &QpData,
+    working: &[bool],
+    elastic: Option<f64>,
+    max_iter: u32,
+    out: &mut QpSolution,
+) -> QpStatus {
+    let n = qp.grad.len();
+    let meq = qp.ceq.len();
+    let rows_in: Vec<usize> = (0..qp.cin.len()).filter(|&k| working[k]).collect();
+    let mw = rows_in.len();
+    // Variables: d (n), then in elastic mode p (meq), q (meq), t (mw).
+    let extra = if elastic.is_some() { 2 * meq + mw } else { 0 };
+    let nv = n + extra;
+
+    // P: upper triangle of B (slack columns are empty).
+    let mut pi = Vec::new();
+    let mut pj = Vec::new();
+    let mut pv = Vec::new();
+    for col in 0..n {
+        for row in 0..=col {
+            let v = 0.5 * (qp.hess[(row, col)] + qp.hess[(col, row)]);
+            if v != 0.0 {
+                pi.push(row);
+                pj.push(col);
+                pv.push(v);
+            }
+        }
+    }
+    let p = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
+    let mut q = Vec::with_capacity(nv);
+    q.extend_from_slice(qp.grad);
+    if let Some(rho) = elastic {
+        q.resize(nv, rho);
+    }
+
+    // A rows: equalities, working inequalities, slack signs, bounds.
+    let mut ai = Vec::new();
+    let mut aj = Vec::new();
+    let mut av = Vec::new();
+    let mut b = Vec::new();
+    let mut row = 0;
+    for r in 0..meq {
+        for col in 0..n {
+            let v = qp.jeq[(r, col)];
+            if v != 0.0 {
+                ai.push(row);
+                aj.push(col);
+                av.push(v);
+            }
+        }
+        if elastic.is_some() {
+            // J d − p + q = −c
+            ai.extend([row, row]);
+            aj.extend([n + r, n + meq + r]);
+            av.extend([-1.0, 1.0]);
+        }
+        b.push(-qp.ceq[r]);
+        row += 1;
+    }
+    for (w, &k) in rows_in.iter().enumerate() {
+        for col in 0..n {
+            let v = qp.jin[(k, col)];
+            if v != 0.0 {
+                ai.push(row);
+                aj.push(col);
+                av.push(v);
+            }
+        }
+        if elastic.is_some() {
+            ai.push(row);
+            aj.push(n + 2 * meq + w);
+            av.push(-1.0);
+        }
+        b.push(-qp.cin[k]);
+        row += 1;
+    }
+    for col in n..nv {
+        ai.push(row);
+        aj.push(col);
+        av.push(-1.0);
+        b.push(0.0);
+        row += 1;
+    }
+    for col in 0..n {
+        if qp.hi[col].is_finite() {
+            ai.push(row);
+            aj.push(col);
+            av.push(1.0);
+            b.push(qp.hi[col]);
+            row += 1;
+        }
+        if qp.lo[col].is_finite() {
+            ai.push(row);
+            aj.push(col);
+            av.push(-1.0);
+            b.push(-qp.lo[col]);
+            row += 1;
+        }
+    }
+    let a = CscMatrix::new_from_triplets(row, nv, ai, aj, av);
+    let mut cones: Vec<SupportedConeT<f64>> = Vec::with_capacity(2);
+    if meq > 0 {
+        cones.push(ZeroConeT(meq));
+    }
+    if row > meq {
+        cones.push(NonnegativeConeT(row - meq));
+    }
+
+    let settings = DefaultSettings {
+        verbose: false,
+        max_iter,
+        tol_gap_abs: 1e-10,
+        tol_gap_rel: 1e-10,
+        tol_feas: 1e-10,
+        ..DefaultSettings::default()
+    };
+    let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings) else {
+        return QpStatus::Failed;
+    };
+    solver.solve();
+    let sol = &solver.solution;
+    match sol.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            return QpStatus::Infeasible;
+        }
+        _ => return QpStatus::Failed,
+    }
+    if sol.x.iter().chain(&sol.z).any(|v| !v.is_finite()) {
+        return QpStatus::Failed;
+    }
+    out.d.copy_from_slice(&sol.x[..n]);
+    out.lam_eq.copy_from_slice(&sol.z[..meq]);
+    out.lam_in.iter_mut().for_each(|l| *l = 0.0);
+    for (w, &k) in rows_in.iter().enumerate() {
+        out.lam_in[k] = sol.z[meq + w].max(0.0);
+    }
+    QpStatus::Solved
+}
