@@ -75,8 +75,9 @@ impl Scenario {
         let w = &self.world;
         let mut obstacles = w.obstacles.clone();
         if let Some(forest) = &w.random_forest {
-            let trunks = world::generate_forest(forest, w, self.mission.seed).map_err(|placed| {
-                self.invalid((
+            let trunks =
+                world::generate_forest(forest, w, self.mission.seed).map_err(|placed| {
+                    self.invalid((
                     "world.random_forest.count".into(),
                     format!(
                         "only {placed} of {} trunks fit (radius {:?}, min_gap {:?}, keep_clear, \
@@ -85,7 +86,7 @@ impl Scenario {
                         forest.count, forest.radius, forest.min_gap
                     ),
                 ))
-            })?;
+                })?;
             obstacles.extend(trunks);
         }
         Ok(WorldSpec {
@@ -142,9 +143,10 @@ impl Scenario {
     /// the scenario is unchanged.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), ConfigError> {
         let label = format!("--set {key}={value}");
+        let origin = self.origin_with_overrides(Some((key, &label)));
         let schema_err = |message: String| {
             ConfigError::Schema(Diagnostic {
-                origin: format!("{} ({label})", self.source.origin),
+                origin: origin.clone(),
                 position: None,
                 key: Some(key.to_string()),
                 message,
@@ -168,10 +170,14 @@ impl Scenario {
                 (source::Segment::Index(i), toml::Value::Array(a)) => {
                     let len = a.len();
                     a.get_mut(*i).ok_or_else(|| {
-                        schema_err(format!("index {i} out of range (the array has {len} elements)"))
+                        schema_err(format!(
+                            "index {i} out of range (the array has {len} elements)"
+                        ))
                     })?
                 }
-                (seg, _) => return Err(schema_err(format!("no such key ({seg:?} does not apply)"))),
+                (seg, _) => {
+                    return Err(schema_err(format!("no such key ({seg:?} does not apply)")));
+                }
             };
         }
         *slot = parsed;
@@ -189,23 +195,40 @@ impl Scenario {
     /// unless the key was overridden after parsing.
     pub(crate) fn invalid(&self, (key, message): Violation) -> ConfigError {
         let src = &self.source;
-        let overridden = src
-            .overridden
-            .iter()
-            .rev()
-            .find(|(k, _)| key == *k || key.starts_with(&format!("{k}.")) || key.starts_with(&format!("{k}[")));
-        let (origin, position) = match overridden {
-            Some((_, label)) => (format!("{} ({label})", src.origin), None),
-            None => (
-                src.origin.clone(),
-                src.text.as_deref().and_then(|t| source::locate(t, &key)),
-            ),
+        let is_under = |k: &str| {
+            key == k || key.starts_with(&format!("{k}.")) || key.starts_with(&format!("{k}["))
+        };
+        let position = if src.overridden.iter().any(|(k, _)| is_under(k)) {
+            None
+        } else {
+            src.text.as_deref().and_then(|t| source::locate(t, &key))
         };
         ConfigError::Invalid(Diagnostic {
-            origin,
+            origin: self.origin_with_overrides(None),
             position,
             key: (!key.is_empty()).then_some(key),
             message,
         })
+    }
+
+    /// `origin (--uavs 24, --set weights.w_t=2)`: the origin and every
+    /// override applied since parsing (the last one per key), plus `extra`.
+    fn origin_with_overrides(&self, extra: Option<(&str, &str)>) -> String {
+        let mut latest: Vec<(&str, &str)> = Vec::new();
+        let all = self
+            .source
+            .overridden
+            .iter()
+            .map(|(k, l)| (k.as_str(), l.as_str()))
+            .chain(extra);
+        for (k, l) in all {
+            latest.retain(|(k2, _)| *k2 != k);
+            latest.push((k, l));
+        }
+        if latest.is_empty() {
+            return self.source.origin.clone();
+        }
+        let labels: Vec<&str> = latest.iter().map(|(_, l)| *l).collect();
+        format!("{} ({})", self.source.origin, labels.join(", "))
     }
 }

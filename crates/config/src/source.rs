@@ -108,7 +108,12 @@ pub(crate) fn key_at(text: &str, offset: usize) -> Option<String> {
     best.map(|(p, _)| p)
 }
 
-fn consider(path: String, spans: &[Range<usize>], offset: usize, best: &mut Option<(String, usize)>) {
+fn consider(
+    path: String,
+    spans: &[Range<usize>],
+    offset: usize,
+    best: &mut Option<(String, usize)>,
+) {
     for s in spans {
         let hit = s.contains(&offset) || (s.is_empty() && s.start == offset);
         let len = s.end - s.start;
@@ -130,7 +135,12 @@ fn walk_table(t: &DeTable<'_>, prefix: &str, offset: usize, best: &mut Option<(S
     }
 }
 
-fn walk_value(v: &Spanned<DeValue<'_>>, path: &str, offset: usize, best: &mut Option<(String, usize)>) {
+fn walk_value(
+    v: &Spanned<DeValue<'_>>,
+    path: &str,
+    offset: usize,
+    best: &mut Option<(String, usize)>,
+) {
     match v.get_ref() {
         DeValue::Table(t) => walk_table(t, path, offset, best),
         DeValue::Array(a) => {

@@ -59,8 +59,8 @@ fn ordered(lo_key: &str, lo: &[f64], hi_key: &str, hi: &[f64]) -> Check {
 
 /// Every rule of the scenario except those that need the generated world.
 pub(crate) fn check_values(s: &Scenario) -> Check {
-    check_finite(s)?;
     check_mission(s)?;
+    check_finite(s)?;
     check_formation(s)?;
     check_weights(s)?;
     check_planner_sensing(s)?;
@@ -110,6 +110,12 @@ fn check_mission(s: &Scenario) -> Check {
         return fail(
             "mission.uavs",
             format!("must be in 1 ..= 128, got {}", m.uavs),
+        );
+    }
+    if m.seed > i64::MAX as u64 {
+        return fail(
+            "mission.seed",
+            format!("must be ≤ {} (a TOML integer), got {}", i64::MAX, m.seed),
         );
     }
     positive("mission.goal_tolerance", m.goal_tolerance)?;
@@ -356,7 +362,10 @@ fn misfit(s: &Scenario, world: &WorldSpec, p: [f64; 3]) -> Option<String> {
 /// the bounds and outside every (radius-inflated) obstacle of `world`.
 pub(crate) fn check_start_goal(s: &Scenario, world: &WorldSpec) -> Check {
     let fmt = |p: [f64; 3]| format!("[{:?}, {:?}, {:?}]", p[0], p[1], p[2]);
-    for (key, p) in [("mission.start", s.mission.start), ("mission.goal", s.mission.goal)] {
+    for (key, p) in [
+        ("mission.start", s.mission.start),
+        ("mission.goal", s.mission.goal),
+    ] {
         if let Some(why) = misfit(s, world, p) {
             return fail(key, format!("centre {}: {why}", fmt(p)));
         }
@@ -366,7 +375,7 @@ pub(crate) fn check_start_goal(s: &Scenario, world: &WorldSpec) -> Check {
             return fail(
                 "mission.start",
                 format!(
-                    "the start formation ({} UAVs, {:?}, s_pref {:?}) does not fit: UAV {i} at {} {why}",
+                    "the start formation ({} UAVs, {:?}, s_pref {:?}) does not fit: UAV {i} at {}: {why}",
                     s.mission.uavs,
                     s.formation.shape,
                     s.formation.s_pref,

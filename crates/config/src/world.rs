@@ -114,7 +114,8 @@ fn to_box_frame(c: [f64; 3], yaw_deg: f64, x: f64, y: f64) -> (f64, f64) {
 ///
 /// Rejection sampling with ChaCha8 seeded by `seed` (`mission.seed`): a
 /// candidate is a centre uniform in `[area_min, area_max]` and a radius
-/// uniform in `radius`; it is kept when
+/// uniform in `radius` (all rounded to the millimetre, then clamped to their
+/// ranges); it is kept when
 /// * `‖c − k‖ ≥ r + r_k` for every keep-clear disc `(k, r_k)` (no trunk
 ///   surface inside the disc),
 /// * `‖c − cⱼ‖ ≥ r + rⱼ + min_gap` for every trunk already placed,
@@ -145,9 +146,19 @@ pub(crate) fn generate_forest(
             return Err(trunks.len());
         }
         attempts += 1;
-        let x = lerp(forest.area_min[0], forest.area_max[0], rng.random::<f64>());
-        let y = lerp(forest.area_min[1], forest.area_max[1], rng.random::<f64>());
-        let r = lerp(lo, hi, rng.random::<f64>());
+        let x = mm(lerp(
+            forest.area_min[0],
+            forest.area_max[0],
+            rng.random::<f64>(),
+        ))
+        .clamp(forest.area_min[0], forest.area_max[0]);
+        let y = mm(lerp(
+            forest.area_min[1],
+            forest.area_max[1],
+            rng.random::<f64>(),
+        ))
+        .clamp(forest.area_min[1], forest.area_max[1]);
+        let r = mm(lerp(lo, hi, rng.random::<f64>())).clamp(lo, hi);
         let clear_of_discs = forest
             .keep_clear
             .iter()
@@ -181,6 +192,12 @@ pub(crate) fn generate_forest(
             height,
         })
         .collect())
+}
+
+/// Rounds to the millimetre, so that `world.json` is short and reads back
+/// to the same `f64` (a decimal of ≤ 15 digits parses exactly).
+fn mm(v: f64) -> f64 {
+    (v * 1000.0).round() / 1000.0
 }
 
 fn lerp(a: f64, b: f64, u: f64) -> f64 {

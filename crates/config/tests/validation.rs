@@ -41,7 +41,13 @@ fn base_is_valid_and_defaults_are_table_4_1() {
     assert_eq!(s.formation.s_pref, 1.4);
     assert_eq!(s.formation.s_lower, 1.0);
     assert_eq!(
-        (s.weights.w_a, s.weights.w_d, s.weights.w_t, s.weights.w_s, s.weights.w_r),
+        (
+            s.weights.w_a,
+            s.weights.w_d,
+            s.weights.w_t,
+            s.weights.w_s,
+            s.weights.w_r
+        ),
         (3.0, 4.0, 1.0, 0.5, 0.45)
     );
     assert_eq!(s.sensing.r_det, 4.0);
@@ -64,7 +70,11 @@ fn s_lower_above_s_pref_names_file_line_col_and_key() {
 
 #[test]
 fn s_lower_non_positive() {
-    invalid(&with("[formation]\ns_lower = 0.0\n"), "formation.s_lower", "must be > 0, got 0.0");
+    invalid(
+        &with("[formation]\ns_lower = 0.0\n"),
+        "formation.s_lower",
+        "must be > 0, got 0.0",
+    );
 }
 
 #[test]
@@ -100,7 +110,11 @@ fn goal_inside_obstacle() {
 fn goal_inside_obstacle_inflated_by_vehicle_radius() {
     // Surface 0.15 m from the goal < radius 0.2: rejected.
     let near = "[[world.obstacles]]\ntype = \"sphere\"\ncenter = [5.5, 18.0, 1.5]\nradius = 0.35\n";
-    invalid(&with(near), "mission.goal", "inflated by vehicle.radius 0.2");
+    invalid(
+        &with(near),
+        "mission.goal",
+        "inflated by vehicle.radius 0.2",
+    );
     // Surface 0.25 m away: accepted.
     let far = near.replace("5.5", "5.6");
     parse(&with(&far), "t.toml").unwrap();
@@ -112,9 +126,17 @@ fn start_formation_must_fit() {
     let text = with(
         "[[world.obstacles]]\ntype = \"cylinder\"\ncenter = [6.4, 2.0]\nradius = 0.1\nheight = 5.0\n",
     );
-    invalid(&text, "mission.start", "start formation (6 UAVs, Polygon, s_pref 1.4) does not fit");
+    invalid(
+        &text,
+        "mission.start",
+        "start formation (6 UAVs, Polygon, s_pref 1.4) does not fit",
+    );
     // A single UAV at the centre fits.
-    parse(&text.replace("name = \"t\"", "name = \"t\"\nuavs = 1"), "t.toml").unwrap();
+    parse(
+        &text.replace("name = \"t\"", "name = \"t\"\nuavs = 1"),
+        "t.toml",
+    )
+    .unwrap();
 }
 
 #[test]
@@ -124,21 +146,38 @@ fn non_positive_obstacle_dimensions() {
             "[[world.obstacles]]\ntype = \"cylinder\"\ncenter = [1.0, 10.0]\nradius = {r}\nheight = {h}\n"
         ))
     };
-    let e = invalid(&cyl("0.0", "1.0"), "world.obstacles[0].radius", "must be > 0, got 0.0");
+    let e = invalid(
+        &cyl("0.0", "1.0"),
+        "world.obstacles[0].radius",
+        "must be > 0, got 0.0",
+    );
     assert_eq!(e.line(), Some(12));
-    invalid(&cyl("0.5", "-1.0"), "world.obstacles[0].height", "must be > 0, got -1.0");
+    invalid(
+        &cyl("0.5", "-1.0"),
+        "world.obstacles[0].height",
+        "must be > 0, got -1.0",
+    );
     let b = with(
         "[[world.obstacles]]\ntype = \"box\"\ncenter = [1.0, 10.0, 1.0]\nsize = [1.0, 0.0, 1.0]\n",
     );
     invalid(&b, "world.obstacles[0].size[1]", "must be > 0, got 0.0");
-    let s = with("[[world.obstacles]]\ntype = \"sphere\"\ncenter = [1.0, 10.0, 1.0]\nradius = -0.5\n");
+    let s =
+        with("[[world.obstacles]]\ntype = \"sphere\"\ncenter = [1.0, 10.0, 1.0]\nradius = -0.5\n");
     invalid(&s, "world.obstacles[0].radius", "must be > 0, got -0.5");
-    invalid(&with("[vehicle]\nradius = 0.0\n"), "vehicle.radius", "must be > 0");
+    invalid(
+        &with("[vehicle]\nradius = 0.0\n"),
+        "vehicle.radius",
+        "must be > 0",
+    );
 }
 
 #[test]
 fn angles_below_4() {
-    invalid(&with("[planner]\nangles = 3\n"), "planner.angles", "must be ≥ 4, got 3");
+    invalid(
+        &with("[planner]\nangles = 3\n"),
+        "planner.angles",
+        "must be ≥ 4, got 3",
+    );
     parse(&with("[planner]\nangles = 4\n"), "t.toml").unwrap();
 }
 
@@ -151,7 +190,11 @@ fn negative_weights() {
             "must be ≥ 0, got -0.1",
         );
     }
-    invalid(&with("[formation]\nswitch_cost = -1.0\n"), "formation.switch_cost", "must be ≥ 0");
+    invalid(
+        &with("[formation]\nswitch_cost = -1.0\n"),
+        "formation.switch_cost",
+        "must be ≥ 0",
+    );
     parse(&with("[weights]\nw_t = 0.0\n"), "t.toml").unwrap();
 }
 
@@ -187,14 +230,30 @@ fn world_min_not_below_max() {
 #[test]
 fn goal_tolerance_and_max_steps() {
     let m = |k: &str| BASE.replace("name = \"t\"", &format!("name = \"t\"\n{k}"));
-    invalid(&m("goal_tolerance = 0.0"), "mission.goal_tolerance", "must be > 0, got 0.0");
-    invalid(&m("max_steps = 0"), "mission.max_steps", "must be ≥ 1, got 0");
+    invalid(
+        &m("goal_tolerance = 0.0"),
+        "mission.goal_tolerance",
+        "must be > 0, got 0.0",
+    );
+    invalid(
+        &m("max_steps = 0"),
+        "mission.max_steps",
+        "must be ≥ 1, got 0",
+    );
 }
 
 #[test]
 fn sensing_rules() {
-    invalid(&with("[sensing]\nr_det = 0.0\n"), "sensing.r_det", "must be > 0, got 0.0");
-    invalid(&with("[sensing]\nlidar_channels = 0\n"), "sensing.lidar_channels", "must be ≥ 1, got 0");
+    invalid(
+        &with("[sensing]\nr_det = 0.0\n"),
+        "sensing.r_det",
+        "must be > 0, got 0.0",
+    );
+    invalid(
+        &with("[sensing]\nlidar_channels = 0\n"),
+        "sensing.lidar_channels",
+        "must be ≥ 1, got 0",
+    );
     invalid(
         &with("[sensing]\nlidar_points_per_channel = 0\n"),
         "sensing.lidar_points_per_channel",
@@ -205,27 +264,75 @@ fn sensing_rules() {
         "sensing.lidar_vfov_deg",
         "lo < hi",
     );
-    invalid(&with("[sensing]\nlidar_vfov_deg = [5.0, 5.0]\n"), "sensing.lidar_vfov_deg", "got [5.0, 5.0]");
-    invalid(&with("[sensing]\nlidar_hz = 0.0\n"), "sensing.lidar_hz", "must be > 0");
+    invalid(
+        &with("[sensing]\nlidar_vfov_deg = [5.0, 5.0]\n"),
+        "sensing.lidar_vfov_deg",
+        "got [5.0, 5.0]",
+    );
+    invalid(
+        &with("[sensing]\nlidar_hz = 0.0\n"),
+        "sensing.lidar_hz",
+        "must be > 0",
+    );
 }
 
 #[test]
 fn comms_vehicle_run_rules() {
-    invalid(&with("[comms]\nr_com = -1.0\n"), "comms.r_com", "must be > 0, got -1.0");
-    invalid(&with("[comms]\nround_timeout_ms = 0\n"), "comms.round_timeout_ms", "must be ≥ 1, got 0");
-    invalid(&with("[comms]\npeer_timeout_ms = 0\n"), "comms.peer_timeout_ms", "must be ≥ 1, got 0");
-    invalid(&with("[vehicle]\nv_pref = 0.0\n"), "vehicle.v_pref", "must be > 0");
-    invalid(&with("[vehicle]\nphysics_hz = 99\n"), "vehicle.physics_hz", "must be ≥ 100, got 99");
+    invalid(
+        &with("[comms]\nr_com = -1.0\n"),
+        "comms.r_com",
+        "must be > 0, got -1.0",
+    );
+    invalid(
+        &with("[comms]\nround_timeout_ms = 0\n"),
+        "comms.round_timeout_ms",
+        "must be ≥ 1, got 0",
+    );
+    invalid(
+        &with("[comms]\npeer_timeout_ms = 0\n"),
+        "comms.peer_timeout_ms",
+        "must be ≥ 1, got 0",
+    );
+    invalid(
+        &with("[vehicle]\nv_pref = 0.0\n"),
+        "vehicle.v_pref",
+        "must be > 0",
+    );
+    invalid(
+        &with("[vehicle]\nphysics_hz = 99\n"),
+        "vehicle.physics_hz",
+        "must be ≥ 100, got 99",
+    );
     parse(&with("[vehicle]\nphysics_hz = 100\n"), "t.toml").unwrap();
-    invalid(&with("[run]\nrealtime_factor = 0.0\n"), "run.realtime_factor", "must be > 0");
-    invalid(&with("[run]\ntimeout_s = 0\n"), "run.timeout_s", "must be > 0, got 0.0");
+    invalid(
+        &with("[run]\nrealtime_factor = 0.0\n"),
+        "run.realtime_factor",
+        "must be > 0",
+    );
+    invalid(
+        &with("[run]\ntimeout_s = 0\n"),
+        "run.timeout_s",
+        "must be > 0, got 0.0",
+    );
 }
 
 #[test]
 fn theta_max_range() {
-    invalid(&with("[formation]\ntheta_max = 0.0\n"), "formation.theta_max", "must be in (0, π/2] rad, got 0.0");
-    invalid(&with("[formation]\ntheta_max = 1.6\n"), "formation.theta_max", "got 1.6");
-    parse(&with("[formation]\ntheta_max = 1.5707963267948966\n"), "t.toml").unwrap();
+    invalid(
+        &with("[formation]\ntheta_max = 0.0\n"),
+        "formation.theta_max",
+        "must be in (0, π/2] rad, got 0.0",
+    );
+    invalid(
+        &with("[formation]\ntheta_max = 1.6\n"),
+        "formation.theta_max",
+        "got 1.6",
+    );
+    parse(
+        &with("[formation]\ntheta_max = 1.5707963267948966\n"),
+        "t.toml",
+    )
+    .unwrap();
     invalid(
         &with("[formation]\ntheta_pref = 1.3\n"),
         "formation.theta_pref",
@@ -283,7 +390,8 @@ fn random_forest_rules() {
 fn random_forest_that_cannot_be_placed() {
     // 8 × 8 m area; trunks ≥ 0.4 + 0.4 + 1.0 = 1.8 m apart fit at most
     // ⌈8/1.8⌉² = 25 times, far fewer than 200.
-    let text = forest("count = 200\nradius = [0.4, 0.4]\narea_min = [1.0, 6.0]\narea_max = [9.0, 14.0]\n");
+    let text =
+        forest("count = 200\nradius = [0.4, 0.4]\narea_min = [1.0, 6.0]\narea_max = [9.0, 14.0]\n");
     let e = invalid(&text, "world.random_forest.count", "of 200 trunks fit");
     assert_eq!(e.line(), Some(10));
 }
@@ -292,13 +400,18 @@ fn random_forest_that_cannot_be_placed() {
 fn forest_trunk_on_the_goal_is_rejected() {
     // No keep-clear disc and an area of 0.2 × 0.2 m around the goal: the
     // one trunk (radius 0.3) covers the goal centre.
-    let text = forest("count = 1\nradius = [0.3, 0.3]\narea_min = [4.9, 17.9]\narea_max = [5.1, 18.1]\n");
+    let text =
+        forest("count = 1\nradius = [0.3, 0.3]\narea_min = [4.9, 17.9]\narea_max = [5.1, 18.1]\n");
     invalid(&text, "mission.goal", "inside world.random_forest trunk 0");
 }
 
 #[test]
 fn nan_and_infinity_are_rejected() {
-    let e = invalid(&with("[weights]\nw_t = nan\n"), "weights.w_t", "must be finite, got NaN");
+    let e = invalid(
+        &with("[weights]\nw_t = nan\n"),
+        "weights.w_t",
+        "must be finite, got NaN",
+    );
     assert_eq!(e.line(), Some(10));
     let e = invalid(
         &BASE.replace("start = [5.0, 2.0, 1.5]", "start = [5.0, inf, 1.5]"),
@@ -306,7 +419,11 @@ fn nan_and_infinity_are_rejected() {
         "must be finite, got inf",
     );
     assert_eq!(e.to_string().split(':').nth(2), Some("15"));
-    invalid(&with("[formation]\ns_pref = -inf\n"), "formation.s_pref", "got -inf");
+    invalid(
+        &with("[formation]\ns_pref = -inf\n"),
+        "formation.s_pref",
+        "got -inf",
+    );
 }
 
 #[test]
@@ -315,17 +432,25 @@ fn unknown_keys_are_rejected_with_name_and_line() {
     assert!(matches!(e, ConfigError::Schema(_)), "{e:?}");
     assert_eq!(e.key(), Some("formation.s_prefx"));
     assert_eq!(e.line(), Some(10));
-    assert!(e.to_string().starts_with("t.toml:10:1: formation.s_prefx: unknown field `s_prefx`"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("t.toml:10:1: formation.s_prefx: unknown field `s_prefx`"),
+        "{e}"
+    );
 
     let e = err(&with("[foo]\nx = 1\n"));
     assert!(e.to_string().contains("unknown field `foo`"), "{e}");
     assert_eq!(e.line(), Some(9));
 
-    let e = err(&with("[[world.obstacles]]\ntype = \"sphere\"\ncenter = [1.0, 1.0, 1.0]\nradius = 0.5\ncolor = 1\n"));
+    let e = err(&with(
+        "[[world.obstacles]]\ntype = \"sphere\"\ncenter = [1.0, 1.0, 1.0]\nradius = 0.5\ncolor = 1\n",
+    ));
     assert!(e.to_string().contains("unknown field `color`"), "{e}");
     assert!(e.key().unwrap().starts_with("world.obstacles[0]"), "{e}");
 
-    let e = err(&with("[[world.obstacles]]\ntype = \"cone\"\ncenter = [1.0, 1.0, 1.0]\n"));
+    let e = err(&with(
+        "[[world.obstacles]]\ntype = \"cone\"\ncenter = [1.0, 1.0, 1.0]\n",
+    ));
     assert!(e.to_string().contains("cone"), "{e}");
 }
 
@@ -355,7 +480,11 @@ fn syntax_errors_carry_line_and_column() {
 fn missing_file_is_an_io_error_naming_it() {
     let e = config::load(std::path::Path::new("/nonexistent/x.toml")).unwrap_err();
     assert!(matches!(e, ConfigError::Io { .. }));
-    assert!(e.to_string().starts_with("/nonexistent/x.toml: cannot read"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("/nonexistent/x.toml: cannot read"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -374,13 +503,19 @@ fn set_overrides_and_revalidates() {
     let e = s.set("weights.w_t", "-1").unwrap_err();
     assert_eq!(
         e.to_string(),
-        "t.toml (--set weights.w_t=-1): weights.w_t: must be ≥ 0, got -1.0"
+        "t.toml (--set formation.s_pref=1.2, --set formation.shape=lattice, \
+         --set mission.start=[5.0, 3.0, 1.5], --set weights.w_t=-1): \
+         weights.w_t: must be ≥ 0, got -1.0"
     );
     assert_eq!(s, before, "a failed set leaves the scenario unchanged");
 
     let e = s.set("formation.s_lower", "1.3").unwrap_err();
     assert_eq!(e.key(), Some("formation.s_lower"));
-    assert!(e.to_string().contains("must be ≤ formation.s_pref (1.2), got 1.3"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("must be ≤ formation.s_pref (1.2), got 1.3"),
+        "{e}"
+    );
 
     let e = s.set("weights.w_q", "1").unwrap_err();
     assert!(matches!(e, ConfigError::Schema(_)));
@@ -397,7 +532,11 @@ fn set_keeps_file_positions_of_other_keys() {
     // Lowering s_pref below the (default) s_lower is blamed on s_lower...
     let e = s.set("formation.s_pref", "0.9").unwrap_err();
     assert_eq!(e.key(), Some("formation.s_lower"));
-    assert!(e.to_string().contains("must be ≤ formation.s_pref (0.9), got 1.0"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("must be ≤ formation.s_pref (0.9), got 1.0"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -406,6 +545,14 @@ fn with_uavs_and_with_seed_revalidate() {
     let s3 = s.clone().with_uavs(3).unwrap();
     assert_eq!(s3.mission.uavs, 3);
     let e = s.clone().with_uavs(0).unwrap_err();
-    assert_eq!(e.to_string(), "t.toml (--uavs 0): mission.uavs: must be in 1 ..= 128, got 0");
+    assert_eq!(
+        e.to_string(),
+        "t.toml (--uavs 0): mission.uavs: must be in 1 ..= 128, got 0"
+    );
     assert_eq!(s.clone().with_seed(9).unwrap().mission.seed, 9);
+    let e = s.clone().with_seed(u64::MAX).unwrap_err();
+    assert_eq!(e.key(), Some("mission.seed"));
+    assert!(e.to_string().contains("a TOML integer"), "{e}");
+    let e = s.with_uavs(usize::MAX).unwrap_err();
+    assert_eq!(e.key(), Some("mission.uavs"));
 }
