@@ -5,7 +5,11 @@
 /// own group (callers check the budget first). Always returns at least one
 /// group, possibly empty: a round's message is sent even when there is
 /// nothing new, so that neighbours know the round is complete.
-pub(crate) fn pack<T: Clone>(items: &[T], size: impl Fn(&T) -> usize, budget: usize) -> Vec<Vec<T>> {
+pub(crate) fn pack<T: Clone>(
+    items: &[T],
+    size: impl Fn(&T) -> usize,
+    budget: usize,
+) -> Vec<Vec<T>> {
     let mut out: Vec<Vec<T>> = Vec::new();
     let mut cur: Vec<T> = Vec::new();
     let mut used = 0usize;

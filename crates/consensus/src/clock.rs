@@ -19,7 +19,9 @@ pub struct SystemClock {
 impl SystemClock {
     /// A clock whose origin is now.
     pub fn new() -> Self {
-        Self { origin: Instant::now() }
+        Self {
+            origin: Instant::now(),
+        }
     }
 }
 
@@ -47,7 +49,10 @@ pub struct TickClock {
 impl TickClock {
     /// Starts at 0 and advances `tick_us` per [`Clock::now_us`] call.
     pub fn new(tick_us: u64) -> Self {
-        Self { now: AtomicU64::new(0), tick_us }
+        Self {
+            now: AtomicU64::new(0),
+            tick_us,
+        }
     }
 }
 

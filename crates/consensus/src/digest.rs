@@ -20,10 +20,10 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use crate::ConsensusError;
 use crate::chunk::pack;
 use crate::protocol::{Dissemination, Protocol, Reject};
 use crate::wire::{DIGEST_BOUND, Payload};
-use crate::ConsensusError;
 
 const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
 const FNV_PRIME: u64 = 0x0000_0100_0000_01b3;
@@ -112,7 +112,11 @@ pub fn tally(digests: &BTreeMap<u32, u64>, members: &BTreeSet<u32>) -> Option<Ta
             .filter(|&(a, &d)| members.contains(a) && d != resolved)
             .map(|(&a, _)| a)
             .collect(),
-        missing: members.iter().copied().filter(|a| !digests.contains_key(a)).collect(),
+        missing: members
+            .iter()
+            .copied()
+            .filter(|a| !digests.contains_key(a))
+            .collect(),
     })
 }
 
@@ -170,12 +174,17 @@ impl Protocol for DigestFlood {
     fn outgoing(&mut self, _round: u32, max_payload_len: usize) -> Vec<Payload> {
         let items: Vec<(u32, u64)> = match self.mode {
             Dissemination::Full => self.digests.iter().map(|(&a, &d)| (a, d)).collect(),
-            Dissemination::Delta => {
-                self.fresh.iter().filter_map(|a| self.digests.get(a).map(|&d| (*a, d))).collect()
-            }
+            Dissemination::Delta => self
+                .fresh
+                .iter()
+                .filter_map(|a| self.digests.get(a).map(|&d| (*a, d)))
+                .collect(),
         };
         self.fresh.clear();
-        pack(&items, |_| DIGEST_BOUND, max_payload_len).into_iter().map(Payload::Digests).collect()
+        pack(&items, |_| DIGEST_BOUND, max_payload_len)
+            .into_iter()
+            .map(Payload::Digests)
+            .collect()
     }
 
     /// Accepts `Digests` with members only, agents strictly increasing.
@@ -228,7 +237,10 @@ mod tests {
         assert_eq!(Fnv1a::new().bytes(b"foobar").finish(), 0x85944171f73967e8);
         // f64 goes through its little-endian bits.
         let x = 1.5f64;
-        assert_eq!(digest_f64s(&[x]), Fnv1a::new().bytes(&x.to_bits().to_le_bytes()).finish());
+        assert_eq!(
+            digest_f64s(&[x]),
+            Fnv1a::new().bytes(&x.to_bits().to_le_bytes()).finish()
+        );
         assert_eq!(digest_f64s(&[f64::NAN]), digest_f64s(&[-f64::NAN]));
         assert_ne!(digest_f64s(&[0.0]), digest_f64s(&[-0.0]));
         assert_ne!(digest_f64s(&[1.0, 2.0]), digest_f64s(&[2.0, 1.0]));

@@ -95,7 +95,13 @@ impl CommGraph {
             .enumerate()
             .filter_map(|(j, d)| d.map(|_| j))
             .collect();
-        Some(members.iter().map(|&j| self.eccentricity(j)).max().unwrap_or(0))
+        Some(
+            members
+                .iter()
+                .map(|&j| self.eccentricity(j))
+                .max()
+                .unwrap_or(0),
+        )
     }
 
     /// Diameter of the whole graph, `None` when it is disconnected (then use
@@ -104,7 +110,12 @@ impl CommGraph {
         if !self.is_connected() {
             return None;
         }
-        Some((0..self.ids.len()).map(|k| self.eccentricity(k)).max().unwrap_or(0))
+        Some(
+            (0..self.ids.len())
+                .map(|k| self.eccentricity(k))
+                .max()
+                .unwrap_or(0),
+        )
     }
 
     /// Hop distance between two members, `None` if unreachable or unknown.
@@ -144,7 +155,9 @@ mod tests {
     use super::*;
 
     fn line(n: u32, spacing: f64) -> Vec<(u32, [f64; 3])> {
-        (0..n).map(|i| (i, [i as f64 * spacing, 0.0, 0.0])).collect()
+        (0..n)
+            .map(|i| (i, [i as f64 * spacing, 0.0, 0.0]))
+            .collect()
     }
 
     fn ring(n: u32, radius: f64) -> Vec<(u32, [f64; 3])> {

@@ -22,6 +22,8 @@ pub mod protocol;
 pub mod round;
 #[cfg(any(test, feature = "test-link"))]
 pub mod testing;
+#[cfg(test)]
+mod tests;
 pub mod union;
 pub mod wire;
 

@@ -14,10 +14,10 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use crate::ConsensusError;
 use crate::chunk::pack;
 use crate::protocol::{Dissemination, Protocol, Reject};
 use crate::wire::{BIN_BOUND, CostRow, Payload, ROW_BOUND, row_len_bound};
-use crate::ConsensusError;
 
 /// The max-merge state machine of one agent (Alg. 3.1).
 #[derive(Clone, Debug)]
@@ -68,7 +68,11 @@ impl MaxMerge {
 
     /// Members whose row is not known (empty after `d` lossless rounds).
     pub fn missing(&self) -> BTreeSet<u32> {
-        self.members.iter().copied().filter(|id| !self.rows.contains_key(id)).collect()
+        self.members
+            .iter()
+            .copied()
+            .filter(|id| !self.rows.contains_key(id))
+            .collect()
     }
 
     /// Merges one validated row; true when the state changed.
@@ -140,10 +144,17 @@ impl Protocol for MaxMerge {
     fn outgoing(&mut self, _round: u32, max_payload_len: usize) -> Vec<Payload> {
         let rows: Vec<CostRow> = match self.mode {
             Dissemination::Full => self.rows.values().cloned().collect(),
-            Dissemination::Delta => self.fresh.iter().filter_map(|id| self.rows.get(id).cloned()).collect(),
+            Dissemination::Delta => self
+                .fresh
+                .iter()
+                .filter_map(|id| self.rows.get(id).cloned())
+                .collect(),
         };
         self.fresh.clear();
-        pack(&rows, row_len_bound, max_payload_len).into_iter().map(Payload::Costs).collect()
+        pack(&rows, row_len_bound, max_payload_len)
+            .into_iter()
+            .map(Payload::Costs)
+            .collect()
     }
 
     /// Steps 5-7: `C_i ← max(C_i, C_j)` for a `Costs` payload. At most `n`
@@ -176,7 +187,11 @@ mod tests {
     use super::*;
 
     fn row(robot: u32, bins: &[(u16, f64)]) -> CostRow {
-        CostRow { robot, position: [robot as f64, 0.0, 0.0], bins: bins.to_vec() }
+        CostRow {
+            robot,
+            position: [robot as f64, 0.0, 0.0],
+            bins: bins.to_vec(),
+        }
     }
 
     #[test]
@@ -196,12 +211,30 @@ mod tests {
         let members = BTreeSet::from([1, 2]);
         let ok = row(1, &[(0, 0.0), (9, f64::INFINITY)]);
         assert_eq!(validate_row(&ok, 10, &members), Ok(()));
-        assert_eq!(validate_row(&row(3, &[]), 10, &members), Err(Reject::ForeignRow));
-        assert_eq!(validate_row(&row(1, &[(10, 1.0)]), 10, &members), Err(Reject::BadBin));
-        assert_eq!(validate_row(&row(1, &[(2, 1.0), (2, 1.0)]), 10, &members), Err(Reject::BadBin));
-        assert_eq!(validate_row(&row(1, &[(2, f64::NAN)]), 10, &members), Err(Reject::BadCost));
-        assert_eq!(validate_row(&row(1, &[(2, -1.0)]), 10, &members), Err(Reject::BadCost));
-        assert_eq!(validate_row(&row(1, &[(2, -0.0)]), 10, &members), Err(Reject::BadCost));
+        assert_eq!(
+            validate_row(&row(3, &[]), 10, &members),
+            Err(Reject::ForeignRow)
+        );
+        assert_eq!(
+            validate_row(&row(1, &[(10, 1.0)]), 10, &members),
+            Err(Reject::BadBin)
+        );
+        assert_eq!(
+            validate_row(&row(1, &[(2, 1.0), (2, 1.0)]), 10, &members),
+            Err(Reject::BadBin)
+        );
+        assert_eq!(
+            validate_row(&row(1, &[(2, f64::NAN)]), 10, &members),
+            Err(Reject::BadCost)
+        );
+        assert_eq!(
+            validate_row(&row(1, &[(2, -1.0)]), 10, &members),
+            Err(Reject::BadCost)
+        );
+        assert_eq!(
+            validate_row(&row(1, &[(2, -0.0)]), 10, &members),
+            Err(Reject::BadCost)
+        );
         assert_eq!(
             validate_row(&row(1, &[(2, f64::NEG_INFINITY)]), 10, &members),
             Err(Reject::BadCost)
@@ -217,7 +250,10 @@ mod tests {
         let bad = Payload::Costs(vec![row(2, &[(1, 1.0)]), row(3, &[(4, 1.0)])]);
         assert_eq!(m.absorb(2, &bad), Err(Reject::BadBin));
         assert_eq!(m.rows().len(), 1);
-        assert_eq!(m.absorb(2, &Payload::Region(vec![])), Err(Reject::WrongPayload));
+        assert_eq!(
+            m.absorb(2, &Payload::Region(vec![])),
+            Err(Reject::WrongPayload)
+        );
         let long = Payload::Costs(vec![row(2, &[]); 4]);
         assert_eq!(m.absorb(2, &long), Err(Reject::TooLong));
         assert_eq!(m.missing(), BTreeSet::from([2, 3]));
@@ -228,8 +264,12 @@ mod tests {
         let mut m = MaxMerge::new(row(1, &[]), 4, [1, 2, 3], Dissemination::Delta).unwrap();
         let first = m.outgoing(1, usize::MAX);
         assert_eq!(first, vec![Payload::Costs(vec![row(1, &[])])]);
-        m.absorb(2, &Payload::Costs(vec![row(2, &[(0, 1.0)]), row(1, &[])])).unwrap();
-        assert_eq!(m.outgoing(2, usize::MAX), vec![Payload::Costs(vec![row(2, &[(0, 1.0)])])]);
+        m.absorb(2, &Payload::Costs(vec![row(2, &[(0, 1.0)]), row(1, &[])]))
+            .unwrap();
+        assert_eq!(
+            m.outgoing(2, usize::MAX),
+            vec![Payload::Costs(vec![row(2, &[(0, 1.0)])])]
+        );
         // Nothing new: one empty part.
         assert_eq!(m.outgoing(3, usize::MAX), vec![Payload::Costs(vec![])]);
     }
@@ -244,7 +284,16 @@ mod tests {
         let parts = m.outgoing(1, 3 * 96);
         let sizes: Vec<usize> = parts.iter().map(crate::wire::payload_len_bound).collect();
         assert!(sizes.iter().all(|&s| s <= 3 * 96), "{sizes:?}");
-        let rows: usize = parts.iter().map(|p| if let Payload::Costs(r) = p { r.len() } else { 0 }).sum();
+        let rows: usize = parts
+            .iter()
+            .map(|p| {
+                if let Payload::Costs(r) = p {
+                    r.len()
+                } else {
+                    0
+                }
+            })
+            .sum();
         assert_eq!(rows, 10);
         // Row 0 has one bin (80) so the first part holds rows 0, 1, 2 (272).
         assert_eq!(parts.len(), 4);

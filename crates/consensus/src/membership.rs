@@ -17,7 +17,9 @@ pub struct Membership {
 impl Membership {
     /// From `(id, agreed position)` pairs (a duplicate id keeps the last).
     pub fn new(members: impl IntoIterator<Item = (u32, [f64; 3])>) -> Self {
-        Self { positions: members.into_iter().collect() }
+        Self {
+            positions: members.into_iter().collect(),
+        }
     }
 
     /// After the cost exchange (Alg. 3.1) positions travel with the rows:
@@ -79,8 +81,22 @@ mod tests {
     #[test]
     fn positions_travel_with_rows() {
         let rows = BTreeMap::from([
-            (4, CostRow { robot: 4, position: [1.0, 2.0, 3.0], bins: vec![] }),
-            (2, CostRow { robot: 2, position: [0.0, 0.0, 1.0], bins: vec![(0, 1.0)] }),
+            (
+                4,
+                CostRow {
+                    robot: 4,
+                    position: [1.0, 2.0, 3.0],
+                    bins: vec![],
+                },
+            ),
+            (
+                2,
+                CostRow {
+                    robot: 2,
+                    position: [0.0, 0.0, 1.0],
+                    bins: vec![(0, 1.0)],
+                },
+            ),
         ]);
         let m = Membership::from_rows(&rows);
         assert_eq!(m.ids().collect::<Vec<_>>(), vec![2, 4]);

@@ -94,7 +94,9 @@ impl<'a> RoundCtx<'a> {
         clock: &'a dyn Clock,
     ) -> Result<Self, ConsensusError> {
         let graph = membership.graph(r_com);
-        let rounds = graph.component_diameter(header.me).ok_or(ConsensusError::NotAMember(header.me))?;
+        let rounds = graph
+            .component_diameter(header.me)
+            .ok_or(ConsensusError::NotAMember(header.me))?;
         Ok(Self {
             header,
             members: membership.ids().collect(),
@@ -152,7 +154,13 @@ pub struct Inbox {
 impl Inbox {
     /// An empty inbox holding at most `cap` envelopes.
     pub fn new(cap: usize) -> Self {
-        Self { cap, step: 0, done: BTreeSet::new(), held: BTreeMap::new(), len: 0 }
+        Self {
+            cap,
+            step: 0,
+            done: BTreeSet::new(),
+            held: BTreeMap::new(),
+            len: 0,
+        }
     }
 
     /// Envelopes held.
@@ -168,7 +176,11 @@ impl Inbox {
     /// Removes and returns every held envelope of `(step, phase)`, by
     /// round (for phases the agent handles itself, e.g. `Groups`).
     pub fn take_phase(&mut self, step: u64, phase: Phase) -> Vec<Envelope> {
-        let keys: Vec<_> = self.held.range((step, phase, 0)..=(step, phase, u32::MAX)).map(|(k, _)| *k).collect();
+        let keys: Vec<_> = self
+            .held
+            .range((step, phase, 0)..=(step, phase, u32::MAX))
+            .map(|(k, _)| *k)
+            .collect();
         let mut out = Vec::new();
         for k in keys {
             let v = self.held.remove(&k).unwrap_or_default();
@@ -190,7 +202,11 @@ impl Inbox {
             self.step = step;
             self.done.clear();
         }
-        let old: Vec<_> = self.held.range(..(step, Phase::Hello, 0)).map(|(k, _)| *k).collect();
+        let old: Vec<_> = self
+            .held
+            .range(..(step, Phase::Hello, 0))
+            .map(|(k, _)| *k)
+            .collect();
         for k in old {
             for _ in self.take(k.0, k.1, k.2) {
                 report.reject(Reject::Stale);
@@ -214,7 +230,10 @@ impl Inbox {
             return;
         }
         self.len += 1;
-        self.held.entry((env.step, env.phase, env.round)).or_default().push(env);
+        self.held
+            .entry((env.step, env.phase, env.round))
+            .or_default()
+            .push(env);
     }
 }
 
@@ -230,6 +249,12 @@ impl Default for Inbox {
 struct Parts {
     count: u16,
     got: BTreeSet<u16>,
+}
+
+impl Parts {
+    fn complete(&self) -> bool {
+        self.got.len() == usize::from(self.count)
+    }
 }
 
 /// Runs `ctx.rounds` rounds of `machine` over `link` (Alg. 3.1 steps 3-9,
@@ -262,20 +287,27 @@ pub fn run_exchange<L: Link, M: Protocol>(
             needed: HEADER_BOUND + machine.min_payload_len(),
         });
     }
-    let mut report = ExchangeReport { rounds: ctx.rounds, ..Default::default() };
+    let mut report = ExchangeReport {
+        rounds: ctx.rounds,
+        ..Default::default()
+    };
     inbox.begin(h.step, &mut report);
     let timeout_us = u64::try_from(ctx.round_timeout.as_micros()).unwrap_or(u64::MAX);
 
     for round in 1..=ctx.rounds {
         let t0 = ctx.clock.now_us();
-        send_round(link, &h, round, machine.outgoing(round, budget), &mut report)?;
+        send_round(
+            link,
+            &h,
+            round,
+            machine.outgoing(round, budget),
+            &mut report,
+        )?;
 
         let mut parts: BTreeMap<u32, Parts> = BTreeMap::new();
-        let complete = |parts: &BTreeMap<u32, Parts>| {
-            ctx.neighbours
-                .iter()
-                .all(|j| parts.get(j).is_some_and(|p| p.got.len() == usize::from(p.count)))
-        };
+        let done =
+            |parts: &BTreeMap<u32, Parts>, j: &u32| parts.get(j).is_some_and(Parts::complete);
+        let complete = |parts: &BTreeMap<u32, Parts>| ctx.neighbours.iter().all(|j| done(parts, j));
         for env in inbox.take(h.step, h.phase, round) {
             handle(env, ctx, round, machine, &mut parts, inbox, &mut report);
         }
@@ -290,11 +322,8 @@ pub fn run_exchange<L: Link, M: Protocol>(
                 Some(env) => handle(env, ctx, round, machine, &mut parts, inbox, &mut report),
             }
         }
-        for &j in &ctx.neighbours {
-            if !parts.get(&j).is_some_and(|p| p.got.len() == usize::from(p.count)) {
-                report.missing.insert(j);
-            }
-        }
+        let silent = ctx.neighbours.iter().filter(|j| !done(&parts, j));
+        report.missing.extend(silent);
         report.round_us.push(ctx.clock.now_us().saturating_sub(t0));
     }
     inbox.finish(h.step, h.phase, &mut report);
@@ -310,13 +339,21 @@ fn send_round<L: Link>(
 ) -> Result<(), ConsensusError> {
     let n = payloads.len().max(1);
     let count = u16::try_from(n).map_err(|_| ConsensusError::TooManyParts(n))?;
-    let payloads = if payloads.is_empty() { vec![Payload::Heartbeat] } else { payloads };
+    let payloads = if payloads.is_empty() {
+        vec![Payload::Heartbeat]
+    } else {
+        payloads
+    };
     for (index, body) in payloads.into_iter().enumerate() {
         let payload = if count == 1 {
             body
         } else {
             // index < count ≤ u16::MAX.
-            Payload::Part { index: index as u16, count, body: Box::new(body) }
+            Payload::Part {
+                index: index as u16,
+                count,
+                body: Box::new(body),
+            }
         };
         let env = Envelope {
             version: PROTOCOL_VERSION,
@@ -355,22 +392,16 @@ fn handle<M: Protocol>(
     }
     // Where does it belong in time?
     let key = (env.step, env.phase);
-    if env.step < h.step || (env.step == h.step && env.phase != h.phase && inbox.done.contains(&env.phase)) {
+    if env.step < h.step
+        || (env.step == h.step && env.phase != h.phase && inbox.done.contains(&env.phase))
+    {
         return report.reject(Reject::Stale);
     }
     if key != (h.step, h.phase) {
+        // Another exchange (possibly with another group): judged there.
         return inbox.hold(env, report);
     }
-    if env.round == 0 || env.round > ctx.rounds {
-        return report.reject(Reject::BadRound);
-    }
-    if env.round < round {
-        return report.reject(Reject::Stale);
-    }
-    if env.round > round {
-        return inbox.hold(env, report);
-    }
-    // Current round: who sent it?
+    // This exchange: who sent it?
     if !ctx.members.contains(&env.sender) {
         return report.reject(Reject::NotMember);
     }
@@ -382,6 +413,16 @@ fn handle<M: Protocol>(
     }
     if !env.position.iter().all(|v| v.is_finite()) {
         return report.reject(Reject::BadPosition);
+    }
+    // Which round?
+    if env.round == 0 || env.round > ctx.rounds {
+        return report.reject(Reject::BadRound);
+    }
+    if env.round < round {
+        return report.reject(Reject::Stale);
+    }
+    if env.round > round {
+        return inbox.hold(env, report);
     }
     let (index, count, body) = match &env.payload {
         Payload::Part { index, count, body } => {
@@ -401,11 +442,14 @@ fn handle<M: Protocol>(
         }
     }
     // An empty round message is sent as `Heartbeat` (see `send_round`).
-    if !matches!(body, Payload::Heartbeat) {
-        if let Err(r) = machine.absorb(env.sender, body) {
-            return report.reject(r);
-        }
+    if !matches!(body, Payload::Heartbeat)
+        && let Err(r) = machine.absorb(env.sender, body)
+    {
+        return report.reject(r);
     }
-    let p = parts.entry(env.sender).or_insert_with(|| Parts { count, got: BTreeSet::new() });
+    let p = parts.entry(env.sender).or_insert_with(|| Parts {
+        count,
+        got: BTreeSet::new(),
+    });
     p.got.insert(index);
 }

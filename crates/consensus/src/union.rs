@@ -12,10 +12,10 @@
 
 use formation::region::{Row3, union_rows};
 
+use crate::ConsensusError;
 use crate::chunk::pack;
 use crate::protocol::{Dissemination, Protocol, Reject};
 use crate::wire::{PLANE_BOUND, Payload};
-use crate::ConsensusError;
 
 /// Default duplicate tolerance (max-norm on `[a, b]`).
 pub const DEFAULT_TOL: f64 = 1e-9;
@@ -43,13 +43,23 @@ impl HyperplaneUnion {
         max_rows: usize,
     ) -> Result<Self, ConsensusError> {
         if !(tol.is_finite() && tol >= 0.0) || max_rows == 0 {
-            return Err(ConsensusError::BadSettings(format!("tol = {tol}, max_rows = {max_rows}")));
+            return Err(ConsensusError::BadSettings(format!(
+                "tol = {tol}, max_rows = {max_rows}"
+            )));
         }
         if own.len() > max_rows {
             return Err(ConsensusError::InvalidOwn(Reject::TooLong));
         }
-        own.iter().try_for_each(validate_plane).map_err(ConsensusError::InvalidOwn)?;
-        let mut s = Self { known: Vec::new(), fresh: Vec::new(), mode, tol, max_rows };
+        own.iter()
+            .try_for_each(validate_plane)
+            .map_err(ConsensusError::InvalidOwn)?;
+        let mut s = Self {
+            known: Vec::new(),
+            fresh: Vec::new(),
+            mode,
+            tol,
+            max_rows,
+        };
         s.add(own);
         Ok(s)
     }
@@ -96,7 +106,10 @@ impl Protocol for HyperplaneUnion {
             Dissemination::Delta => self.fresh.clone(),
         };
         self.fresh.clear();
-        pack(&rows, |_| PLANE_BOUND, max_payload_len).into_iter().map(Payload::Region).collect()
+        pack(&rows, |_| PLANE_BOUND, max_payload_len)
+            .into_iter()
+            .map(Payload::Region)
+            .collect()
     }
 
     /// Steps 5-6 for a `Region` payload of at most `max_rows` valid rows.
@@ -125,7 +138,8 @@ mod tests {
     fn duplicates_once_and_invalid_rejected() {
         let x = [1.0, 0.0, 0.0, 2.0];
         let y = [0.0, 1.0, 0.0, 3.0];
-        let mut u = HyperplaneUnion::new(&[y, x, x], Dissemination::Delta, DEFAULT_TOL, 100).unwrap();
+        let mut u =
+            HyperplaneUnion::new(&[y, x, x], Dissemination::Delta, DEFAULT_TOL, 100).unwrap();
         assert_eq!(u.rows(), &[y, x]); // canonical (lexicographic) order
         assert_eq!(u.outgoing(1, usize::MAX), vec![Payload::Region(vec![y, x])]);
         let bad = Payload::Region(vec![[0.0, 0.0, 1.0, 1.0], [2.0, 0.0, 0.0, 1.0]]);
@@ -133,9 +147,15 @@ mod tests {
         let nan = Payload::Region(vec![[f64::NAN, 0.0, 1.0, 1.0]]);
         assert_eq!(u.absorb(1, &nan), Err(Reject::BadPlane));
         assert_eq!(u.rows().len(), 2);
-        u.absorb(1, &Payload::Region(vec![x, [0.0, 0.0, 1.0, 1.0]])).unwrap();
+        u.absorb(1, &Payload::Region(vec![x, [0.0, 0.0, 1.0, 1.0]]))
+            .unwrap();
         assert_eq!(u.rows().len(), 3);
-        assert_eq!(u.outgoing(2, usize::MAX), vec![Payload::Region(vec![[0.0, 0.0, 1.0, 1.0]])]);
-        assert!(HyperplaneUnion::new(&[[3.0, 0.0, 0.0, 1.0]], Dissemination::Full, 0.0, 10).is_err());
+        assert_eq!(
+            u.outgoing(2, usize::MAX),
+            vec![Payload::Region(vec![[0.0, 0.0, 1.0, 1.0]])]
+        );
+        assert!(
+            HyperplaneUnion::new(&[[3.0, 0.0, 0.0, 1.0]], Dissemination::Full, 0.0, 10).is_err()
+        );
     }
 }

@@ -42,7 +42,13 @@ impl<L: Link> Adversary<L> {
     /// Wraps `inner`.
     pub fn new(inner: L, plan: AdversaryPlan) -> Self {
         let rng = plan.seed;
-        Self { inner, plan, rng, held: Vec::new(), ready: VecDeque::new() }
+        Self {
+            inner,
+            plan,
+            rng,
+            held: Vec::new(),
+            ready: VecDeque::new(),
+        }
     }
 
     /// Uniform in [0, 1) (SplitMix64).
@@ -74,7 +80,11 @@ impl<L: Link> Link for Adversary<L> {
             if let Some(e) = self.ready.pop_front() {
                 return Ok(Some(e));
             }
-            let wait = if self.held.is_empty() { timeout } else { timeout.min(self.plan.poll) };
+            let wait = if self.held.is_empty() {
+                timeout
+            } else {
+                timeout.min(self.plan.poll)
+            };
             match self.inner.recv(wait)? {
                 None if self.held.is_empty() => return Ok(None),
                 None => self.release_one(),

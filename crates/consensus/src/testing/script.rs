@@ -21,7 +21,11 @@ pub struct ScriptLink {
 impl ScriptLink {
     /// A link that will deliver `incoming` in order.
     pub fn new(incoming: impl IntoIterator<Item = Envelope>) -> Self {
-        Self { incoming: incoming.into_iter().collect(), sent: Vec::new(), max_message_len: 0 }
+        Self {
+            incoming: incoming.into_iter().collect(),
+            sent: Vec::new(),
+            max_message_len: 0,
+        }
     }
 }
 
@@ -36,6 +40,10 @@ impl Link for ScriptLink {
     }
 
     fn max_message_len(&self) -> usize {
-        if self.max_message_len == 0 { usize::MAX } else { self.max_message_len }
+        if self.max_message_len == 0 {
+            usize::MAX
+        } else {
+            self.max_message_len
+        }
     }
 }

@@ -1,0 +1,732 @@
+//! Multi-agent tests of the protocols over the in-process links: agents run
+//! on threads over a [`Hub`], or one agent runs against a scripted link.
+//! Expected values are built independently of the code under test.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::Duration;
+
+use crate::testing::{Adversary, AdversaryPlan, Hub, ScriptLink};
+use crate::wire::{CostRow, Envelope, PROTOCOL_VERSION, Payload, Phase, envelope_len_bound};
+use crate::{
+    DigestFlood, Dissemination, ExchangeReport, Header, HyperplaneUnion, Inbox, Link, LinkError,
+    MaxMerge, Membership, Protocol, Reject, RoundCtx, TickClock, run_exchange,
+};
+
+const MISSION: u64 = 0xfeed;
+const STEP: u64 = 7;
+const M: usize = 8;
+
+/// Agent `i`'s own cost row: one obstacle bin `i` with cost `1 + i`, and
+/// bin 7 blocked (`+∞`, eq. 3-4 with `d_θ < d_s`).
+fn own_row(i: u32, pos: [f64; 3]) -> CostRow {
+    CostRow {
+        robot: i,
+        position: pos,
+        bins: vec![(i as u16, 1.0 + i as f64), (7, f64::INFINITY)],
+    }
+}
+
+/// Agents on the x axis 1 m apart; with `r_com = 1.5` only consecutive
+/// agents are neighbours, so `d = n − 1`.
+fn line(n: u32) -> Vec<(u32, [f64; 3])> {
+    (0..n).map(|i| (i, [i as f64, 0.0, 0.0])).collect()
+}
+
+fn header(me: u32, pos: [f64; 3], phase: Phase) -> Header {
+    Header {
+        mission: MISSION,
+        step: STEP,
+        phase,
+        me,
+        group: 0,
+        position: pos,
+    }
+}
+
+/// Runs one exchange per agent on its own thread. `make` builds each
+/// agent's machine; `rounds` overrides `d` when given.
+fn run_group<L, P, F>(
+    members: &[(u32, [f64; 3])],
+    r_com: f64,
+    phase: Phase,
+    rounds: Option<u32>,
+    timeout: Duration,
+    links: Vec<L>,
+    make: F,
+) -> BTreeMap<u32, (P, ExchangeReport)>
+where
+    L: Link + Send,
+    P: Protocol + Send,
+    F: Fn(u32, [f64; 3]) -> P + Sync,
+{
+    let membership = Membership::new(members.iter().copied());
+    std::thread::scope(|s| {
+        let handles: Vec<_> = members
+            .iter()
+            .zip(links)
+            .map(|(&(id, pos), mut link)| {
+                let (membership, make) = (&membership, &make);
+                s.spawn(move || {
+                    let clock = TickClock::new(1);
+                    let mut ctx =
+                        RoundCtx::new(header(id, pos, phase), membership, r_com, timeout, &clock)
+                            .unwrap();
+                    if let Some(r) = rounds {
+                        ctx.rounds = r;
+                    }
+                    let mut machine = make(id, pos);
+                    let mut inbox = Inbox::default();
+                    let report = run_exchange(&mut link, &ctx, &mut machine, &mut inbox).unwrap();
+                    (id, (machine, report))
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
+fn ids(members: &[(u32, [f64; 3])]) -> Vec<u32> {
+    members.iter().map(|m| m.0).collect()
+}
+
+fn max_merge(
+    members: &[(u32, [f64; 3])],
+    mode: Dissemination,
+) -> impl Fn(u32, [f64; 3]) -> MaxMerge + Sync {
+    let all = ids(members);
+    move |id, pos| MaxMerge::new(own_row(id, pos), M, all.clone(), mode).unwrap()
+}
+
+/// True when every counted reason is one of `allowed`.
+fn only(rejected: &BTreeMap<Reject, u64>, allowed: &[Reject]) -> bool {
+    rejected.keys().all(|k| allowed.contains(k))
+}
+
+const LONG: Duration = Duration::from_secs(20);
+
+#[test]
+fn alg_3_1_line_of_5_every_agent_holds_every_row_after_d_rounds() {
+    let members = line(5);
+    assert_eq!(
+        Membership::new(members.clone()).graph(1.5).diameter(),
+        Some(4)
+    );
+    let expected: BTreeMap<u32, CostRow> =
+        members.iter().map(|&(i, p)| (i, own_row(i, p))).collect();
+    let mut matrices = Vec::new();
+    for mode in [Dissemination::Full, Dissemination::Delta] {
+        let links = Hub::endpoints(&ids(&members), usize::MAX);
+        let out = run_group(
+            &members,
+            1.5,
+            Phase::Costs,
+            None,
+            LONG,
+            links,
+            max_merge(&members, mode),
+        );
+        for (id, (m, report)) in &out {
+            assert_eq!(m.rows(), &expected, "agent {id}, {mode:?}");
+            assert_eq!(report.rounds, 4);
+            assert_eq!(report.round_us.len(), 4);
+            assert!(
+                report.missing.is_empty(),
+                "agent {id}: {:?}",
+                report.missing
+            );
+            // The hub is a broadcast medium: only non-neighbours are dropped.
+            assert!(
+                only(&report.rejected, &[Reject::NotNeighbour]),
+                "agent {id}: {:?}",
+                report.rejected
+            );
+            // ∞ bins survive the merge.
+            assert!(m.rows().values().all(|r| r.bins[1] == (7, f64::INFINITY)));
+        }
+        matrices.push(
+            out.into_iter()
+                .map(|(id, (m, r))| (id, (m.into_rows(), r)))
+                .collect::<BTreeMap<_, _>>(),
+        );
+    }
+    let (full, delta) = (&matrices[0], &matrices[1]);
+    for id in 0..5 {
+        assert_eq!(full[&id].0, delta[&id].0);
+    }
+    // Bytes by the bounds (128 header + 64 per row + 16 per bin; each row
+    // has 2 bins → 96), one envelope per round:
+    //   end agent 0, Full: rounds carry 1, 2, 3, 4 rows → 4·128 + 10·96 = 1472;
+    //                Delta: one new row per round → 4·128 + 4·96 = 896.
+    //   middle agent 2, Full: 1, 3, 5, 5 rows → 512 + 14·96 = 1856;
+    //                   Delta: 1, 2, 2, 0 rows → 512 + 5·96 = 992.
+    assert_eq!(full[&0].1.bytes_sent, 1472);
+    assert_eq!(delta[&0].1.bytes_sent, 896);
+    assert_eq!(full[&2].1.bytes_sent, 1856);
+    assert_eq!(delta[&2].1.bytes_sent, 992);
+    for id in 0..5 {
+        assert!(delta[&id].1.bytes_sent < full[&id].1.bytes_sent);
+    }
+}
+
+#[test]
+fn alg_3_1_after_d_minus_1_rounds_an_end_agent_misses_the_far_row() {
+    let members = line(5);
+    for mode in [Dissemination::Full, Dissemination::Delta] {
+        let links = Hub::endpoints(&ids(&members), usize::MAX);
+        let out = run_group(
+            &members,
+            1.5,
+            Phase::Costs,
+            Some(3),
+            LONG,
+            links,
+            max_merge(&members, mode),
+        );
+        // After k rounds agent i knows exactly the rows of agents within k hops.
+        for (id, (m, _)) in &out {
+            let known: Vec<u32> = m.rows().keys().copied().collect();
+            let within: Vec<u32> = (0..5).filter(|j: &u32| j.abs_diff(*id) <= 3).collect();
+            assert_eq!(known, within, "agent {id}, {mode:?}");
+        }
+        assert_eq!(out[&0].0.missing(), BTreeSet::from([4]));
+        assert_eq!(out[&4].0.missing(), BTreeSet::from([0]));
+    }
+}
+
+/// Counts the largest envelope sent through a link.
+struct Recording<L> {
+    inner: L,
+    largest: usize,
+}
+
+impl<L: Link> Link for Recording<L> {
+    fn send(&mut self, env: &Envelope) -> Result<(), LinkError> {
+        self.largest = self.largest.max(envelope_len_bound(env));
+        self.inner.send(env)
+    }
+    fn recv(&mut self, timeout: Duration) -> Result<Option<Envelope>, LinkError> {
+        self.inner.recv(timeout)
+    }
+    fn max_message_len(&self) -> usize {
+        self.inner.max_message_len()
+    }
+}
+
+#[test]
+fn small_messages_are_split_into_parts_with_the_same_result() {
+    let members = line(5);
+    let expected: BTreeMap<u32, CostRow> =
+        members.iter().map(|&(i, p)| (i, own_row(i, p))).collect();
+    // Room for the header and two 96-byte rows.
+    let max = 128 + 2 * 96;
+    let links: Vec<_> = Hub::endpoints(&ids(&members), max)
+        .into_iter()
+        .map(|l| Recording {
+            inner: l,
+            largest: 0,
+        })
+        .collect();
+    let membership = Membership::new(members.clone());
+    let make = max_merge(&members, Dissemination::Full);
+    let out: Vec<_> = std::thread::scope(|s| {
+        let hs: Vec<_> = members
+            .iter()
+            .zip(links)
+            .map(|(&(id, pos), mut link)| {
+                let (membership, make) = (&membership, &make);
+                s.spawn(move || {
+                    let clock = TickClock::new(1);
+                    let ctx =
+                        RoundCtx::new(header(id, pos, Phase::Costs), membership, 1.5, LONG, &clock)
+                            .unwrap();
+                    let mut m = make(id, pos);
+                    let r = run_exchange(&mut link, &ctx, &mut m, &mut Inbox::default()).unwrap();
+                    (id, m, r, link.largest)
+                })
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (id, m, r, largest) in out {
+        assert_eq!(m.rows(), &expected, "agent {id}");
+        assert!(largest <= max, "agent {id}: {largest} > {max}");
+        assert!(
+            only(&r.rejected, &[Reject::NotNeighbour]),
+            "{:?}",
+            r.rejected
+        );
+        if id == 2 {
+            // Full, middle agent: 1, 3, 5, 5 rows → 1 + 2 + 3 + 3 parts.
+            assert_eq!(r.envelopes_sent, 9);
+        }
+    }
+}
+
+/// Shared world-bound rows (every agent adds the same six) plus one row of
+/// its own: the unit normal at angle `i · 2π/n` in the XY plane, `b = 2`.
+fn region_rows(i: u32, n: u32) -> Vec<[f64; 4]> {
+    let a = std::f64::consts::TAU * i as f64 / n as f64;
+    let mut rows = vec![
+        [1.0, 0.0, 0.0, 10.0],
+        [-1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 10.0],
+        [0.0, -1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 5.0],
+        [0.0, 0.0, -1.0, 0.0],
+    ];
+    rows.push([a.cos(), a.sin(), 0.0, 2.0]);
+    rows
+}
+
+fn ring(n: u32) -> (Vec<(u32, [f64; 3])>, f64) {
+    let members = (0..n)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            (i * 10 + 3, [a.cos(), a.sin(), 1.0])
+        })
+        .collect();
+    (
+        members,
+        2.0 * (std::f64::consts::PI / n as f64).sin() * 1.01,
+    )
+}
+
+fn expected_union(n: u32) -> Vec<[f64; 4]> {
+    let mut all: Vec<[f64; 4]> = region_rows(0, n)[..6].to_vec();
+    all.extend((0..n).map(|i| region_rows(i, n)[6]));
+    all.sort_by(|p, q| {
+        p.iter()
+            .zip(q)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap()
+    });
+    all
+}
+
+#[test]
+fn alg_3_4_ring_union_is_the_same_canonical_set_everywhere() {
+    let n = 6;
+    let (members, r_com) = ring(n);
+    assert_eq!(
+        Membership::new(members.clone()).graph(r_com).diameter(),
+        Some(3)
+    );
+    let expected = expected_union(n);
+    assert_eq!(expected.len(), 6 + 6);
+    for mode in [Dissemination::Full, Dissemination::Delta] {
+        let links = Hub::endpoints(&ids(&members), usize::MAX);
+        let out = run_group(
+            &members,
+            r_com,
+            Phase::Region,
+            None,
+            LONG,
+            links,
+            |id, _| HyperplaneUnion::new(&region_rows((id - 3) / 10, n), mode, 1e-9, 1000).unwrap(),
+        );
+        for (id, (u, report)) in &out {
+            assert_eq!(u.rows(), expected.as_slice(), "agent {id}, {mode:?}");
+            assert!(report.missing.is_empty());
+            assert!(
+                only(&report.rejected, &[Reject::NotNeighbour]),
+                "{:?}",
+                report.rejected
+            );
+        }
+    }
+}
+
+fn hostile_plan(seed: u64) -> AdversaryPlan {
+    AdversaryPlan {
+        seed,
+        duplicate: 0.3,
+        delay: 0.3,
+        poll: Duration::from_millis(2),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn reordered_duplicated_delayed_deliveries_give_the_same_result() {
+    let members = line(5);
+    let expected: BTreeMap<u32, CostRow> =
+        members.iter().map(|&(i, p)| (i, own_row(i, p))).collect();
+    for mode in [Dissemination::Full, Dissemination::Delta] {
+        let links: Vec<_> = Hub::endpoints(&ids(&members), usize::MAX)
+            .into_iter()
+            .enumerate()
+            .map(|(k, l)| Adversary::new(l, hostile_plan(k as u64 + 1)))
+            .collect();
+        let out = run_group(
+            &members,
+            1.5,
+            Phase::Costs,
+            None,
+            LONG,
+            links,
+            max_merge(&members, mode),
+        );
+        for (id, (m, r)) in &out {
+            assert_eq!(m.rows(), &expected, "agent {id}, {mode:?}");
+            assert!(r.missing.is_empty());
+            // Only duplicates may be dropped (and late copies of them).
+            let ok = [Reject::Duplicate, Reject::Stale, Reject::NotNeighbour];
+            assert!(only(&r.rejected, &ok), "{:?}", r.rejected);
+        }
+    }
+    let n = 6;
+    let (members, r_com) = ring(n);
+    let links: Vec<_> = Hub::endpoints(&ids(&members), usize::MAX)
+        .into_iter()
+        .enumerate()
+        .map(|(k, l)| Adversary::new(l, hostile_plan(100 + k as u64)))
+        .collect();
+    let out = run_group(
+        &members,
+        r_com,
+        Phase::Region,
+        None,
+        LONG,
+        links,
+        |id, _| {
+            HyperplaneUnion::new(
+                &region_rows((id - 3) / 10, n),
+                Dissemination::Delta,
+                1e-9,
+                1000,
+            )
+            .unwrap()
+        },
+    );
+    for (u, _) in out.values() {
+        assert_eq!(u.rows(), expected_union(n).as_slice());
+    }
+}
+
+#[test]
+fn silent_neighbour_times_out_and_the_others_still_agree() {
+    // Complete graph of 4 (d = 1); agent 3 never speaks.
+    let members: Vec<_> = (0..4).map(|i| (i, [i as f64, 0.0, 0.0])).collect();
+    let mut links = Hub::endpoints(&ids(&members), usize::MAX);
+    let _silent = links.pop();
+    let live = &members[..3];
+    let all = ids(&members);
+    let membership = Membership::new(members.clone());
+    let out: BTreeMap<u32, (MaxMerge, ExchangeReport)> = std::thread::scope(|s| {
+        let hs: Vec<_> = live
+            .iter()
+            .zip(links)
+            .map(|(&(id, pos), mut link)| {
+                let (membership, all) = (&membership, &all);
+                s.spawn(move || {
+                    let clock = TickClock::new(1);
+                    let ctx = RoundCtx::new(
+                        header(id, pos, Phase::Costs),
+                        membership,
+                        100.0,
+                        Duration::from_millis(300),
+                        &clock,
+                    )
+                    .unwrap();
+                    let mut m =
+                        MaxMerge::new(own_row(id, pos), M, all.clone(), Dissemination::Delta)
+                            .unwrap();
+                    let r = run_exchange(&mut link, &ctx, &mut m, &mut Inbox::default()).unwrap();
+                    (id, (m, r))
+                })
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let expected: BTreeMap<u32, CostRow> = live.iter().map(|&(i, p)| (i, own_row(i, p))).collect();
+    for (id, (m, r)) in &out {
+        assert_eq!(r.rounds, 1);
+        assert_eq!(r.missing, BTreeSet::from([3]), "agent {id}");
+        assert_eq!(m.rows(), &expected);
+        assert_eq!(m.missing(), BTreeSet::from([3]));
+    }
+}
+
+fn env(sender: u32, round: u32, payload: Payload) -> Envelope {
+    Envelope {
+        version: PROTOCOL_VERSION,
+        mission: MISSION,
+        step: STEP,
+        phase: Phase::Costs,
+        round,
+        sender,
+        group: 0,
+        position: [sender as f64, 0.0, 0.0],
+        payload,
+    }
+}
+
+fn row_at(i: u32) -> CostRow {
+    own_row(i, [i as f64, 0.0, 0.0])
+}
+
+/// Agent 1 in the middle of the line 0 – 1 – 2 (d = 2) against a script.
+fn run_middle(script: Vec<Envelope>, inbox: &mut Inbox) -> (MaxMerge, ExchangeReport, ScriptLink) {
+    let members = line(3);
+    let membership = Membership::new(members.clone());
+    let clock = TickClock::new(1);
+    let ctx = RoundCtx::new(
+        header(1, [1.0, 0.0, 0.0], Phase::Costs),
+        &membership,
+        1.5,
+        LONG,
+        &clock,
+    )
+    .unwrap();
+    assert_eq!(ctx.rounds, 2);
+    let mut link = ScriptLink::new(script);
+    let mut m = MaxMerge::new(row_at(1), M, ids(&members), Dissemination::Delta).unwrap();
+    let r = run_exchange(&mut link, &ctx, &mut m, inbox).unwrap();
+    (m, r, link)
+}
+
+fn genuine() -> [Envelope; 4] {
+    [
+        env(0, 1, Payload::Costs(vec![row_at(0)])),
+        env(2, 1, Payload::Costs(vec![row_at(2)])),
+        env(0, 2, Payload::Costs(vec![row_at(1)])),
+        env(2, 2, Payload::Costs(vec![row_at(1)])),
+    ]
+}
+
+#[test]
+fn next_round_message_before_this_round_is_kept_and_used() {
+    let [a1, b1, a2, b2] = genuine();
+    let (m, r, link) = run_middle(vec![a2, b1, b2, a1], &mut Inbox::default());
+    let expected: BTreeMap<u32, CostRow> = (0..3).map(|i| (i, row_at(i))).collect();
+    assert_eq!(m.rows(), &expected);
+    assert!(r.missing.is_empty());
+    assert_eq!(r.rejected_total(), 0);
+    // Delta: round 1 own row; round 2 the rows of 0 and 2 learned in round 1.
+    assert_eq!(link.sent.len(), 2);
+    assert_eq!(
+        link.sent[1].payload,
+        Payload::Costs(vec![row_at(0), row_at(2)])
+    );
+    assert_eq!(link.sent[1].round, 2);
+}
+
+#[test]
+fn hostile_payloads_are_dropped_and_counted_result_unchanged() {
+    let [a1, b1, a2, b2] = genuine();
+    let mut nan = row_at(0);
+    nan.bins[0].1 = f64::NAN;
+    let mut neg = row_at(2);
+    neg.bins[0].1 = -1.0;
+    let mut wrong_group = env(0, 1, Payload::Costs(vec![row_at(0)]));
+    wrong_group.group = 5;
+    let mut nan_pos = env(2, 1, Payload::Costs(vec![row_at(2)]));
+    nan_pos.position[1] = f64::NAN;
+    let mut inf_row = row_at(0);
+    inf_row.position[0] = f64::INFINITY;
+    let mut other_mission = env(0, 1, Payload::Costs(vec![row_at(0)]));
+    other_mission.mission = 1;
+    let mut past_step = env(0, 1, Payload::Costs(vec![row_at(0)]));
+    past_step.step = STEP - 1;
+    let script = vec![
+        env(0, 1, Payload::Costs(vec![nan])), // BadCost
+        env(
+            2,
+            1,
+            Payload::Costs(vec![CostRow {
+                bins: vec![(8, 1.0)],
+                ..row_at(2)
+            }]),
+        ), // BadBin (m = 8)
+        env(
+            0,
+            1,
+            Payload::Costs(vec![
+                CostRow {
+                    bins: vec![],
+                    ..row_at(0)
+                };
+                1_000_000
+            ]),
+        ), // TooLong
+        env(9, 1, Payload::Costs(vec![row_at(0)])), // NotMember
+        wrong_group,                          // WrongGroup
+        nan_pos,                              // BadPosition
+        env(0, 1, Payload::Costs(vec![inf_row])), // BadPosition
+        other_mission,                        // WrongMission
+        past_step,                            // Stale
+        env(0, 0, Payload::Costs(vec![row_at(0)])), // BadRound
+        env(0, 9, Payload::Costs(vec![row_at(0)])), // BadRound
+        env(1, 1, Payload::Costs(vec![row_at(1)])), // OwnId
+        env(0, 1, Payload::Region(vec![[1.0, 0.0, 0.0, 1.0]])), // WrongPayload
+        env(
+            2,
+            1,
+            Payload::Part {
+                index: 2,
+                count: 2,
+                body: Box::new(Payload::Costs(vec![])),
+            },
+        ), // BadPart
+        env(2, 1, Payload::Costs(vec![neg])), // BadCost
+        env(0, 1, Payload::Costs(vec![row_at(5)])), // ForeignRow
+        a1.clone(),
+        a1.clone(), // Duplicate
+        b1,
+        a1, // Stale (round 2 now)
+        a2,
+        b2,
+    ];
+    let (m, r, _) = run_middle(script, &mut Inbox::default());
+    let expected: BTreeMap<u32, CostRow> = (0..3).map(|i| (i, row_at(i))).collect();
+    assert_eq!(m.rows(), &expected);
+    assert!(r.missing.is_empty());
+    let want = BTreeMap::from([
+        (Reject::WrongMission, 1),
+        (Reject::OwnId, 1),
+        (Reject::NotMember, 1),
+        (Reject::WrongGroup, 1),
+        (Reject::Stale, 2),
+        (Reject::BadRound, 2),
+        (Reject::Duplicate, 1),
+        (Reject::BadPart, 1),
+        (Reject::WrongPayload, 1),
+        (Reject::BadPosition, 2),
+        (Reject::BadCost, 2),
+        (Reject::BadBin, 1),
+        (Reject::TooLong, 1),
+        (Reject::ForeignRow, 1),
+    ]);
+    assert_eq!(r.rejected, want);
+}
+
+#[test]
+fn non_neighbour_messages_are_ignored() {
+    // Agent 0 of the line 0 – 1 – 2 hears agent 2 directly (a radio does
+    // not know r_com): ignored, so row 2 arrives only via agent 1 in round 2.
+    let members = line(3);
+    let membership = Membership::new(members.clone());
+    let clock = TickClock::new(1);
+    let ctx = RoundCtx::new(
+        header(0, [0.0; 3], Phase::Costs),
+        &membership,
+        1.5,
+        LONG,
+        &clock,
+    )
+    .unwrap();
+    let script = vec![
+        env(2, 1, Payload::Costs(vec![row_at(2)])),
+        env(1, 1, Payload::Costs(vec![row_at(1)])),
+        env(1, 2, Payload::Costs(vec![])),
+    ];
+    let mut link = ScriptLink::new(script);
+    let mut m = MaxMerge::new(row_at(0), M, ids(&members), Dissemination::Full).unwrap();
+    let r = run_exchange(&mut link, &ctx, &mut m, &mut Inbox::default()).unwrap();
+    assert_eq!(r.rejected, BTreeMap::from([(Reject::NotNeighbour, 1)]));
+    assert_eq!(m.missing(), BTreeSet::from([2]));
+}
+
+#[test]
+fn inbox_is_bounded_and_keeps_later_steps() {
+    let [a1, b1, a2, b2] = genuine();
+    let later = |k: u32| {
+        let mut e = env(0, 1, Payload::Decision(u64::from(k)));
+        e.step = STEP + 1;
+        e.phase = Phase::Decision;
+        e
+    };
+    let mut inbox = Inbox::new(2);
+    let (m, r, _) = run_middle(
+        vec![later(1), later(2), later(3), a1, b1, a2, b2],
+        &mut inbox,
+    );
+    assert_eq!(m.rows().len(), 3);
+    assert_eq!(r.rejected, BTreeMap::from([(Reject::InboxFull, 1)]));
+    assert_eq!(inbox.len(), 2);
+    let kept = inbox.take_phase(STEP + 1, Phase::Decision);
+    assert_eq!(
+        kept.iter().map(|e| e.payload.clone()).collect::<Vec<_>>(),
+        vec![Payload::Decision(1), Payload::Decision(2)]
+    );
+    assert!(inbox.is_empty());
+}
+
+#[test]
+fn single_agent_runs_zero_rounds_and_tiny_links_are_refused() {
+    let membership = Membership::new([(4, [0.0; 3])]);
+    let clock = TickClock::new(1);
+    let ctx = RoundCtx::new(
+        header(4, [0.0; 3], Phase::Costs),
+        &membership,
+        1.0,
+        LONG,
+        &clock,
+    )
+    .unwrap();
+    assert_eq!(ctx.rounds, 0);
+    let mut link = ScriptLink::new([]);
+    let mut m = MaxMerge::new(row_at(4), M, [4], Dissemination::Delta).unwrap();
+    let r = run_exchange(&mut link, &ctx, &mut m, &mut Inbox::default()).unwrap();
+    assert_eq!((r.rounds, r.bytes_sent, link.sent.len()), (0, 0, 0));
+    // A full row of m = 8 bins needs 128 + 64 + 8·16 = 320 bytes.
+    link.max_message_len = 319;
+    let e = run_exchange(&mut link, &ctx, &mut m, &mut Inbox::default()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            crate::ConsensusError::MessageTooSmall { needed: 320, .. }
+        ),
+        "{e}"
+    );
+    let not_member = Membership::new([(5, [0.0; 3])]);
+    assert!(
+        RoundCtx::new(
+            header(4, [0.0; 3], Phase::Costs),
+            &not_member,
+            1.0,
+            LONG,
+            &clock
+        )
+        .is_err()
+    );
+}
+
+#[test]
+fn digest_flood_names_the_disagreeing_agent_everywhere() {
+    let members = line(5);
+    let links = Hub::endpoints(&ids(&members), usize::MAX);
+    let all = ids(&members);
+    let out = run_group(
+        &members,
+        1.5,
+        Phase::Decision,
+        None,
+        LONG,
+        links,
+        |id, _| {
+            let d = if id == 3 { 0xbad } else { 0x600d };
+            DigestFlood::new(id, d, all.clone(), Dissemination::Delta).unwrap()
+        },
+    );
+    for (id, (f, _)) in &out {
+        let t = f.tally().unwrap();
+        assert_eq!(t.resolved, 0x600d, "agent {id}");
+        assert_eq!(t.disagreeing, BTreeSet::from([3]));
+        assert!(t.missing.is_empty());
+    }
+}
+
+#[test]
+fn tick_clock_makes_round_times_deterministic() {
+    let [a1, b1, a2, b2] = genuine();
+    let (_, r1, _) = run_middle(
+        vec![a1.clone(), b1.clone(), a2.clone(), b2.clone()],
+        &mut Inbox::default(),
+    );
+    let (_, r2, _) = run_middle(vec![a1, b1, a2, b2], &mut Inbox::default());
+    assert_eq!(r1.round_us, r2.round_us);
+    // Per round: the start reading, one reading per receive, the end reading.
+    assert_eq!(r1.round_us, vec![3, 3]);
+}
