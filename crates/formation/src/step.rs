@@ -1,1 +1,304 @@
-//! TODO
+//! One planning step of one agent after consensus (Fig. 3.2): direction
+//! decision, split/merge, formation optimization and assignment, chained.
+//!
+//! The agent runs it in two halves around the region consensus:
+//! [`direction_step`] needs the agreed cost matrix (Alg. 3.1) and gives the
+//! waypoint around which each agent computes its own region ([`own_region`]);
+//! [`formation_step`] needs the merged hyperplanes (Alg. 3.4). [`plan_step`]
+//! chains both for a caller that already holds everything (tests, benches,
+//! replays). Every function is deterministic: members are identified by id
+//! and processed in increasing id order, whatever order the caller gives.
+
+use crate::assign::{self, Assignment};
+use crate::direction::{self, DirectionParams};
+use crate::optimize::{self, FormationInput, SqpSettings, Weights};
+use crate::region::{self, IrisSettings, Obstacles, Polytope};
+use crate::shape::{self, Frame, ShapeKind};
+use crate::split_merge::{self, Split};
+use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Parameters shared by every agent (from the scenario).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannerParams {
+    /// Candidate headings θ_j (rad), the same on every agent.
+    pub headings: Vec<f64>,
+    /// Eq. 3-4 weights, R_det, step length, slab.
+    pub direction: DirectionParams,
+    /// Mission goal: target of the formation centre (m).
+    pub goal: Vector3<f64>,
+    /// Preferred shape F_pref (eq. 3-18).
+    pub preferred: ShapeKind,
+    /// Whether the other shape is a candidate (§3.6.4).
+    pub switching: bool,
+    /// c_sw of eq. 3-18.
+    pub switch_cost: f64,
+    /// Preferred size s_pref (m).
+    pub s_pref: f64,
+    /// Lower size bound s_lower (m).
+    pub s_lower: f64,
+    /// Preferred rotation θ_pref (rad).
+    pub theta_pref: f64,
+    /// Rotation bound |θ| ≤ θ_max (rad).
+    pub theta_max: f64,
+    /// w_t, w_s, w_r of eq. 3-14.
+    pub weights: Weights,
+    /// Body radius + safety margin by which the region is shrunk (m).
+    pub shrink: f64,
+    /// Whether splitting and merging are enabled (§3.4).
+    pub split_merge: bool,
+    /// SQP settings of the formation optimization.
+    pub sqp: SqpSettings,
+    /// IRIS settings for [`own_region`].
+    pub iris: IrisSettings,
+    /// World bounds (m).
+    pub world_min: Vector3<f64>,
+    /// World bounds (m).
+    pub world_max: Vector3<f64>,
+}
+
+/// What the cost consensus gave about one member of the group.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Member {
+    /// Agent id.
+    pub id: u32,
+    /// Position (m) carried with its cost row.
+    pub position: Vector3<f64>,
+    /// Obstacle part of its eq. 3-4 row (one value per heading).
+    pub obstacle: Vec<f64>,
+}
+
+/// Result of the direction half (eq. 3-4 … 3-8).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DirectionDecision {
+    /// Group centre: mean of the members' positions (m).
+    pub center: Vector3<f64>,
+    /// α: angle from the centre to the goal (rad).
+    pub alpha: f64,
+    /// θ* (rad); `None` when every heading costs ∞ (hold).
+    pub heading: Option<f64>,
+    /// Intermediate waypoint (m): centre + step·(cos θ*, sin θ*), or the goal
+    /// when it is closer than a step, or the centre when holding.
+    pub waypoint: Vector3<f64>,
+    /// Per member (in increasing id order) its best heading θ*_i (eq. 3-6).
+    pub best: Vec<Option<f64>>,
+    /// Member ids in increasing order.
+    pub ids: Vec<u32>,
+    /// Alg. 3.2 result by member id: `(left, right)`, when the group splits.
+    pub split: Option<(Vec<u32>, Vec<u32>)>,
+}
+
+fn sorted(members: &[Member]) -> Vec<&Member> {
+    let mut m: Vec<&Member> = members.iter().collect();
+    m.sort_by_key(|x| x.id);
+    m
+}
+
+/// Mean of the members' positions.
+pub fn center_of(members: &[Member]) -> Vector3<f64> {
+    let n = members.len().max(1) as f64;
+    sorted(members).iter().fold(Vector3::zeros(), |c, m| c + m.position) / n
+}
+
+/// Direction half of the step (Alg. 3.1 lines 10–11, eq. 3-5 … 3-8, Alg. 3.2).
+/// `split_allowed`: the group is not split already and splitting is on.
+pub fn direction_step(members: &[Member], split_allowed: bool, p: &PlannerParams) -> DirectionDecision {
+    let ms = sorted(members);
+    let center = center_of(members);
+    let alpha = direction::angle_to_goal(&center, &p.goal);
+    let rows: Vec<Vec<f64>> =
+        ms.iter().map(|m| direction::angle_costs(&m.obstacle, &p.headings, alpha, p.direction.w_a)).collect();
+    let sum = direction::cost_sum(&rows);
+    let heading = direction::best_heading(&sum, &p.headings, alpha).map(|j| p.headings[j]);
+    let to_goal = Vector2::new(p.goal.x - center.x, p.goal.y - center.y).norm();
+    let waypoint = match heading {
+        None => center,
+        Some(_) if to_goal <= p.direction.step_length => p.goal,
+        Some(h) => {
+            let mut w = direction::waypoint(&center, h, p.direction.step_length);
+            w.z = center.z + (p.goal.z - center.z).clamp(-p.direction.step_length, p.direction.step_length);
+            w
+        }
+    };
+    let best: Vec<Option<f64>> =
+        rows.iter().map(|r| direction::best_heading(r, &p.headings, alpha).map(|j| p.headings[j])).collect();
+    let ids: Vec<u32> = ms.iter().map(|m| m.id).collect();
+    let split = if split_allowed && p.split_merge && ms.len() >= 2 {
+        let pos: Vec<Vector2<f64>> = ms.iter().map(|m| m.position.xy()).collect();
+        split_merge::split_decision(&pos, &p.goal.xy(), &best)
+            .map(|s: Split| (s.left.iter().map(|&i| ids[i]).collect(), s.right.iter().map(|&i| ids[i]).collect()))
+    } else {
+        None
+    };
+    DirectionDecision { center, alpha, heading, waypoint, best, ids, split }
+}
+
+/// The agent's own region (Alg. 3.4 line 2): IRIS around the waypoint from
+/// the agent's own obstacle points, bounded by the world and by the agent's
+/// sensing box (unknown space is not free space).
+pub fn own_region(
+    points_world: &[Vector3<f64>],
+    position: &Vector3<f64>,
+    waypoint: &Vector3<f64>,
+    p: &PlannerParams,
+) -> Result<Polytope<3>, region::RegionError> {
+    let r = Vector3::repeat(p.direction.r_det);
+    let lo = (position - r).sup(&p.world_min);
+    let hi = (position + r).inf(&p.world_max);
+    let bounds = Polytope::from_box(&lo, &hi);
+    let obstacles = Obstacles { points: points_world.to_vec(), polytopes: Vec::new() };
+    region::iris(waypoint, &obstacles, &bounds, &p.iris).map(|r| r.polytope)
+}
+
+/// The formation an agent holds between steps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FormationState {
+    /// Current shape.
+    pub kind: ShapeKind,
+    /// Members (increasing ids) the assignment refers to.
+    pub members: Vec<u32>,
+    /// `vertex_of[k]`: vertex index assigned to `members[k]`.
+    pub vertex_of: Vec<usize>,
+    /// Last frame (kept when the centre is at the goal).
+    pub frame: Frame,
+}
+
+/// Result of the formation half (§3.6, §3.7).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FormationDecision {
+    /// Chosen shape.
+    pub kind: ShapeKind,
+    /// Formation centre (m).
+    pub center: Vector3<f64>,
+    /// Size s (m).
+    pub size: f64,
+    /// Rotation θ (rad).
+    pub rotation: f64,
+    /// Objective value J (eq. 3-14).
+    pub cost: f64,
+    /// `(member id, target)` in increasing id order.
+    pub targets: Vec<(u32, Vector3<f64>)>,
+    /// Whether the assignment was recomputed this step.
+    pub reassigned: bool,
+    /// The optimization found no feasible formation: members hold position.
+    pub infeasible: bool,
+    /// State for the next step.
+    pub state: FormationState,
+}
+
+/// Formation half of the step: optimize over the candidate shapes in the
+/// merged `region` (eq. 3-13 … 3-18), then assign (LBAP) when the shape or
+/// the membership changed or `force_reassign` (split, merge, member lost).
+pub fn formation_step(
+    members: &[Member],
+    dir: &DirectionDecision,
+    region: &Polytope<3>,
+    prev: Option<&FormationState>,
+    force_reassign: bool,
+    p: &PlannerParams,
+) -> FormationDecision {
+    let ms = sorted(members);
+    let ids: Vec<u32> = ms.iter().map(|m| m.id).collect();
+    let n = ms.len();
+    let frame = Frame::towards(&dir.center, &p.goal)
+        .or_else(|| prev.map(|s| s.frame))
+        .unwrap_or_else(|| Frame::from_heading(dir.alpha));
+    let prev_kind = prev.map(|s| s.kind).unwrap_or(p.preferred);
+    let hold = |frame: Frame| FormationDecision {
+        kind: prev_kind,
+        center: dir.center,
+        size: p.s_pref,
+        rotation: 0.0,
+        cost: f64::INFINITY,
+        targets: ms.iter().map(|m| (m.id, m.position)).collect(),
+        reassigned: false,
+        infeasible: true,
+        state: prev.cloned().unwrap_or(FormationState { kind: prev_kind, members: ids.clone(), vertex_of: (0..n).collect(), frame }),
+    };
+    if n == 0 || dir.heading.is_none() {
+        return hold(frame);
+    }
+    let mut kinds = vec![p.preferred];
+    if p.switching && n >= 3 {
+        kinds.push(p.preferred.other());
+    }
+    let inputs: Vec<FormationInput> = kinds
+        .iter()
+        .map(|&kind| FormationInput {
+            kind,
+            n,
+            frame,
+            waypoint: dir.waypoint,
+            region,
+            shrink: p.shrink,
+            weights: p.weights,
+            s_pref: p.s_pref,
+            s_lower: p.s_lower,
+            theta_pref: p.theta_pref,
+            theta_max: p.theta_max,
+            switch_cost: p.switch_cost,
+            preferred: p.preferred,
+        })
+        .collect();
+    let Ok(sol) = optimize::optimize_candidates(&inputs, &p.sqp) else {
+        return hold(frame);
+    };
+    let same_members = prev.is_some_and(|s| s.members == ids);
+    let reassign = force_reassign || !same_members || prev.is_none_or(|s| s.kind != sol.kind);
+    let vertex_of = if reassign {
+        let from: Vec<Vector3<f64>> = ms.iter().map(|m| m.position).collect();
+        let cost = assign::distance_matrix(&from, &sol.vertices);
+        match assign::bottleneck_assignment(&cost) {
+            Ok(Assignment { target_of, .. }) => target_of,
+            Err(_) => (0..n).collect(),
+        }
+    } else {
+        prev.map(|s| s.vertex_of.clone()).unwrap_or_else(|| (0..n).collect())
+    };
+    let targets = ids.iter().zip(&vertex_of).map(|(&id, &v)| (id, sol.vertices[v])).collect();
+    FormationDecision {
+        kind: sol.kind,
+        center: sol.center,
+        size: sol.size,
+        rotation: sol.rotation,
+        cost: sol.cost,
+        targets,
+        reassigned: reassign,
+        infeasible: false,
+        state: FormationState { kind: sol.kind, members: ids, vertex_of, frame },
+    }
+}
+
+/// Everything one step needs once both consensus exchanges are done.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepInput {
+    /// The group after cost consensus.
+    pub members: Vec<Member>,
+    /// Whether the group may split this step.
+    pub split_allowed: bool,
+    /// The merged region (Alg. 3.4 output).
+    pub region: Polytope<3>,
+    /// Formation held since the previous step.
+    pub prev: Option<FormationState>,
+    /// Reassign regardless of shape (membership changed, split, merge).
+    pub force_reassign: bool,
+}
+
+/// The decision of one step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Decision {
+    /// Direction half.
+    pub direction: DirectionDecision,
+    /// Formation half.
+    pub formation: FormationDecision,
+}
+
+/// Both halves of the step for a caller that holds the merged region.
+pub fn plan_step(input: &StepInput, p: &PlannerParams) -> Decision {
+    let direction = direction_step(&input.members, input.split_allowed, p);
+    let formation = formation_step(&input.members, &direction, &input.region, input.prev.as_ref(), input.force_reassign, p);
+    Decision { direction, formation }
+}
+
+/// Shape helpers re-exported for callers that place the initial formation.
+pub use shape::vertices as formation_vertices;
