@@ -18,9 +18,11 @@ pub mod world;
 pub use error::{OpenError, RecvError, SendError};
 pub use liveness::{
     CleanupReport, LivenessError, NodeInfo, NodeLiveness, Role, cleanup_stale, list_nodes,
-    mission_files,
+    mission_files, remove_mission_files,
 };
 pub use mission::{MissionError, MissionId, mission_hash};
 pub use port::{ChannelSpec, MemoryEstimate, MissionNode, ServiceSettings};
 pub use swarm::{RejectCounts, SwarmLink};
-pub use world::{CommandMsg, CommandPublisher, CommandSubscriber, SenseMsg, SensePublisher, SenseSubscriber};
+pub use world::{
+    CommandMsg, CommandPublisher, CommandSubscriber, SenseMsg, SensePublisher, SenseSubscriber,
+};

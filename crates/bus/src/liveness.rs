@@ -102,7 +102,13 @@ pub enum LivenessError {
     /// iceoryx2 could not list the nodes (its reason).
     #[error("cannot list nodes: {0}")]
     List(String),
-    /// Reading the file system failed.
+    /// Files were not removed because nodes of the mission are alive.
+    #[error("{alive} nodes of the mission are still alive")]
+    Alive {
+        /// Alive nodes.
+        alive: usize,
+    },
+    /// Reading or removing files failed.
     #[error("cannot read {path}: {reason}")]
     Io {
         /// Directory being read.
@@ -218,6 +224,42 @@ pub fn mission_files(mission: &str) -> Result<Vec<PathBuf>, LivenessError> {
     Ok(out)
 }
 
+/// Removes every file of `mission` left on disk ([`mission_files`]) once
+/// no node of the mission is alive: first the stale resources of dead
+/// nodes ([`cleanup_stale`]), then what iceoryx2 keeps after the last
+/// node has gone (the per-prefix global management segment). Returns the
+/// number of paths removed. Refuses with [`LivenessError::Alive`] while a
+/// node of the mission is alive.
+pub fn remove_mission_files(mission: &str) -> Result<usize, LivenessError> {
+    cleanup_stale(mission)?;
+    let alive = list_nodes(mission)?
+        .iter()
+        .filter(|n| n.state == NodeLiveness::Alive)
+        .count();
+    if alive > 0 {
+        return Err(LivenessError::Alive { alive });
+    }
+    let files = mission_files(mission)?;
+    for path in &files {
+        let removed = if path.is_dir() {
+            std::fs::remove_dir_all(path)
+        } else {
+            std::fs::remove_file(path)
+        };
+        match removed {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(LivenessError::Io {
+                    path: path.clone(),
+                    reason: e.to_string(),
+                });
+            }
+        }
+    }
+    Ok(files.len())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -233,6 +275,9 @@ mod tests {
         ] {
             assert_eq!(role.node_name().parse::<Role>().unwrap(), role);
         }
-        assert_eq!("agent-x".parse::<Role>().unwrap(), Role::Other("agent-x".into()));
+        assert_eq!(
+            "agent-x".parse::<Role>().unwrap(),
+            Role::Other("agent-x".into())
+        );
     }
 }

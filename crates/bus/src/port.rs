@@ -173,7 +173,10 @@ impl ServiceSettings {
     pub fn validate(&self) -> Result<(), OpenError> {
         let bad = |m: String| Err(OpenError::Settings(m));
         if !(1..=MAX_AGENTS).contains(&self.max_agents) {
-            return bad(format!("max_agents = {} not in 1..={MAX_AGENTS}", self.max_agents));
+            return bad(format!(
+                "max_agents = {} not in 1..={MAX_AGENTS}",
+                self.max_agents
+            ));
         }
         for (name, v) in [
             ("swarm_buffer", self.swarm_buffer),
@@ -356,7 +359,13 @@ impl MissionNode {
         &self,
         tail: &str,
         spec: &ChannelSpec,
-    ) -> Result<(String, iceoryx2::service::port_factory::event::PortFactory<Svc>), OpenError> {
+    ) -> Result<
+        (
+            String,
+            iceoryx2::service::port_factory::event::PortFactory<Svc>,
+        ),
+        OpenError,
+    > {
         let (full, name) = self.service_name(tail)?;
         let factory = self
             .node
@@ -394,11 +403,14 @@ impl MissionNode {
                 reason: e.to_string(),
             })?;
         let (event_service, event) = self.event(event_tail, spec)?;
-        let notifier = event.notifier_builder().create().map_err(|e| OpenError::Port {
-            port: "notifier",
-            service: event_service,
-            reason: e.to_string(),
-        })?;
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| OpenError::Port {
+                port: "notifier",
+                service: event_service,
+                reason: e.to_string(),
+            })?;
         Ok(Outbox {
             publisher,
             notifier,
@@ -426,11 +438,14 @@ impl MissionNode {
             })?);
         }
         let (event_service, event) = self.event(event_tail, spec)?;
-        let listener = event.listener_builder().create().map_err(|e| OpenError::Port {
-            port: "listener",
-            service: event_service,
-            reason: e.to_string(),
-        })?;
+        let listener = event
+            .listener_builder()
+            .create()
+            .map_err(|e| OpenError::Port {
+                port: "listener",
+                service: event_service,
+                reason: e.to_string(),
+            })?;
         let waitset = WaitSetBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Svc>()

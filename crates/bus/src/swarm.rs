@@ -69,7 +69,11 @@ pub struct SwarmLink {
 impl SwarmLink {
     /// Opens the swarm bus of `mission` for agent `agent_id` on a new node
     /// `agent-<id>`.
-    pub fn open(mission: &str, agent_id: u32, settings: ServiceSettings) -> Result<Self, OpenError> {
+    pub fn open(
+        mission: &str,
+        agent_id: u32,
+        settings: ServiceSettings,
+    ) -> Result<Self, OpenError> {
         let node = MissionNode::open(mission, Role::Agent(agent_id), settings)?;
         let mut link = Self::with_node(&node, agent_id)?;
         link._node = Some(node);
@@ -225,7 +229,9 @@ mod tests {
                 MissionNode::open(&mission, Role::Other("raw".into()), settings.clone()).unwrap();
             let mut spec = settings.swarm();
             spec.slice_len *= 2;
-            let raw = raw_node.outbox(SWARM_SERVICE, SWARM_SERVICE, &spec).unwrap();
+            let raw = raw_node
+                .outbox(SWARM_SERVICE, SWARM_SERVICE, &spec)
+                .unwrap();
 
             let valid = [envelope(&mission, 1, 10), envelope(&mission, 2, 11)];
             let good = wire::encode(&valid[0]).unwrap();
@@ -286,7 +292,11 @@ mod tests {
             assert_eq!(r.oversized, 1);
             assert_eq!(r.own, 2);
         }
-        assert_eq!(crate::mission_files(&mission).unwrap(), Vec::<std::path::PathBuf>::new());
+        assert_eq!(crate::remove_mission_files(&mission).unwrap(), 1);
+        assert_eq!(
+            crate::mission_files(&mission).unwrap(),
+            Vec::<std::path::PathBuf>::new()
+        );
     }
 
     #[test]
@@ -297,6 +307,7 @@ mod tests {
             assert_eq!(link.recv_envelope(Duration::from_millis(30)).unwrap(), None);
             assert_eq!(link.rejected().total(), 0);
         }
+        assert_eq!(crate::remove_mission_files(&mission).unwrap(), 1);
         assert!(crate::mission_files(&mission).unwrap().is_empty());
     }
 
@@ -308,8 +319,12 @@ mod tests {
             assert_eq!(link.max_message_len(), 8 * 1024 - HEADER_SLACK);
             let mut env = envelope(&mission, 3, 1);
             env.payload = Payload::Region(vec![[0.5; 4]; 300]); // 9.6 kB
-            assert!(matches!(link.send_envelope(&env), Err(SendError::TooLarge { .. })));
+            assert!(matches!(
+                link.send_envelope(&env),
+                Err(SendError::TooLarge { .. })
+            ));
         }
+        assert_eq!(crate::remove_mission_files(&mission).unwrap(), 1);
         assert!(crate::mission_files(&mission).unwrap().is_empty());
     }
 }

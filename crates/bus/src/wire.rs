@@ -66,8 +66,8 @@ pub enum DecodeError {
 
 /// Encodes `value` (at most [`MAX_ENCODED_LEN`] bytes).
 pub fn encode<T: Serialize>(value: &T) -> Result<Vec<u8>, EncodeError> {
-    let bytes =
-        bincode::serde::encode_to_vec(value, config()).map_err(|e| EncodeError::Encode(e.to_string()))?;
+    let bytes = bincode::serde::encode_to_vec(value, config())
+        .map_err(|e| EncodeError::Encode(e.to_string()))?;
     if bytes.len() > MAX_ENCODED_LEN {
         return Err(EncodeError::TooLarge {
             len: bytes.len(),
@@ -99,7 +99,8 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, DecodeError> {
 /// header field (e.g. the protocol version) before the full decode.
 pub fn decode_prefix<T: DeserializeOwned>(bytes: &[u8]) -> Result<(T, usize), DecodeError> {
     let bytes = &bytes[..bytes.len().min(MAX_ENCODED_LEN)];
-    bincode::serde::decode_from_slice(bytes, config()).map_err(|e| DecodeError::Invalid(e.to_string()))
+    bincode::serde::decode_from_slice(bytes, config())
+        .map_err(|e| DecodeError::Invalid(e.to_string()))
 }
 
 #[cfg(test)]
@@ -143,7 +144,10 @@ mod tests {
     fn every_truncation_is_an_error() {
         let bytes = encode(&sample()).unwrap();
         for cut in 0..bytes.len() {
-            assert!(decode::<Sample>(&bytes[..cut]).is_err(), "prefix of {cut} bytes decoded");
+            assert!(
+                decode::<Sample>(&bytes[..cut]).is_err(),
+                "prefix of {cut} bytes decoded"
+            );
         }
     }
 
@@ -173,7 +177,10 @@ mod tests {
     #[test]
     fn oversized_input_is_rejected_before_decoding() {
         let bytes = vec![0u8; MAX_ENCODED_LEN + 1];
-        assert!(matches!(decode::<Vec<u8>>(&bytes), Err(DecodeError::TooLarge { .. })));
+        assert!(matches!(
+            decode::<Vec<u8>>(&bytes),
+            Err(DecodeError::TooLarge { .. })
+        ));
     }
 
     #[test]

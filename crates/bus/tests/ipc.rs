@@ -3,7 +3,7 @@
 //! run a peer; without it `peer_main` does nothing. Every test uses its
 //! own mission id and asserts that no file of it is left behind.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use bus::{
     CommandMsg, CommandPublisher, CommandSubscriber, MissionNode, NodeLiveness, Role, SenseMsg,
     SensePublisher, SenseSubscriber, ServiceSettings, SwarmLink, cleanup_stale, list_nodes,
-    mission_files, mission_hash,
+    mission_files, mission_hash, remove_mission_files,
 };
 use consensus::{CostRow, Envelope, PROTOCOL_VERSION, Payload, Phase};
 
@@ -24,7 +24,10 @@ struct Peers(Vec<Child>);
 
 impl Peers {
     fn spawn(role: &str, mission: &str, ids: std::ops::Range<u32>, n: u32) -> Self {
-        Peers(ids.map(|id| peer_command(role, mission, id, n).spawn().unwrap()).collect())
+        Peers(
+            ids.map(|id| peer_command(role, mission, id, n).spawn().unwrap())
+                .collect(),
+        )
     }
 
     /// Waits for every child and asserts it exited with success.
@@ -56,6 +59,22 @@ fn peer_command(role: &str, mission: &str, id: u32, n: u32) -> Command {
     cmd
 }
 
+/// After every process of the mission is gone only iceoryx2's per-prefix
+/// management segment may be left; it is removed and nothing else remains.
+fn assert_no_leftovers(mission: &str) {
+    let left = mission_files(mission).unwrap();
+    assert!(
+        left.iter()
+            .all(|p| p.to_string_lossy().ends_with(".global_mgmt")),
+        "{left:?}"
+    );
+    remove_mission_files(mission).unwrap();
+    assert_eq!(
+        mission_files(mission).unwrap(),
+        Vec::<std::path::PathBuf>::new()
+    );
+}
+
 fn mission(name: &str) -> String {
     format!("{name}-{}", std::process::id())
 }
@@ -64,7 +83,14 @@ fn settings(n: u32) -> ServiceSettings {
     ServiceSettings::for_agents(n as usize)
 }
 
-fn env(mission: &str, sender: u32, step: u64, phase: Phase, round: u32, payload: Payload) -> Envelope {
+fn env(
+    mission: &str,
+    sender: u32,
+    step: u64,
+    phase: Phase,
+    round: u32,
+    payload: Payload,
+) -> Envelope {
     Envelope {
         version: PROTOCOL_VERSION,
         mission: mission_hash(mission),
@@ -82,23 +108,68 @@ fn deadline() -> Instant {
     Instant::now() + LIMIT
 }
 
+/// A link plus the envelopes that arrived while waiting for something
+/// else (a peer that is one phase ahead must not lose its message).
+struct Mailbox {
+    link: SwarmLink,
+    pending: VecDeque<Envelope>,
+}
+
+impl Mailbox {
+    fn open(mission: &str, me: u32, n: u32) -> Self {
+        Mailbox {
+            link: SwarmLink::open(mission, me, settings(n)).unwrap(),
+            pending: VecDeque::new(),
+        }
+    }
+
+    fn send(&self, e: &Envelope) {
+        self.link.send_envelope(e).unwrap();
+    }
+
+    /// The first envelope matching `wanted`, or `None` when the wait of up
+    /// to `TICK` brought nothing wanted (others are kept).
+    fn take(&mut self, wanted: impl Fn(&Envelope) -> bool) -> Option<Envelope> {
+        if let Some(i) = self.pending.iter().position(&wanted) {
+            return self.pending.remove(i);
+        }
+        match self.link.recv_envelope(TICK).unwrap() {
+            Some(e) if wanted(&e) => Some(e),
+            Some(e) => {
+                self.pending.push_back(e);
+                None
+            }
+            None => None,
+        }
+    }
+}
+
 /// Start barrier (DESIGN §6, history 0): everyone repeats `Hello{heard}`
 /// until it has heard every peer and every peer reports having heard all.
-fn barrier(link: &mut SwarmLink, mission: &str, me: u32, n: u32) {
+fn barrier(mb: &mut Mailbox, mission: &str, me: u32, n: u32) {
     let end = deadline();
     let mut heard = BTreeSet::new();
     let mut complete = BTreeSet::new();
     let hello = |heard: &BTreeSet<u32>| {
-        env(mission, me, 0, Phase::Hello, 0, Payload::Hello {
-            heard: heard.iter().copied().collect(),
-        })
+        env(
+            mission,
+            me,
+            0,
+            Phase::Hello,
+            0,
+            Payload::Hello {
+                heard: heard.iter().copied().collect(),
+            },
+        )
     };
-    link.send_envelope(&hello(&heard)).unwrap();
+    mb.send(&hello(&heard));
     while heard.len() + 1 < n as usize || complete.len() + 1 < n as usize {
-        assert!(Instant::now() < end, "barrier of agent {me} timed out: heard {heard:?}");
-        match link.recv_envelope(TICK).unwrap() {
+        assert!(
+            Instant::now() < end,
+            "barrier of agent {me} timed out: heard {heard:?}"
+        );
+        match mb.take(|e| e.phase == Phase::Hello) {
             Some(Envelope {
-                phase: Phase::Hello,
                 sender,
                 payload: Payload::Hello { heard: theirs },
                 ..
@@ -107,13 +178,14 @@ fn barrier(link: &mut SwarmLink, mission: &str, me: u32, n: u32) {
                     complete.insert(sender);
                 }
                 if heard.insert(sender) {
-                    link.send_envelope(&hello(&heard)).unwrap();
+                    mb.send(&hello(&heard));
                 }
             }
-            Some(_) => {}
-            None => link.send_envelope(&hello(&heard)).unwrap(),
+            Some(other) => panic!("malformed hello {other:?}"),
+            None => mb.send(&hello(&heard)),
         }
     }
+    mb.pending.retain(|e| e.phase != Phase::Hello);
 }
 
 const FINISHED: u32 = u32::MAX;
@@ -121,29 +193,34 @@ const QUIT: u32 = u32::MAX - 1;
 
 /// End handshake: agents 1.. report `FINISHED` to agent 0, which answers
 /// `QUIT` once all did, so nobody leaves while a message to it is unread.
-fn finish(link: &mut SwarmLink, mission: &str, me: u32, n: u32) {
+fn finish(mb: &mut Mailbox, mission: &str, me: u32, n: u32) {
     let end = deadline();
-    let control = |round| env(mission, me, u64::MAX, Phase::Heartbeat, round, Payload::Heartbeat);
+    let control = |round| {
+        env(
+            mission,
+            me,
+            u64::MAX,
+            Phase::Heartbeat,
+            round,
+            Payload::Heartbeat,
+        )
+    };
     if me == 0 {
         let mut finished = BTreeSet::new();
         while finished.len() + 1 < n as usize {
             assert!(Instant::now() < end, "finish timed out: {finished:?}");
-            if let Some(e) = link.recv_envelope(TICK).unwrap() {
-                if e.round == FINISHED {
-                    finished.insert(e.sender);
-                }
+            if let Some(e) = mb.take(|e| e.phase == Phase::Heartbeat && e.round == FINISHED) {
+                finished.insert(e.sender);
             }
         }
-        link.send_envelope(&control(QUIT)).unwrap();
+        mb.send(&control(QUIT));
     } else {
-        link.send_envelope(&control(FINISHED)).unwrap();
-        loop {
+        mb.send(&control(FINISHED));
+        while mb
+            .take(|e| e.phase == Phase::Heartbeat && e.round == QUIT && e.sender == 0)
+            .is_none()
+        {
             assert!(Instant::now() < end, "agent {me} never got QUIT");
-            if let Some(e) = link.recv_envelope(TICK).unwrap() {
-                if e.round == QUIT && e.sender == 0 {
-                    return;
-                }
-            }
         }
     }
 }
@@ -152,42 +229,47 @@ const PINGS: u64 = 50;
 
 /// Agent 0 sends `Decision(k)`, agent 1 answers `Decision(k + 1000)`.
 fn pingpong(mission: &str, me: u32) {
-    let mut link = SwarmLink::open(mission, me, settings(2)).unwrap();
-    barrier(&mut link, mission, me, 2);
+    let mut mb = Mailbox::open(mission, me, 2);
+    barrier(&mut mb, mission, me, 2);
     let end = deadline();
-    if me == 0 {
-        for k in 1..=PINGS {
-            link.send_envelope(&env(mission, 0, k, Phase::Decision, 1, Payload::Decision(k)))
-                .unwrap();
-            let reply = loop {
-                assert!(Instant::now() < end, "no reply to ping {k}");
-                match link.recv_envelope(TICK).unwrap() {
-                    Some(e) if e.phase == Phase::Decision => break e,
-                    _ => {}
-                }
-            };
-            assert_eq!(reply.sender, 1);
-            assert_eq!(reply.step, k);
-            assert_eq!(reply.payload, Payload::Decision(k + 1000));
-            assert_eq!(reply.position, [1.0, 0.5, 1.5]);
+    let decision = |e: &Envelope| e.phase == Phase::Decision;
+    for k in 1..=PINGS {
+        if me == 0 {
+            mb.send(&env(
+                mission,
+                0,
+                k,
+                Phase::Decision,
+                1,
+                Payload::Decision(k),
+            ));
         }
-    } else {
-        for k in 1..=PINGS {
-            let ping = loop {
-                assert!(Instant::now() < end, "no ping {k}");
-                match link.recv_envelope(TICK).unwrap() {
-                    Some(e) if e.phase == Phase::Decision => break e,
-                    _ => {}
-                }
-            };
-            assert_eq!((ping.sender, ping.step), (0, k));
-            assert_eq!(ping.payload, Payload::Decision(k));
-            link.send_envelope(&env(mission, 1, k, Phase::Decision, 1, Payload::Decision(k + 1000)))
-                .unwrap();
+        let got = loop {
+            assert!(Instant::now() < end, "agent {me}: nothing for ping {k}");
+            if let Some(e) = mb.take(decision) {
+                break e;
+            }
+        };
+        assert_eq!(got.sender, 1 - me);
+        assert_eq!(got.step, k);
+        assert_eq!(got.position, [f64::from(1 - me), 0.5, 1.5]);
+        if me == 0 {
+            assert_eq!(got.payload, Payload::Decision(k + 1000));
+        } else {
+            assert_eq!(got.payload, Payload::Decision(k));
+            mb.send(&env(
+                mission,
+                1,
+                k,
+                Phase::Decision,
+                1,
+                Payload::Decision(k + 1000),
+            ));
         }
     }
-    finish(&mut link, mission, me, 2);
-    assert_eq!(link.rejected().decode + link.rejected().mission + link.rejected().version, 0);
+    finish(&mut mb, mission, me, 2);
+    let r = mb.link.rejected();
+    assert_eq!(r.decode + r.mission + r.version + r.oversized, 0);
 }
 
 const ROUNDS: u32 = 20;
@@ -202,31 +284,46 @@ fn row(sender: u32, round: u32) -> CostRow {
 
 /// Barrier-style all-to-all rounds: in round r every agent broadcasts its
 /// row and waits for the round-r rows of all others (a peer may already be
-/// one round ahead: its message is kept for the next round).
+/// one round ahead: its message waits in the mailbox).
 fn all_to_all(mission: &str, me: u32, n: u32) {
-    let mut link = SwarmLink::open(mission, me, settings(n)).unwrap();
-    barrier(&mut link, mission, me, n);
+    let mut mb = Mailbox::open(mission, me, n);
+    barrier(&mut mb, mission, me, n);
     let end = deadline();
-    let mut early: BTreeMap<u32, BTreeSet<u32>> = BTreeMap::new();
     for r in 1..=ROUNDS {
-        link.send_envelope(&env(mission, me, 1, Phase::Costs, r, Payload::Costs(vec![row(me, r)])))
-            .unwrap();
-        let mut got = early.remove(&r).unwrap_or_default();
+        mb.send(&env(
+            mission,
+            me,
+            1,
+            Phase::Costs,
+            r,
+            Payload::Costs(vec![row(me, r)]),
+        ));
+        let mut got = BTreeSet::new();
         while got.len() + 1 < n as usize {
-            assert!(Instant::now() < end, "agent {me} stuck in round {r}: {got:?}");
-            let Some(e) = link.recv_envelope(TICK).unwrap() else {
+            assert!(
+                Instant::now() < end,
+                "agent {me} stuck in round {r}: {got:?}"
+            );
+            let Some(e) = mb.take(|e| e.phase == Phase::Costs && e.round == r) else {
                 continue;
             };
-            if e.phase != Phase::Costs {
-                continue;
-            }
-            assert_eq!(e.payload, Payload::Costs(vec![row(e.sender, e.round)]));
-            assert!(e.round == r || e.round == r + 1, "round {} during {r}", e.round);
-            let set = if e.round == r { &mut got } else { early.entry(e.round).or_default() };
-            assert!(set.insert(e.sender), "duplicate from {} in round {}", e.sender, e.round);
+            assert_eq!(e.payload, Payload::Costs(vec![row(e.sender, r)]));
+            assert!(
+                got.insert(e.sender),
+                "duplicate from {} in round {r}",
+                e.sender
+            );
         }
     }
-    finish(&mut link, mission, me, n);
+    finish(&mut mb, mission, me, n);
+    // Only late hellos and other agents' FINISHED may be left unread.
+    assert!(
+        mb.pending
+            .iter()
+            .all(|e| matches!(e.phase, Phase::Hello | Phase::Heartbeat)),
+        "unexpected {:?}",
+        mb.pending
+    );
 }
 
 const WORLD_STEPS: u64 = 5;
@@ -267,7 +364,12 @@ fn world_agent(mission: &str, id: u32) {
         if msg.step == u64::MAX {
             break;
         }
-        assert_eq!(msg, sense(msg.step, id), "scan of step {} differs", msg.step);
+        assert_eq!(
+            msg,
+            sense(msg.step, id),
+            "scan of step {} differs",
+            msg.step
+        );
         let p = msg.position;
         cmd.send(&CommandMsg {
             step: msg.step,
@@ -311,7 +413,7 @@ fn swarm_round_trip_two_processes() {
         pingpong(&m, 0);
         peers.assert_success();
     }
-    assert_eq!(mission_files(&m).unwrap(), Vec::<std::path::PathBuf>::new());
+    assert_no_leftovers(&m);
 }
 
 #[test]
@@ -322,7 +424,7 @@ fn swarm_all_to_all_four_processes() {
         all_to_all(&m, 0, 4);
         peers.assert_success();
     }
-    assert_eq!(mission_files(&m).unwrap(), Vec::<std::path::PathBuf>::new());
+    assert_no_leftovers(&m);
 }
 
 #[test]
@@ -331,7 +433,10 @@ fn world_services_round_trip() {
     {
         let node = MissionNode::open(&m, Role::Worldsim, settings(2)).unwrap();
         let mut cmds = CommandSubscriber::open(&node, &[0, 1]).unwrap();
-        let pubs = [SensePublisher::open(&node, 0).unwrap(), SensePublisher::open(&node, 1).unwrap()];
+        let pubs = [
+            SensePublisher::open(&node, 0).unwrap(),
+            SensePublisher::open(&node, 1).unwrap(),
+        ];
         let mut peers = Peers::spawn("world_agent", &m, 0..2, 2);
         let end = deadline();
         for step in 0..WORLD_STEPS {
@@ -367,7 +472,7 @@ fn world_services_round_trip() {
         peers.assert_success();
         assert_eq!(cmds.rejected(), 0);
     }
-    assert_eq!(mission_files(&m).unwrap(), Vec::<std::path::PathBuf>::new());
+    assert_no_leftovers(&m);
 }
 
 #[test]
@@ -407,7 +512,7 @@ fn killed_peer_is_dead_and_cleaned_up() {
         assert_eq!((report.cleaned, report.failed), (1, 0));
         assert!(list_nodes(&m).unwrap().is_empty());
     }
-    assert_eq!(mission_files(&m).unwrap(), Vec::<std::path::PathBuf>::new());
+    assert_no_leftovers(&m);
 }
 
 #[test]
@@ -423,6 +528,6 @@ fn missions_are_isolated() {
         assert_eq!(la.rejected().total(), 0);
         assert_eq!(list_nodes(&a).unwrap().len(), 1);
     }
-    assert!(mission_files(&a).unwrap().is_empty());
-    assert!(mission_files(&b).unwrap().is_empty());
+    assert_no_leftovers(&a);
+    assert_no_leftovers(&b);
 }
