@@ -35,7 +35,8 @@ fn bench(c: &mut Criterion) {
             || {
                 let mut s = base.clone();
                 for (i, p) in starts.iter().enumerate() {
-                    s.set_target(i, p + Vector3::new(0.0, 5.0, 0.0)).expect("id");
+                    s.set_target(i, p + Vector3::new(0.0, 5.0, 0.0))
+                        .expect("id");
                 }
                 s
             },

@@ -70,10 +70,14 @@ fn main() {
     )
     .expect("sim");
     for (i, p) in starts.iter().enumerate() {
-        s.set_target(i, p + Vector3::new(0.0, 20.0, 0.0)).expect("id");
+        s.set_target(i, p + Vector3::new(0.0, 20.0, 0.0))
+            .expect("id");
     }
     let wall = std::time::Instant::now();
     s.advance(30.0).expect("advance");
     let secs = wall.elapsed().as_secs_f64();
-    println!("6 UAVs: 30 sim-s in {secs:.3} wall-s = {:.0} sim-s per wall-s", 30.0 / secs);
+    println!(
+        "6 UAVs: 30 sim-s in {secs:.3} wall-s = {:.0} sim-s per wall-s",
+        30.0 / secs
+    );
 }

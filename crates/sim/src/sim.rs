@@ -176,7 +176,8 @@ impl Sim {
     pub fn step(&mut self) {
         let dt = self.model.params.dt();
         for i in 0..self.states.len() {
-            let cmd = self.controllers[i].update(&self.model, &self.states[i], &self.targets[i], dt);
+            let cmd =
+                self.controllers[i].update(&self.model, &self.states[i], &self.targets[i], dt);
             self.model
                 .step(&mut self.states[i], &cmd, dt, self.world.ground);
             if self.states[i].position.z > 2.0 * self.model.params.ground_contact_height {

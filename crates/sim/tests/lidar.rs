@@ -188,9 +188,11 @@ fn nothing_beyond_range() {
         ..LidarParams::default()
     })
     .unwrap();
-    assert!(!near
-        .scan_world(&world, &Vector3::new(0.0, 0.0, 1.0), &[], 0.2)
-        .is_empty());
+    assert!(
+        !near
+            .scan_world(&world, &Vector3::new(0.0, 0.0, 1.0), &[], 0.2)
+            .is_empty()
+    );
 }
 
 #[test]
@@ -254,10 +256,16 @@ fn analytic_casts_agree_with_parry() {
     use parry3d::shape::{Ball, Cuboid};
     let mut seed: u64 = 0x9E37_79B9_7F4A_7C15;
     let mut rnd = move || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     };
-    let (c, size, yaw) = (Vector3::new(0.5, -0.3, 1.0), Vector3::new(1.2, 0.8, 1.6), 0.7);
+    let (c, size, yaw) = (
+        Vector3::new(0.5, -0.3, 1.0),
+        Vector3::new(1.2, 0.8, 1.6),
+        0.7,
+    );
     let cuboid = Cuboid::new(V::new(0.6, 0.4, 0.8));
     let iso = Iso::new(V::new(0.5, -0.3, 1.0), V::new(0.0, 0.0, 0.7));
     let ball = Ball::new(0.9);

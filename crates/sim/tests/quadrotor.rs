@@ -138,7 +138,11 @@ fn horizontal_5_m_step_is_fast_without_overshoot_or_overspeed() {
     for axis in [Vector3::x(), Vector3::new(-0.6, 0.8, 0.0)] {
         let st = step_response(axis, 5.0, 15.0);
         assert!(st.settle <= bound, "settle {} s > {bound}", st.settle);
-        assert!(st.overshoot < 0.5, "overshoot {} m (10 % of 5 m)", st.overshoot);
+        assert!(
+            st.overshoot < 0.5,
+            "overshoot {} m (10 % of 5 m)",
+            st.overshoot
+        );
         assert!(st.peak_speed <= 1.05 * v_pref, "peak {} m/s", st.peak_speed);
         // It does actually fly at (nearly) the preferred speed.
         assert!(st.peak_speed > 0.95 * v_pref, "peak {} m/s", st.peak_speed);
@@ -150,7 +154,11 @@ fn vertical_1_m_steps_up_and_down() {
     let v_max_z = ControllerParams::default().v_max_z;
     for axis in [Vector3::z(), -Vector3::z()] {
         let st = step_response(axis, 1.0, 8.0);
-        assert!(st.settle <= 1.3 * (1.0 / v_max_z) + 2.0, "settle {}", st.settle);
+        assert!(
+            st.settle <= 1.3 * (1.0 / v_max_z) + 2.0,
+            "settle {}",
+            st.settle
+        );
         assert!(st.overshoot < 0.1, "overshoot {}", st.overshoot);
         assert!(st.peak_speed <= 1.05 * v_max_z, "peak {}", st.peak_speed);
     }
@@ -208,7 +216,10 @@ fn invalid_parameters_are_rejected() {
         ControllerParams::default(),
         LidarParams::default(),
     );
-    assert!(matches!(r, Err(SimError::InvalidParameter { name: "mass", .. })));
+    assert!(matches!(
+        r,
+        Err(SimError::InvalidParameter { name: "mass", .. })
+    ));
     let heavy = VehicleParams {
         mass: 2.0,
         ..VehicleParams::default()

@@ -84,7 +84,10 @@ fn degenerate_worlds_are_rejected() {
         center: Vector3::zeros(),
         radius: 0.0,
     });
-    assert!(matches!(w.validate(), Err(SimError::InvalidObstacle { index: 1, .. })));
+    assert!(matches!(
+        w.validate(),
+        Err(SimError::InvalidObstacle { index: 1, .. })
+    ));
     w.obstacles.pop();
     w.max.x = f64::NAN;
     assert_eq!(w.validate(), Err(SimError::InvalidBounds));

@@ -225,10 +225,12 @@ impl Lidar {
             );
             for dir in &self.dirs[j * channels..(j + 1) * channels] {
                 let mut best = f64::INFINITY;
-                if world.ground {
-                    if let Some(t) = ray_ground(origin, dir, range) {
-                        best = t;
-                    }
+                if let Some(t) = world
+                    .ground
+                    .then(|| ray_ground(origin, dir, range))
+                    .flatten()
+                {
+                    best = t;
                 }
                 for target in &active {
                     let t_max = best.min(range);

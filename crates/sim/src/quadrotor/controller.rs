@@ -158,7 +158,11 @@ impl Controller {
     }
 
     /// Velocity set-point of the position loop (step 1), world frame (m/s).
-    pub fn velocity_setpoint(&self, position: &Vector3<f64>, target: &Vector3<f64>) -> Vector3<f64> {
+    pub fn velocity_setpoint(
+        &self,
+        position: &Vector3<f64>,
+        target: &Vector3<f64>,
+    ) -> Vector3<f64> {
         let c = &self.params;
         let e = target - position;
         let mut v = Vector3::new(c.kp_pos_xy * e.x, c.kp_pos_xy * e.y, c.kp_pos_z * e.z);

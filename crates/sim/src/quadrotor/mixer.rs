@@ -70,7 +70,11 @@ impl Mixer {
         f += yaw * lambda;
         [0, 1, 2, 3].map(|i| {
             let v = f[i];
-            if v.is_finite() { v.clamp(0.0, fmax) } else { 0.0 }
+            if v.is_finite() {
+                v.clamp(0.0, fmax)
+            } else {
+                0.0
+            }
         })
     }
 

@@ -44,8 +44,8 @@ impl RotorLayout {
         let k_m = params.torque_coefficient();
         let mut thrust = 0.0;
         let mut torque = Vector3::zeros();
-        for i in 0..4 {
-            let w2 = omega[i] * omega[i];
+        for (i, w) in omega.iter().enumerate() {
+            let w2 = w * w;
             let f = k_f * w2;
             thrust += f;
             torque.x += self.positions[i].y * f;
