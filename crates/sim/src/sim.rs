@@ -262,7 +262,8 @@ impl Sim {
         self.min_separation
     }
 
-    /// Takes the buffered 50 Hz samples (t = 0, 0.02, …), oldest first.
+    /// Takes the buffered 50 Hz samples (t = 0, 0.02, …), oldest first, one
+    /// per UAV per instant in id order. The buffer grows until taken.
     pub fn take_samples(&mut self) -> Vec<Sample> {
         std::mem::take(&mut self.samples)
     }
