@@ -8,7 +8,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Vertices of the axis-aligned box `lo..hi`.
-fn box_vertices<const D: usize>(lo: &SVector<f64, D>, hi: &SVector<f64, D>) -> Vec<SVector<f64, D>> {
+fn box_vertices<const D: usize>(
+    lo: &SVector<f64, D>,
+    hi: &SVector<f64, D>,
+) -> Vec<SVector<f64, D>> {
     (0..1usize << D)
         .map(|m| SVector::from_fn(|k, _| if m >> k & 1 == 1 { hi[k] } else { lo[k] }))
         .collect()
@@ -54,17 +57,19 @@ fn check_region<const D: usize>(
     // polytope obstacles: one row has every vertex on its far side, and
     // random interior samples are outside
     for vs in &obstacles.polytopes {
-        let separated = p
-            .a
-            .iter()
-            .zip(&p.b)
-            .any(|(a, b)| vs.iter().all(|v| a.dot(v) >= *b));
+        let separated =
+            p.a.iter()
+                .zip(&p.b)
+                .any(|(a, b)| vs.iter().all(|v| a.dot(v) >= *b));
         assert!(separated, "obstacle {vs:?} not separated by a single row");
         for _ in 0..20 {
             let mut w: Vec<f64> = vs.iter().map(|_| rng.random_range(0.0..1.0)).collect();
             let s: f64 = w.iter().sum();
             w.iter_mut().for_each(|x| *x /= s);
-            let x = vs.iter().zip(&w).fold(SVector::<f64, D>::zeros(), |acc, (v, l)| acc + v * *l);
+            let x = vs
+                .iter()
+                .zip(&w)
+                .fold(SVector::<f64, D>::zeros(), |acc, (v, l)| acc + v * *l);
             assert!(p.slack(&x) <= 1e-12);
         }
     }
@@ -72,7 +77,11 @@ fn check_region<const D: usize>(
     let e: &Ellipsoid<D> = &r.ellipsoid;
     for u in directions::<D>(rng, 200) {
         let x = e.l * u + e.center;
-        assert!(p.slack(&x) >= -1e-9, "ellipsoid boundary outside by {}", -p.slack(&x));
+        assert!(
+            p.slack(&x) >= -1e-9,
+            "ellipsoid boundary outside by {}",
+            -p.slack(&x)
+        );
     }
     // volumes never shrink, one per iteration, last one is the ellipsoid's
     assert_eq!(r.volumes.len(), r.iterations);
@@ -164,7 +173,11 @@ fn walls<const D: usize>(lo: &SVector<f64, D>, hi: &SVector<f64, D>) -> Vec<Vec<
 
 /// The void's faces `±x_k ≤ ±(hi|lo)_k` in canonical order must be the
 /// region's non-redundant rows.
-fn void_known_answer<const D: usize>(lo: SVector<f64, D>, hi: SVector<f64, D>, seed: SVector<f64, D>) {
+fn void_known_answer<const D: usize>(
+    lo: SVector<f64, D>,
+    hi: SVector<f64, D>,
+    seed: SVector<f64, D>,
+) {
     let obstacles = Obstacles {
         points: Vec::new(),
         polytopes: walls(&lo, &hi),
@@ -186,7 +199,11 @@ fn void_known_answer<const D: usize>(lo: SVector<f64, D>, hi: SVector<f64, D>, s
 
 #[test]
 fn iris_void_2d_is_the_box() {
-    void_known_answer(Vector2::new(1.0, 2.0), Vector2::new(3.0, 5.0), Vector2::new(1.5, 3.0));
+    void_known_answer(
+        Vector2::new(1.0, 2.0),
+        Vector2::new(3.0, 5.0),
+        Vector2::new(1.5, 3.0),
+    );
 }
 
 #[test]
@@ -200,15 +217,19 @@ fn iris_void_3d_is_the_box() {
 
 /// Table 3.7: obstacles as `[x0, x1] × [y0, y1]` from centre, width (X), length (Y).
 fn table_3_7_obstacles() -> Vec<Vec<Vector2<f64>>> {
-    [(2.5, 3.5, 1.0, 5.0), (5.5, 5.5, 1.0, 1.0), (7.5, 3.5, 1.0, 5.0)]
-        .iter()
-        .map(|&(cx, cy, w, l)| {
-            box_vertices(
-                &Vector2::new(cx - w / 2.0, cy - l / 2.0),
-                &Vector2::new(cx + w / 2.0, cy + l / 2.0),
-            )
-        })
-        .collect()
+    [
+        (2.5, 3.5, 1.0, 5.0),
+        (5.5, 5.5, 1.0, 1.0),
+        (7.5, 3.5, 1.0, 5.0),
+    ]
+    .iter()
+    .map(|&(cx, cy, w, l)| {
+        box_vertices(
+            &Vector2::new(cx - w / 2.0, cy - l / 2.0),
+            &Vector2::new(cx + w / 2.0, cy + l / 2.0),
+        )
+    })
+    .collect()
 }
 
 #[test]
@@ -260,7 +281,13 @@ fn table_3_6_uav3_region_has_y_le_5() {
         points: Vec::new(),
         polytopes: vec![table_3_7_obstacles()[1].clone()],
     };
-    let r = iris(&Vector2::new(5.0, 4.0), &obs, &bounds, &IrisSettings::default()).unwrap();
+    let r = iris(
+        &Vector2::new(5.0, 4.0),
+        &obs,
+        &bounds,
+        &IrisSettings::default(),
+    )
+    .unwrap();
     let rows = remove_redundant(&r.polytope, 1e-9);
     assert_eq!(rows.len(), 4, "{rows:?}");
     let hit = rows
@@ -271,7 +298,10 @@ fn table_3_6_uav3_region_has_y_le_5() {
     assert!(hit, "{rows:?}");
     // the ellipse of [0, 10] × [0, 5]: half-axes 5 and 2.5
     let m = r.ellipsoid.l * r.ellipsoid.l.transpose();
-    assert!((m[(0, 0)] - 25.0).abs() < 1e-3 && (m[(1, 1)] - 6.25).abs() < 1e-3, "{m}");
+    assert!(
+        (m[(0, 0)] - 25.0).abs() < 1e-3 && (m[(1, 1)] - 6.25).abs() < 1e-3,
+        "{m}"
+    );
 }
 
 #[test]
@@ -319,12 +349,21 @@ fn iris_errors() {
         points: vec![Vector2::new(3.0, 3.0), seed],
         polytopes: Vec::new(),
     };
-    assert_eq!(iris(&seed, &at_seed, &bounds, &s), Err(RegionError::SeedInObstacle));
+    assert_eq!(
+        iris(&seed, &at_seed, &bounds, &s),
+        Err(RegionError::SeedInObstacle)
+    );
     let around = Obstacles {
         points: Vec::new(),
-        polytopes: vec![box_vertices(&Vector2::new(0.5, 0.5), &Vector2::new(1.5, 2.0))],
+        polytopes: vec![box_vertices(
+            &Vector2::new(0.5, 0.5),
+            &Vector2::new(1.5, 2.0),
+        )],
     };
-    assert_eq!(iris(&seed, &around, &bounds, &s), Err(RegionError::SeedInObstacle));
+    assert_eq!(
+        iris(&seed, &around, &bounds, &s),
+        Err(RegionError::SeedInObstacle)
+    );
     let none = Obstacles::default();
     assert_eq!(
         iris(&Vector2::new(5.0, 1.0), &none, &bounds, &s),
@@ -338,18 +377,30 @@ fn iris_errors() {
         points: vec![Vector2::new(f64::NAN, 0.0)],
         polytopes: Vec::new(),
     };
-    assert!(matches!(iris(&seed, &nan_pt, &bounds, &s), Err(RegionError::NonFinite(_))));
-    assert_eq!(iris(&seed, &none, &Polytope::new(), &s), Err(RegionError::Unbounded));
+    assert!(matches!(
+        iris(&seed, &nan_pt, &bounds, &s),
+        Err(RegionError::NonFinite(_))
+    ));
+    assert_eq!(
+        iris(&seed, &none, &Polytope::new(), &s),
+        Err(RegionError::Unbounded)
+    );
     let bad = IrisSettings {
         initial_radius: -1.0,
         ..s
     };
-    assert!(matches!(iris(&seed, &none, &bounds, &bad), Err(RegionError::InvalidSettings(_))));
+    assert!(matches!(
+        iris(&seed, &none, &bounds, &bad),
+        Err(RegionError::InvalidSettings(_))
+    ));
     let bad = IrisSettings {
         max_iterations: 0,
         ..s
     };
-    assert!(matches!(iris(&seed, &none, &bounds, &bad), Err(RegionError::InvalidSettings(_))));
+    assert!(matches!(
+        iris(&seed, &none, &bounds, &bad),
+        Err(RegionError::InvalidSettings(_))
+    ));
     // no obstacles: the bounds themselves
     let r = iris(&seed, &none, &bounds, &s).unwrap();
     assert_eq!(r.polytope, bounds);

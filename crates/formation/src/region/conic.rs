@@ -40,6 +40,8 @@ pub(crate) struct ConicSolution {
 pub(crate) struct Accuracy {
     pub(crate) tol: f64,
     pub(crate) max_iter: u32,
+    /// Ruiz equilibration; off for problems already scaled to O(1).
+    pub(crate) equilibrate: bool,
 }
 
 /// Solves the conic program; `p` holds the upper triangle of `P` (n × n),
@@ -62,6 +64,7 @@ pub(crate) fn solve(
         tol_gap_rel: acc.tol,
         tol_feas: acc.tol,
         presolve_enable: false,
+        equilibrate_enable: acc.equilibrate,
         ..DefaultSettings::default()
     };
     let mut solver = DefaultSolver::new(&pm, q, &am, b, cones, settings)

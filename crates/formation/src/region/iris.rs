@@ -7,7 +7,7 @@ use nalgebra::SVector;
 
 use super::mvie::{fit_inside, mvie_from};
 use super::separate::separate;
-use super::{Ellipsoid, MvieSettings, Polytope, RegionError};
+use super::{Ellipsoid, MvieObjective, MvieSettings, Polytope, RegionError};
 
 /// Obstacles seen by one agent.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -32,6 +32,8 @@ pub struct IrisSettings {
     pub solver_tol: f64,
     /// Iteration limit of each conic solve (≥ 1).
     pub solver_max_iter: u32,
+    /// Cone form of the MVIE volume objective.
+    pub mvie_objective: MvieObjective,
 }
 
 impl Default for IrisSettings {
@@ -42,6 +44,7 @@ impl Default for IrisSettings {
             initial_radius: 0.01,
             solver_tol: 1e-7,
             solver_max_iter: 60,
+            mvie_objective: MvieObjective::default(),
         }
     }
 }
@@ -53,10 +56,14 @@ impl IrisSettings {
             return Err(RegionError::InvalidSettings("max_iterations must be ≥ 1"));
         }
         if !(self.volume_tol >= 0.0 && self.volume_tol.is_finite()) {
-            return Err(RegionError::InvalidSettings("volume_tol must be finite and ≥ 0"));
+            return Err(RegionError::InvalidSettings(
+                "volume_tol must be finite and ≥ 0",
+            ));
         }
         if !(self.initial_radius > 0.0 && self.initial_radius.is_finite()) {
-            return Err(RegionError::InvalidSettings("initial_radius must be finite and > 0"));
+            return Err(RegionError::InvalidSettings(
+                "initial_radius must be finite and > 0",
+            ));
         }
         self.mvie_settings().validate()
     }
@@ -66,6 +73,7 @@ impl IrisSettings {
         MvieSettings {
             tol: self.solver_tol,
             max_iter: self.solver_max_iter,
+            objective: self.mvie_objective,
         }
     }
 }

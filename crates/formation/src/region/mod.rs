@@ -14,7 +14,7 @@ mod union;
 pub use ellipsoid::{Ellipsoid, unit_ball_volume};
 pub use error::RegionError;
 pub use iris::{IrisRegion, IrisSettings, Obstacles, iris};
-pub use mvie::{MvieSettings, mvie, mvie_from};
+pub use mvie::{MvieObjective, MvieSettings, mvie, mvie_from};
 pub use polytope::Polytope;
 pub use rows::{canonical, from_rows, remove_redundant, shrink, to_rows};
 pub use union::{Row3, same_row, union_rows};

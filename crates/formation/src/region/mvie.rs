@@ -12,8 +12,9 @@
 //!
 //! which clarabel solves with its default features (no PSD cone).
 
-use clarabel::solver::SupportedConeT::{ExponentialConeT, SecondOrderConeT};
 use clarabel::solver::SolverStatus;
+use clarabel::solver::SupportedConeT;
+use clarabel::solver::SupportedConeT::{ExponentialConeT, NonnegativeConeT, SecondOrderConeT};
 use nalgebra::{SMatrix, SVector};
 
 use super::conic::{self, Accuracy, Triplets};
@@ -27,6 +28,20 @@ pub struct MvieSettings {
     pub tol: f64,
     /// Iteration limit of the interior-point solver.
     pub max_iter: u32,
+    /// Cone form of the volume objective (same optimum).
+    pub objective: MvieObjective,
+}
+
+/// How `max det L` is posed to the conic solver; both have the same
+/// optimum, the ellipsoid of maximum volume.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MvieObjective {
+    /// `max Σ log Lⱼⱼ` with one exponential cone per diagonal entry.
+    LogDet,
+    /// `max (Π Lⱼⱼ)^{1/D}` with a tree of rotated second-order cones:
+    /// only symmetric cones, fewer and cheaper interior-point iterations.
+    #[default]
+    GeoMean,
 }
 
 impl Default for MvieSettings {
@@ -34,6 +49,7 @@ impl Default for MvieSettings {
         Self {
             tol: 1e-7,
             max_iter: 60,
+            objective: MvieObjective::default(),
         }
     }
 }
@@ -49,6 +65,87 @@ impl MvieSettings {
         }
         Ok(())
     }
+}
+
+/// Appends `(tⱼ, 1, Lⱼⱼ) ∈ K_exp` (`tⱼ ≤ log Lⱼⱼ`) with `t` after `d`, and
+/// the epigraph variable `τ ≤ Σ tⱼ` placed at index `nl + D` so that the
+/// objective is `max τ`. Returns the number of variables.
+fn log_det_rows<const D: usize>(
+    nl: usize,
+    at: &mut Triplets,
+    bv: &mut Vec<f64>,
+    cones: &mut Vec<SupportedConeT<f64>>,
+) -> usize {
+    let tau = nl + D;
+    let t0 = tau + 1;
+    // τ − Σ tⱼ ≤ 0
+    let r = bv.len();
+    at.push(r, tau, 1.0);
+    for j in 0..D {
+        at.push(r, t0 + j, -1.0);
+    }
+    bv.push(0.0);
+    cones.push(NonnegativeConeT(1));
+    for j in 0..D {
+        let e = bv.len();
+        at.push(e, t0 + j, -1.0);
+        at.push(e + 2, lidx(j, j), -1.0);
+        bv.extend([0.0, 1.0, 0.0]);
+        cones.push(ExponentialConeT());
+    }
+    t0 + D
+}
+
+/// Appends `τ ≤ (Πⱼ Lⱼⱼ)^{1/D}` as a binary tree of rotated cones
+/// `y² ≤ u·v` ⇔ `‖(2y, u − v)‖ ≤ u + v` over `K = 2^⌈log₂ D⌉` leaves
+/// (`L₁₁ … L_DD` padded with copies of `τ`: `τ^K ≤ Π Lⱼⱼ · τ^{K−D}`), with
+/// `τ` at index `nl + D`. Maximizing the geometric mean maximizes `det L`.
+/// Returns the number of variables.
+fn geo_mean_rows<const D: usize>(
+    nl: usize,
+    at: &mut Triplets,
+    bv: &mut Vec<f64>,
+    cones: &mut Vec<SupportedConeT<f64>>,
+) -> usize {
+    let tau = nl + D;
+    let mut next = tau + 1;
+    let mut level: Vec<usize> = (0..D).map(|j| lidx(j, j)).collect();
+    if D == 1 {
+        // τ ≤ L₁₁
+        let r = bv.len();
+        at.push(r, tau, 1.0);
+        at.push(r, lidx(0, 0), -1.0);
+        bv.push(0.0);
+        cones.push(NonnegativeConeT(1));
+        return next;
+    }
+    let k = D.next_power_of_two();
+    level.resize(k, tau);
+    while level.len() > 1 {
+        let root = level.len() == 2;
+        let mut up = Vec::with_capacity(level.len() / 2);
+        for pair in level.chunks(2) {
+            let y = if root {
+                tau
+            } else {
+                next += 1;
+                next - 1
+            };
+            let (u, v) = (pair[0], pair[1]);
+            let r = bv.len();
+            // s = (u + v, 2y, u − v) ∈ SOC₃, A x + s = 0
+            at.push(r, u, -1.0);
+            at.push(r, v, -1.0);
+            at.push(r + 1, y, -2.0);
+            at.push(r + 2, u, -1.0);
+            at.push(r + 2, v, 1.0);
+            bv.extend([0.0, 0.0, 0.0]);
+            cones.push(SecondOrderConeT(3));
+            up.push(y);
+        }
+        level = up;
+    }
+    next
 }
 
 /// Index of `Lᵢⱼ` (`i ≥ j`) in the variable vector.
@@ -93,18 +190,20 @@ pub fn mvie_from<const D: usize>(
         return Err(RegionError::NonFinite("polytope row or origin"));
     }
     // Shifted offsets b'ᵢ = bᵢ − aᵢᵀ c, scale σ = mean |b'ᵢ|.
-    let shifted: Vec<f64> = p.a.iter().zip(&p.b).map(|(a, b)| b - a.dot(origin)).collect();
+    let shifted: Vec<f64> =
+        p.a.iter()
+            .zip(&p.b)
+            .map(|(a, b)| b - a.dot(origin))
+            .collect();
     let mut scale = shifted.iter().map(|v| v.abs()).sum::<f64>() / shifted.len() as f64;
     if !(scale > 1e-12) {
         scale = 1.0;
     }
 
     let nl = D * (D + 1) / 2;
-    let n = nl + 2 * D;
     let m = p.len();
-    let rows = m * (D + 1) + 3 * D;
     let mut at = Triplets::default();
-    let mut bv = vec![0.0; rows];
+    let mut bv = vec![0.0; m * (D + 1)];
     let mut cones = Vec::with_capacity(m + D);
     for (f, a) in p.a.iter().enumerate() {
         let r0 = f * (D + 1);
@@ -121,20 +220,16 @@ pub fn mvie_from<const D: usize>(
         }
         cones.push(SecondOrderConeT(D + 1));
     }
-    for j in 0..D {
-        let e = m * (D + 1) + 3 * j;
-        at.push(e, nl + D + j, -1.0);
-        bv[e + 1] = 1.0;
-        at.push(e + 2, lidx(j, j), -1.0);
-        cones.push(ExponentialConeT());
-    }
+    let n = match settings.objective {
+        MvieObjective::LogDet => log_det_rows::<D>(nl, &mut at, &mut bv, &mut cones),
+        MvieObjective::GeoMean => geo_mean_rows::<D>(nl, &mut at, &mut bv, &mut cones),
+    };
     let mut q = vec![0.0; n];
-    for qj in q.iter_mut().skip(nl + D) {
-        *qj = -1.0;
-    }
+    q[nl + D] = -1.0;
     let acc = Accuracy {
         tol: settings.tol,
         max_iter: settings.max_iter,
+        equilibrate: false,
     };
     let sol = conic::solve(n, Triplets::default(), &q, at, &bv, &cones, acc)?;
     match sol.status {
@@ -179,7 +274,10 @@ pub fn mvie_from<const D: usize>(
 /// Scales `L` by `s = min(1, minᵢ (bᵢ − aᵢᵀ d) / ‖Lᵀ aᵢ‖)` so that the
 /// ellipsoid satisfies every row exactly; fails if the centre is outside or
 /// the factor is degenerate.
-pub(crate) fn fit_inside<const D: usize>(e: &mut Ellipsoid<D>, p: &Polytope<D>) -> Result<(), RegionError> {
+pub(crate) fn fit_inside<const D: usize>(
+    e: &mut Ellipsoid<D>,
+    p: &Polytope<D>,
+) -> Result<(), RegionError> {
     if !e.center.iter().all(|v| v.is_finite()) || !e.l.iter().all(|v| v.is_finite()) {
         return Err(RegionError::Solver("non-finite solution".into()));
     }
@@ -213,12 +311,45 @@ mod tests {
     use nalgebra::{Vector2, Vector3};
     use std::f64::consts::PI;
 
+    fn both() -> [MvieSettings; 2] {
+        [MvieObjective::LogDet, MvieObjective::GeoMean].map(|objective| MvieSettings {
+            objective,
+            ..MvieSettings::default()
+        })
+    }
+
     #[test]
     fn unit_square_is_unit_disc() {
         let p = Polytope::from_box(&Vector2::new(-1.0, -1.0), &Vector2::new(1.0, 1.0));
-        let e = mvie(&p, &MvieSettings::default()).unwrap();
-        assert!((e.volume() - PI).abs() / PI < 1e-4, "{}", e.volume());
-        assert!(e.center.norm() < 1e-4);
+        for s in both() {
+            let e = mvie(&p, &s).unwrap();
+            assert!((e.volume() - PI).abs() / PI < 1e-4, "{}", e.volume());
+            assert!(e.center.norm() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn one_dimensional_interval() {
+        let p = Polytope::from_box(&SVector::<f64, 1>::new(2.0), &SVector::<f64, 1>::new(5.0));
+        for s in both() {
+            let e = mvie(&p, &s).unwrap();
+            assert!((e.volume() - 3.0).abs() < 1e-5 && (e.center[0] - 3.5).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn four_dimensional_box() {
+        let hi = SVector::<f64, 4>::new(1.0, 2.0, 0.5, 3.0);
+        let p = Polytope::from_box(&(-hi), &hi);
+        for s in both() {
+            let e = mvie(&p, &s).unwrap();
+            let want = PI * PI / 2.0 * hi.product();
+            assert!(
+                (e.volume() - want).abs() / want < 1e-4,
+                "{} vs {want}",
+                e.volume()
+            );
+        }
     }
 
     #[test]
@@ -226,19 +357,24 @@ mod tests {
         let lo = Vector3::new(1.0, -2.0, 10.0);
         let hi = Vector3::new(3.0, 4.0, 11.0);
         let p = Polytope::from_box(&lo, &hi);
-        let e = mvie(&p, &MvieSettings::default()).unwrap();
-        let half = (hi - lo) / 2.0;
-        // shape matrix L Lᵀ = diag(half²)
-        let m = e.l * e.l.transpose();
-        for i in 0..3 {
-            for j in 0..3 {
-                let want = if i == j { half[i] * half[i] } else { 0.0 };
-                assert!((m[(i, j)] - want).abs() < 1e-4 * half.max() * half.max(), "{m}");
+        for s in both() {
+            let e = mvie(&p, &s).unwrap();
+            let half = (hi - lo) / 2.0;
+            // shape matrix L Lᵀ = diag(half²)
+            let m = e.l * e.l.transpose();
+            for i in 0..3 {
+                for j in 0..3 {
+                    let want = if i == j { half[i] * half[i] } else { 0.0 };
+                    assert!(
+                        (m[(i, j)] - want).abs() < 1e-4 * half.max() * half.max(),
+                        "{m}"
+                    );
+                }
             }
+            assert!((e.center - (hi + lo) / 2.0).norm() < 1e-4);
+            let want = 4.0 / 3.0 * PI * half.product();
+            assert!((e.volume() - want).abs() / want < 1e-4);
         }
-        assert!((e.center - (hi + lo) / 2.0).norm() < 1e-4);
-        let want = 4.0 / 3.0 * PI * half.product();
-        assert!((e.volume() - want).abs() / want < 1e-4);
     }
 
     #[test]
@@ -261,32 +397,39 @@ mod tests {
             }
             p.push(n, n.dot(&u));
         }
-        let e = mvie(&p, &MvieSettings::default()).unwrap();
-        let area = 0.5 * 4.0 * 3.0;
-        let want = PI / (3.0 * 3f64.sqrt()) * area;
-        assert!((e.volume() - want).abs() / want < 1e-4, "{} vs {want}", e.volume());
-        let centroid = (v[0] + v[1] + v[2]) / 3.0;
-        assert!((e.center - centroid).norm() < 1e-3);
+        for s in both() {
+            let e = mvie(&p, &s).unwrap();
+            let area = 0.5 * 4.0 * 3.0;
+            let want = PI / (3.0 * 3f64.sqrt()) * area;
+            assert!(
+                (e.volume() - want).abs() / want < 1e-4,
+                "{} vs {want}",
+                e.volume()
+            );
+            let centroid = (v[0] + v[1] + v[2]) / 3.0;
+            assert!((e.center - centroid).norm() < 1e-3);
+        }
     }
 
     #[test]
     fn rejects_bad_input() {
-        let s = MvieSettings::default();
-        assert_eq!(mvie(&Polytope::<2>::new(), &s), Err(RegionError::Unbounded));
-        let mut half = Polytope::<2>::new();
-        half.push(Vector2::new(1.0, 0.0), 1.0);
-        half.push(Vector2::new(-1.0, 0.0), 1.0);
-        assert_eq!(mvie(&half, &s), Err(RegionError::Unbounded));
-        let mut empty = Polytope::from_box(&Vector2::new(0.0, 0.0), &Vector2::new(1.0, 1.0));
-        empty.push(Vector2::new(1.0, 0.0), -1.0);
-        assert_eq!(mvie(&empty, &s), Err(RegionError::EmptyPolytope));
-        let mut nan = Polytope::from_box(&Vector2::new(0.0, 0.0), &Vector2::new(1.0, 1.0));
-        nan.b[0] = f64::NAN;
-        assert!(matches!(mvie(&nan, &s), Err(RegionError::NonFinite(_))));
-        let bad = MvieSettings { tol: 0.0, ..s };
-        assert!(matches!(
-            mvie(&Polytope::<2>::new(), &bad),
-            Err(RegionError::InvalidSettings(_))
-        ));
+        for s in both() {
+            assert_eq!(mvie(&Polytope::<2>::new(), &s), Err(RegionError::Unbounded));
+            let mut half = Polytope::<2>::new();
+            half.push(Vector2::new(1.0, 0.0), 1.0);
+            half.push(Vector2::new(-1.0, 0.0), 1.0);
+            assert_eq!(mvie(&half, &s), Err(RegionError::Unbounded));
+            let mut empty = Polytope::from_box(&Vector2::new(0.0, 0.0), &Vector2::new(1.0, 1.0));
+            empty.push(Vector2::new(1.0, 0.0), -1.0);
+            assert_eq!(mvie(&empty, &s), Err(RegionError::EmptyPolytope));
+            let mut nan = Polytope::from_box(&Vector2::new(0.0, 0.0), &Vector2::new(1.0, 1.0));
+            nan.b[0] = f64::NAN;
+            assert!(matches!(mvie(&nan, &s), Err(RegionError::NonFinite(_))));
+            let bad = MvieSettings { tol: 0.0, ..s };
+            assert!(matches!(
+                mvie(&Polytope::<2>::new(), &bad),
+                Err(RegionError::InvalidSettings(_))
+            ));
+        }
     }
 }

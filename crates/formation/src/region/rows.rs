@@ -24,7 +24,8 @@ fn cmp_row<const D: usize>(p: (&SVector<f64, D>, f64), q: (&SVector<f64, D>, f64
 /// The rows of `p` sorted into the canonical order (bit-identical output
 /// for any permutation of the same rows).
 pub fn canonical<const D: usize>(p: &Polytope<D>) -> Polytope<D> {
-    let mut rows: Vec<(SVector<f64, D>, f64)> = p.a.iter().copied().zip(p.b.iter().copied()).collect();
+    let mut rows: Vec<(SVector<f64, D>, f64)> =
+        p.a.iter().copied().zip(p.b.iter().copied()).collect();
     rows.sort_by(|x, y| cmp_row((&x.0, x.1), (&y.0, y.1)));
     Polytope {
         a: rows.iter().map(|r| r.0).collect(),
@@ -49,6 +50,7 @@ pub fn shrink<const D: usize>(p: &Polytope<D>, margin: f64) -> Polytope<D> {
 const LP_ACCURACY: Accuracy = Accuracy {
     tol: 1e-9,
     max_iter: 100,
+    equilibrate: true,
 };
 
 /// Drops the rows of `p` implied by the others, within `tol` (m), so the
@@ -65,7 +67,11 @@ const LP_ACCURACY: Accuracy = Accuracy {
 /// An empty (infeasible) polytope is returned after steps 1-2 only.
 /// A non-finite or negative `tol` is treated as 0.
 pub fn remove_redundant<const D: usize>(p: &Polytope<D>, tol: f64) -> Polytope<D> {
-    let tol = if tol.is_finite() && tol > 0.0 { tol } else { 0.0 };
+    let tol = if tol.is_finite() && tol > 0.0 {
+        tol
+    } else {
+        0.0
+    };
     let valid = Polytope {
         a: Vec::new(),
         b: Vec::new(),

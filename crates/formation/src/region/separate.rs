@@ -55,7 +55,10 @@ pub(crate) fn polytope_plane<const D: usize>(
 ) -> Result<Option<(f64, Plane<D>)>, RegionError> {
     let vs: Vec<SVector<f64, D>> = vertices
         .iter()
-        .map(|v| e.to_unit(v).ok_or(RegionError::Solver("singular ellipsoid".into())))
+        .map(|v| {
+            e.to_unit(v)
+                .ok_or(RegionError::Solver("singular ellipsoid".into()))
+        })
         .collect::<Result<_, _>>()?;
     let ustar = min_norm_point(&vs);
     let scale = vs.iter().map(|v| v.norm()).fold(0.0, f64::max);
@@ -158,20 +161,26 @@ fn affine_minimizer<const D: usize>(pts: &[SVector<f64, D>], s: &[usize]) -> Opt
 }
 
 /// IRIS's greedy separation. `points` are the candidate obstacle points,
-/// `polytopes` the vertex lists. Returns the planes in the order they were
-/// made; every point and every vertex of every polytope satisfies
-/// `aᵀ x ≥ b` for at least one of them (is not strictly inside).
+/// `polytopes` the vertex lists. Obstacles are visited in increasing
+/// ellipsoid distance (ties by index); one whose points already satisfy
+/// `aᵀ x ≥ b` for an earlier plane is skipped, otherwise its tangent plane is
+/// added. Returns the planes in the order they were made; every point and
+/// every vertex of every polytope satisfies `aᵀ x ≥ b` for at least one of
+/// them (is not strictly inside).
 pub(crate) fn separate<const D: usize>(
     e: &Ellipsoid<D>,
     points: &[SVector<f64, D>],
     polytopes: &[Vec<SVector<f64, D>>],
 ) -> Result<Vec<Plane<D>>, RegionError> {
-    // (metric², index, unit-space image) of every point still to exclude.
-    let mut rest: Vec<(f64, usize, SVector<f64, D>)> = Vec::with_capacity(points.len());
+    // (metric², index, unit-space image) of every point.
+    let mut order: Vec<(f64, usize, SVector<f64, D>)> = Vec::with_capacity(points.len());
     for (k, p) in points.iter().enumerate() {
-        let u = e.to_unit(p).ok_or(RegionError::Solver("singular ellipsoid".into()))?;
-        rest.push((u.norm_squared(), k, u));
+        let u = e
+            .to_unit(p)
+            .ok_or(RegionError::Solver("singular ellipsoid".into()))?;
+        order.push((u.norm_squared(), k, u));
     }
+    order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
     let mut polys: Vec<(f64, usize, Plane<D>)> = Vec::new();
     for (k, vs) in polytopes.iter().enumerate() {
         if vs.is_empty() {
@@ -182,36 +191,36 @@ pub(crate) fn separate<const D: usize>(
             None => return Err(RegionError::SeedInObstacle),
         }
     }
-    let mut planes = Vec::new();
-    loop {
-        let best_point = rest
-            .iter()
-            .enumerate()
-            .min_by(|x, y| x.1.0.total_cmp(&y.1.0).then(x.1.1.cmp(&y.1.1)))
-            .map(|(i, r)| (i, r.0));
-        let best_poly = polys
-            .iter()
-            .enumerate()
-            .min_by(|x, y| x.1.0.total_cmp(&y.1.0).then(x.1.1.cmp(&y.1.1)))
-            .map(|(i, r)| (i, r.0));
-        let plane = match (best_point, best_poly) {
-            (None, None) => break,
-            (Some((_, dp)), Some((j, dq))) if dq < dp => polys.swap_remove(j).2,
-            (None, Some((j, _))) => polys.swap_remove(j).2,
-            (Some((i, _)), _) => {
-                let (_, k, u) = rest[i];
-                match point_plane(e, &points[k], &u) {
-                    Some(pl) => pl,
-                    None => return Err(RegionError::SeedInObstacle),
-                }
+    polys.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+
+    let mut planes: Vec<Plane<D>> = Vec::new();
+    let excludes =
+        |planes: &[Plane<D>], x: &SVector<f64, D>| planes.iter().any(|(a, b)| a.dot(x) >= *b);
+    let mut next_poly = 0;
+    let mut take_polys_until = |limit: f64, planes: &mut Vec<Plane<D>>| {
+        while next_poly < polys.len() && polys[next_poly].0 <= limit {
+            let (_, k, plane) = polys[next_poly];
+            next_poly += 1;
+            let vs = &polytopes[k];
+            let done = planes
+                .iter()
+                .any(|(a, b)| vs.iter().all(|v| a.dot(v) >= *b));
+            if !done {
+                planes.push(plane);
             }
-        };
-        let (a, b) = plane;
-        rest.retain(|r| a.dot(&points[r.1]) < b);
-        polys.retain(|q| polytopes[q.1].iter().any(|v| a.dot(v) < b));
-        // keep the ordering of `polys` deterministic after swap_remove
-        polys.sort_by_key(|q| q.1);
-        planes.push(plane);
+        }
+    };
+    for (dist, k, u) in &order {
+        take_polys_until(*dist, &mut planes);
+        let p = &points[*k];
+        if excludes(&planes, p) {
+            continue;
+        }
+        match point_plane(e, p, u) {
+            Some(pl) => planes.push(pl),
+            None => return Err(RegionError::SeedInObstacle),
+        }
     }
+    take_polys_until(f64::INFINITY, &mut planes);
     Ok(planes)
 }
