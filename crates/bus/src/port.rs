@@ -22,10 +22,10 @@
 //!
 //! | agents in the mission | swarm | sense | cmd | total |
 //! |---|---|---|---|---|
-//! | 6, limits for 128 (`default()`) | 32.0 MiB | 18.0 MiB | 0.08 MiB | 50.1 MiB |
-//! | 96, limits for 128 (`default()`) | 510.8 MiB | 288.0 MiB | 1.2 MiB | 800.0 MiB |
-//! | 6, `for_agents(6)` | 2.8 MiB | 18.0 MiB | 0.08 MiB | 20.9 MiB |
-//! | 96, `for_agents(96)` | 391.0 MiB | 288.0 MiB | 1.2 MiB | 680.2 MiB |
+//! | 6, limits for 128 (`default()`) | 31.9 MiB | 17.4 MiB | 0.07 MiB | 49.4 MiB |
+//! | 96, limits for 128 (`default()`) | 510.8 MiB | 279.0 MiB | 1.2 MiB | 790.9 MiB |
+//! | 6, `for_agents(6)` | 3.3 MiB | 17.4 MiB | 0.07 MiB | 20.8 MiB |
+//! | 96, `for_agents(96)` | 390.8 MiB | 279.0 MiB | 1.2 MiB | 670.9 MiB |
 //!
 //! (test `port::tests::reservation_table` recomputes these). The files are
 //! sparse on tmpfs: only pages of samples actually written are resident.
@@ -48,6 +48,8 @@ use crate::mission::MissionId;
 /// The iceoryx2 service variant of every port (inter-process,
 /// single-threaded ports: they are not `Send`).
 pub type Svc = ipc::Service;
+
+type PubSubFactory = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ()>;
 
 /// A received sample of raw bytes.
 pub(crate) type RawSample = Sample<Svc, [u8], ()>;
@@ -324,17 +326,7 @@ impl MissionNode {
         Ok((full, name))
     }
 
-    fn pubsub(
-        &self,
-        tail: &str,
-        spec: &ChannelSpec,
-    ) -> Result<
-        (
-            String,
-            iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ()>,
-        ),
-        OpenError,
-    > {
+    fn pubsub(&self, tail: &str, spec: &ChannelSpec) -> Result<(String, PubSubFactory), OpenError> {
         let (full, name) = self.service_name(tail)?;
         let factory = self
             .node
