@@ -7,8 +7,8 @@
 //! and the closest centre to `X_G` clamps each coordinate `q_kᵀX_G`.
 
 use formation::optimize::{
-    FormationInput, Formulation, NlpProblem, OptimizeError, Sqp, SqpError, SqpSettings,
-    SqpStatus, Weights, optimize_candidates, optimize_formation, optimize_formation_in,
+    FormationInput, Formulation, NlpProblem, OptimizeError, Sqp, SqpError, SqpSettings, SqpStatus,
+    Weights, optimize_candidates, optimize_formation, optimize_formation_in,
 };
 use formation::region::Polytope;
 use formation::shape::{Frame, ShapeKind, offsets};
@@ -141,10 +141,10 @@ impl Case {
             let h = (b - a) / steps as f64;
             for i in 0..=steps {
                 let s = (a + h * i as f64).min(top);
-                if let Some((j, _)) = self.cost_at(s, theta) {
-                    if j < best.0 {
-                        best = (j, s);
-                    }
+                if let Some((j, _)) = self.cost_at(s, theta)
+                    && j < best.0
+                {
+                    best = (j, s);
                 }
             }
             a = (best.1 - 2.0 * h).max(self.s_lower);
@@ -159,9 +159,8 @@ impl Case {
         let tm = self.theta_max;
         let k = 2000;
         let h = 2.0 * tm / k as f64;
-        let coarse: Vec<Option<(f64, f64)>> = (0..=k)
-            .map(|i| self.best_s(-tm + h * i as f64))
-            .collect();
+        let coarse: Vec<Option<(f64, f64)>> =
+            (0..=k).map(|i| self.best_s(-tm + h * i as f64)).collect();
         let jv = |i: usize| coarse[i].map_or(f64::INFINITY, |c| c.0);
         let best_coarse = (0..=k).map(jv).fold(f64::INFINITY, f64::min);
         if !best_coarse.is_finite() {
@@ -180,10 +179,10 @@ impl Case {
                 let mut local_best = (f64::INFINITY, 0.0, center);
                 for m in 0..=steps {
                     let t = (center - width + 2.0 * width * m as f64 / steps as f64).clamp(-tm, tm);
-                    if let Some((j, s)) = self.best_s(t) {
-                        if j < local_best.0 {
-                            local_best = (j, s, t);
-                        }
+                    if let Some((j, s)) = self.best_s(t)
+                        && j < local_best.0
+                    {
+                        local_best = (j, s, t);
                     }
                 }
                 if local_best.0 < best.0 {
@@ -242,7 +241,11 @@ fn fig_3_23_optimization() {
     let poly = case.region.polytope();
     for form in [Formulation::Reduced, Formulation::Vertices] {
         let sol = optimize_formation_in(&case.input(&poly), &settings, form).unwrap();
-        assert!((sol.rotation.abs() - t.abs()).abs() < 1e-3, "{form:?} θ {}", sol.rotation);
+        assert!(
+            (sol.rotation.abs() - t.abs()).abs() < 1e-3,
+            "{form:?} θ {}",
+            sol.rotation
+        );
         assert!((sol.size - s).abs() < 1e-3, "{form:?} s {}", sol.size);
         assert!((sol.cost - j).abs() < 1e-4, "{form:?} J {}", sol.cost);
         assert!(sol.converged);
@@ -356,7 +359,10 @@ fn sqp_matches_grid_search_on_random_instances() {
             (r, g) => panic!("grid {r:?} vs solver {g:?} in {case:?}"),
         }
     }
-    assert!(checked >= 10 && active >= 10, "{checked} checked, {active} active");
+    assert!(
+        checked >= 10 && active >= 10,
+        "{checked} checked, {active} active"
+    );
 }
 
 /// The five-variable and the `3n + 5` forms reach the same optimum.
@@ -450,7 +456,10 @@ fn point_and_segment() {
     let sol = optimize_formation(&case.input(&poly), &settings).unwrap();
     assert_eq!(sol.vertices.len(), 1);
     assert!((sol.vertices[0] - Vector3::new(3.0, 3.5, 2.0)).norm() < 1e-6);
-    assert!((sol.size - 2.5).abs() < 1e-6 && sol.rotation.abs() < 1e-6, "{sol:?}");
+    assert!(
+        (sol.size - 2.5).abs() < 1e-6 && sol.rotation.abs() < 1e-6,
+        "{sol:?}"
+    );
     assert!((sol.cost - 1.0).abs() < 1e-6);
 
     case.n = 2;
@@ -519,7 +528,10 @@ fn switching_picks_lattice_only_when_cheap() {
     b.region = &poly_wide;
     let sol = optimize_candidates(&[a, b], &settings).unwrap();
     assert_eq!(sol.kind, ShapeKind::Polygon);
-    assert_eq!(optimize_candidates(&[], &settings), Err(OptimizeError::NoCandidates));
+    assert_eq!(
+        optimize_candidates(&[], &settings),
+        Err(OptimizeError::NoCandidates)
+    );
 }
 
 #[test]
@@ -536,7 +548,11 @@ fn same_input_gives_bit_identical_output() {
                 let bits = |s: &formation::optimize::FormationSolution| {
                     let mut v = vec![s.size.to_bits(), s.rotation.to_bits(), s.cost.to_bits()];
                     v.extend(s.center.iter().map(|x| x.to_bits()));
-                    v.extend(s.vertices.iter().flat_map(|p| p.iter().map(|x| x.to_bits())));
+                    v.extend(
+                        s.vertices
+                            .iter()
+                            .flat_map(|p| p.iter().map(|x| x.to_bits())),
+                    );
                     v
                 };
                 assert_eq!(bits(&a), bits(&b));
@@ -580,7 +596,9 @@ fn bad_input_is_an_error() {
     };
     assert_eq!(
         optimize_formation(&case.input(&poly), &s),
-        Err(OptimizeError::Sqp(SqpError::InvalidSettings { field: "armijo" }))
+        Err(OptimizeError::Sqp(SqpError::InvalidSettings {
+            field: "armijo"
+        }))
     );
 }
 

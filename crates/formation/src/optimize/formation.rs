@@ -2,10 +2,12 @@
 //! the choice among candidate shapes with the switching cost (eq. 3-18,
 //! §3.6.4).
 //!
-//! One call runs [`Sqp`] from the nominal start `(X_G, s_pref, θ_pref)` and,
-//! because the rotation problem has two mirror local optima `±θ` (and
-//! `θ = 0` is a stationary point of a symmetric shape), from the seeds
-//! `θ = ±θ_max / 2`. If no start reaches a feasible point, a phase 1 decides
+//! A nominal formation `(X_G, s_pref, θ_pref)` that fits is returned as is
+//! (`J = 0` is the global minimum of `J ≥ 0`). Otherwise one call runs
+//! [`Sqp`] from the nominal start and, because the rotation problem has two
+//! mirror local optima `±θ` (and `θ = θ_pref` is a stationary point of a
+//! symmetric shape), from the seed `θ = ∓θ_max / 2` on the side the nominal
+//! run did not reach, or from both seeds `±θ_max / 2` when it kept `θ_pref`. If no start reaches a feasible point, a phase 1 decides
 //! feasibility: the shape fits at some size iff it fits at `s_lower`
 //! (the offsets have zero mean, so `hⱼ(θ) = maxᵢ aⱼᵀuᵢ(θ) ≥ 0` and shrinking
 //! never hurts), i.e. iff `maxθ t*(θ) ≥ 0` with the Chebyshev-type LP
@@ -237,7 +239,13 @@ impl Problem {
 
 /// Keeps `(c, s, θ)` if its placed vertices are feasible; otherwise tries
 /// the fixed-`θ` polish, which is a convex QP in `(c, s)`.
-fn accept(geo: &Geometry, c: Vector3<f64>, s: f64, theta: f64, converged: bool) -> Option<Candidate> {
+fn accept(
+    geo: &Geometry,
+    c: Vector3<f64>,
+    s: f64,
+    theta: f64,
+    converged: bool,
+) -> Option<Candidate> {
     let finite = c.iter().all(|v| v.is_finite()) && s.is_finite() && theta.is_finite();
     if finite && geo.max_violation(&c, s, theta) <= ACCEPT {
         return Some(Candidate {
@@ -303,7 +311,7 @@ pub fn optimize_formation(
 }
 
 /// Optimal formation of one shape in the chosen [`Formulation`]: multi-start
-/// SQP (nominal, then `θ = ±θ_max/2`), phase 1 when no start is feasible,
+/// SQP (nominal, then mirror seeds `θ = ±θ_max/2`, see the module docs), phase 1 when no start is feasible,
 /// best feasible point by [`better`]'s order. `cost` includes `J_sw`
 /// (eq. 3-18). Deterministic: the same input gives bit-identical output.
 ///
@@ -321,26 +329,38 @@ pub fn optimize_formation_in(
         Formulation::Vertices => Problem::Vertices(VertexProblem::new(input)?),
     };
     let geo = problem.geo();
-    let mut seeds = vec![geo.theta_pref];
-    for t in [0.5 * geo.theta_max, -0.5 * geo.theta_max] {
-        if !seeds.contains(&t) {
-            seeds.push(t);
-        }
-    }
     let mut best: Option<Candidate> = None;
     let consider = |best: &mut Option<Candidate>, cand: Option<Candidate>| {
-        if let Some(c) = cand {
-            if best.as_ref().is_none_or(|b| better(&c, b)) {
-                *best = Some(c);
-            }
+        if let Some(c) = cand
+            && best.as_ref().is_none_or(|b| better(&c, b))
+        {
+            *best = Some(c);
         }
     };
-    for (k, &theta) in seeds.iter().enumerate() {
-        let (c, s, t, conv) = problem.run(&sqp, &geo.waypoint, geo.s_pref, theta)?;
-        consider(&mut best, accept(geo, c, s, t, conv));
-        // J ≥ 0: a zero-cost nominal solution is the global optimum.
-        if k == 0 && best.is_some_and(|b| b.j <= 0.0) {
-            break;
+    let nominal = (&geo.waypoint, geo.s_pref, geo.theta_pref);
+    if geo.max_violation(nominal.0, nominal.1, nominal.2) <= 0.0 {
+        // J ≥ 0 and J(nominal) = 0: the nominal formation is the global optimum.
+        consider(
+            &mut best,
+            accept(geo, *nominal.0, nominal.1, nominal.2, true),
+        );
+    } else {
+        let (c, s, t, conv) = problem.run(&sqp, nominal.0, nominal.1, nominal.2)?;
+        let first = accept(geo, c, s, t, conv);
+        consider(&mut best, first);
+        // Mirror seeds: the side the nominal run did not reach, or both when
+        // θ stayed at θ_pref (the stationary point of a symmetric shape).
+        let half = 0.5 * geo.theta_max;
+        let seeds: &[f64] = match first {
+            Some(b) if b.theta > geo.theta_pref + 1e-6 => &[-half],
+            Some(b) if b.theta < geo.theta_pref - 1e-6 => &[half],
+            _ => &[half, -half],
+        };
+        for &theta in seeds {
+            if theta != geo.theta_pref {
+                let (c, s, t, conv) = problem.run(&sqp, &geo.waypoint, geo.s_pref, theta)?;
+                consider(&mut best, accept(geo, c, s, t, conv));
+            }
         }
     }
     if best.is_none() {
@@ -460,7 +480,10 @@ fn polish(geo: &Geometry, theta: f64) -> Option<(Vector3<f64>, f64)> {
     a.push([0.0, 0.0, 0.0, -1.0]);
     b.push(-geo.s_lower);
     let z = small_qp(&p, &q, &a, &b)?;
-    Some((Vector3::new(z[0], z[1], z[2]), z[3].clamp(geo.s_lower, geo.s_pref)))
+    Some((
+        Vector3::new(z[0], z[1], z[2]),
+        z[3].clamp(geo.s_lower, geo.s_pref),
+    ))
 }
 
 /// `t*(θ)` of the phase-1 LP (module docs): returns an upper estimate of
@@ -540,15 +563,13 @@ fn phase1(geo: &Geometry) -> Option<(Vector3<f64>, f64)> {
         .collect();
     let mut evals = k;
     while evals < BUDGET {
-        let Some(pick) = (0..open.len()).max_by(|&i, &j| {
+        let pick = (0..open.len()).max_by(|&i, &j| {
             let (a, b, ua, ub) = open[i];
             let (c, d, uc, ud) = open[j];
             bound(ua, ub, b - a)
                 .total_cmp(&bound(uc, ud, d - c))
                 .then(j.cmp(&i))
-        }) else {
-            return None;
-        };
+        })?;
         let (a, b, ua, ub) = open.swap_remove(pick);
         let m = 0.5 * (a + b);
         let (um, exact, c) = depth(geo, m);

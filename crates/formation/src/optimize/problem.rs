@@ -13,8 +13,8 @@
 use nalgebra::{DMatrix, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::sqp::NlpProblem;
 use super::formation::{FormationInput, OptimizeError, validate};
+use super::sqp::NlpProblem;
 use crate::shape::{Frame, offsets};
 
 /// Weights of the cost terms of eq. (3-14).
@@ -106,7 +106,13 @@ impl Geometry {
     /// Diagonal of `∇²J` over `(c, s, θ)`, floored to keep `B₀` positive definite.
     pub fn cost_hessian_diag(&self) -> [f64; 5] {
         let w = &self.weights;
-        let d = [2.0 * w.w_t, 2.0 * w.w_t, 2.0 * w.w_t, 2.0 * w.w_s, 2.0 * w.w_r];
+        let d = [
+            2.0 * w.w_t,
+            2.0 * w.w_t,
+            2.0 * w.w_t,
+            2.0 * w.w_s,
+            2.0 * w.w_r,
+        ];
         let floor = 1e-6 * d.iter().fold(1.0f64, |m, v| m.max(*v));
         d.map(|v| v.max(floor))
     }

@@ -361,15 +361,18 @@ impl Sqp {
                 dlo[i] = lo[i] - x[i];
                 dhi[i] = hi[i] - x[i];
             }
-            // Working set: rows that the last step length could make active.
+            // Working set: rows that a step as long as the last one could make
+            // active, and rows with a non-negligible multiplier (interior-point
+            // duals of inactive rows are tiny but never zero).
+            let lam_floor = 1e-9 * (1.0 + qs.lam_in.iter().fold(0.0f64, |m, v| m.max(*v)));
             for (k, w) in working.iter_mut().enumerate() {
                 let reach = if last_step.is_finite() {
                     let norm = (0..n).map(|c| cur.jin[(k, c)].powi(2)).sum::<f64>().sqrt();
-                    2.0 * last_step * norm
+                    last_step * norm
                 } else {
                     0.0
                 };
-                *w = cur.cin[k] + reach >= 0.0 || qs.lam_in.get(k).is_some_and(|l| *l > 0.0);
+                *w = cur.cin[k] + reach >= 0.0 || qs.lam_in.get(k).is_some_and(|l| *l > lam_floor);
             }
             let data = QpData {
                 hess: &bmat,
@@ -385,7 +388,13 @@ impl Sqp {
             let mut elastic = false;
             if qst != QpStatus::Solved {
                 let rho = st.elastic_penalty.max(10.0 * mu);
-                qst = solve_qp(&data, &mut working, Some(rho), st.qp_max_iterations, &mut qs);
+                qst = solve_qp(
+                    &data,
+                    &mut working,
+                    Some(rho),
+                    st.qp_max_iterations,
+                    &mut qs,
+                );
                 elastic = true;
             }
             if qst != QpStatus::Solved {
@@ -443,11 +452,11 @@ impl Sqp {
                 if !tried_soc && alpha == 1.0 && phit.is_finite() {
                     tried_soc = true;
                     // Linearization at x with constants c(x + d) − J d.
-                    for r in 0..meq {
-                        ceq_soc[r] = trial.ceq[r] - (linearized(&cur.jeq, &cur.ceq, r, &qs.d) - cur.ceq[r]);
+                    for (r, v) in ceq_soc.iter_mut().enumerate() {
+                        *v = trial.ceq[r] - (linearized(&cur.jeq, &cur.ceq, r, &qs.d) - cur.ceq[r]);
                     }
-                    for k in 0..min {
-                        cin_soc[k] = trial.cin[k] - (linearized(&cur.jin, &cur.cin, k, &qs.d) - cur.cin[k]);
+                    for (k, v) in cin_soc.iter_mut().enumerate() {
+                        *v = trial.cin[k] - (linearized(&cur.jin, &cur.cin, k, &qs.d) - cur.cin[k]);
                     }
                     let sd = QpData {
                         ceq: &ceq_soc,
@@ -522,7 +531,7 @@ fn bfgs_update(b: &mut DMatrix<f64>, s: &[f64], y: &[f64], damping: f64) {
     }
     let sbs: f64 = s.iter().zip(&bs).map(|(a, c)| a * c).sum();
     let sy: f64 = s.iter().zip(y).map(|(a, c)| a * c).sum();
-    if !(sbs > 1e-300) || !sbs.is_finite() || !sy.is_finite() {
+    if sbs.is_nan() || sbs <= 1e-300 || !sbs.is_finite() || !sy.is_finite() {
         return;
     }
     let theta = if sy >= damping * sbs {
@@ -534,7 +543,7 @@ fn bfgs_update(b: &mut DMatrix<f64>, s: &[f64], y: &[f64], damping: f64) {
         .map(|i| theta * y[i] + (1.0 - theta) * bs[i])
         .collect();
     let sr: f64 = s.iter().zip(&r).map(|(a, c)| a * c).sum();
-    if !(sr > 1e-300) {
+    if sr.is_nan() || sr <= 1e-300 {
         return;
     }
     for i in 0..n {
