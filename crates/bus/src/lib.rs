@@ -11,6 +11,7 @@ pub mod error;
 pub mod liveness;
 pub mod mission;
 pub mod port;
+pub mod signals;
 pub mod swarm;
 pub mod wire;
 pub mod world;

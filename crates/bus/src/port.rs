@@ -28,7 +28,7 @@
 //! | 96, `for_agents(96)` | 390.8 MiB | 279.0 MiB | 1.2 MiB | 670.9 MiB |
 //!
 //! (test `port::tests::reservation_table` recomputes these). The files are
-//! sparse on tmpfs: only pages of samples actually written are resident.
+//! created sparse on tmpfs (ftruncate); resident use was not measured.
 
 use std::cell::Cell;
 use std::time::{Duration, Instant};
