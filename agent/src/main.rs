@@ -1,1 +1,62 @@
-fn main() {}
+//! `agent --config FILE --id I --mission-id ID`: one UAV (DESIGN §3).
+//!
+//! It knows its own state and scan (from worldsim) and what the other
+//! agents tell it on the swarm bus; nothing else. Every decision comes from
+//! `crates/formation`, every agreement from `crates/consensus`. One JSON
+//! line per step on stdout (`report::events::AgentEvent`), logs on stderr.
+
+mod mission;
+mod params;
+mod scan;
+
+use anyhow::Result;
+use clap::Parser;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// One UAV of a formation mission.
+#[derive(Parser, Debug)]
+#[command(version, about)]
+pub struct Args {
+    /// Scenario file (TOML).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// This UAV's id (0 ..= uavs − 1).
+    #[arg(long)]
+    pub id: u32,
+    /// Mission id (names the shared-memory services).
+    #[arg(long)]
+    pub mission_id: String,
+    /// Override mission.uavs.
+    #[arg(long)]
+    pub uavs: Option<usize>,
+    /// Override mission.seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    bus::signals::install();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("agent {}: {e:#}", args.id);
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<()> {
+    let mut scenario = config::load(&args.config).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if let Some(n) = args.uavs {
+        scenario = scenario.with_uavs(n).map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    if let Some(s) = args.seed {
+        scenario = scenario.with_seed(s).map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    if args.id as usize >= scenario.mission.uavs {
+        anyhow::bail!("--id {} but the mission has {} UAVs", args.id, scenario.mission.uavs);
+    }
+    mission::fly(&scenario, args.id, &args.mission_id)
+}

@@ -28,7 +28,6 @@ pub struct Plan {
     pub mission_id: String,
     pub out: PathBuf,
     pub config_path: PathBuf,
-    pub overrides: Vec<String>,
     pub bin_dir: PathBuf,
     pub progress: bool,
 }
@@ -65,24 +64,21 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         None => (config::FOREST_TOML.to_string(), "<built-in forest.toml>".to_string()),
     };
     let mut scenario = config::parse(&text, &origin).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut overrides = Vec::new();
     if let Some(n) = args.uavs {
         scenario.set("mission.uavs", &n.to_string()).map_err(|e| anyhow::anyhow!("--uavs: {e}"))?;
-        overrides.extend(["--uavs".to_string(), n.to_string()]);
     }
     if let Some(s) = args.seed {
         scenario.set("mission.seed", &s.to_string()).map_err(|e| anyhow::anyhow!("--seed: {e}"))?;
-        overrides.extend(["--seed".to_string(), s.to_string()]);
     }
     let mission_id = args.mission_id.clone().unwrap_or_else(|| scenario.mission.name.clone());
-    bus::mission::validate_mission_id(&mission_id).map_err(|e| anyhow::anyhow!("--mission-id: {e}"))?;
+    bus::mission::MissionId::new(&mission_id).map_err(|e| anyhow::anyhow!("--mission-id: {e}"))?;
     let out = match &args.out {
         Some(o) => o.clone(),
         None => PathBuf::from("runs").join(format!("{mission_id}-{}", timestamp())),
     };
     std::fs::create_dir_all(out.join("logs")).with_context(|| format!("creating {}", out.display()))?;
     let config_path = out.join("scenario.toml");
-    std::fs::write(&config_path, &text).with_context(|| format!("writing {}", config_path.display()))?;
+    std::fs::write(&config_path, scenario.to_toml()).with_context(|| format!("writing {}", config_path.display()))?;
     let world = scenario.world().map_err(|e| anyhow::anyhow!("{e}"))?;
     std::fs::write(out.join("world.json"), world.to_json()).context("writing world.json")?;
     let bin_dir = match &args.bin_dir {
@@ -95,7 +91,7 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         }
     }
     let progress = args.progress || std::io::stderr().is_terminal();
-    Ok(Plan { scenario, mission_id, out, config_path, overrides, bin_dir, progress })
+    Ok(Plan { scenario, mission_id, out, config_path, bin_dir, progress })
 }
 
 fn timestamp() -> String {
@@ -104,14 +100,12 @@ fn timestamp() -> String {
 }
 
 fn common_args(plan: &Plan) -> Vec<String> {
-    let mut a = vec![
+    vec![
         "--config".to_string(),
         plan.config_path.display().to_string(),
         "--mission-id".to_string(),
         plan.mission_id.clone(),
-    ];
-    a.extend(plan.overrides.iter().cloned());
-    a
+    ]
 }
 
 /// Spawns and supervises; returns the outcome and what was recorded.

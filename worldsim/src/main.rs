@@ -1,1 +1,70 @@
-fn main() {}
+//! `worldsim --config FILE --mission-id ID [--out DIR] [--lockstep|--realtime]`
+//!
+//! The one process that owns the world (DESIGN §1, §7): it simulates every
+//! UAV, serves each agent its own state and lidar scan on `sense/<id>`,
+//! takes position commands on `cmd/<id>`, detects collisions and records
+//! `trajectory.csv` at 50 Hz. Progress goes to stdout as JSON lines
+//! (`report::events::WorldEvent`), logs to stderr.
+
+mod convert;
+mod serve;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Quadrotor world simulator of a formation mission.
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Args {
+    /// Scenario file (TOML).
+    #[arg(long)]
+    config: PathBuf,
+    /// Mission id (names the shared-memory services).
+    #[arg(long)]
+    mission_id: String,
+    /// Directory for trajectory.csv (default: current directory).
+    #[arg(long, default_value = ".")]
+    out: PathBuf,
+    /// Override mission.uavs.
+    #[arg(long)]
+    uavs: Option<usize>,
+    /// Override mission.seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Wait for every live agent's command before simulating a planning
+    /// period (default unless the scenario says `run.mode = "realtime"`).
+    #[arg(long, conflicts_with = "realtime")]
+    lockstep: bool,
+    /// Run the clock at `run.realtime_factor`; late agents keep their target.
+    #[arg(long)]
+    realtime: bool,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("worldsim: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(args: Args) -> Result<()> {
+    let mut scenario = config::load(&args.config).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if let Some(n) = args.uavs {
+        scenario = scenario.with_uavs(n).map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    if let Some(s) = args.seed {
+        scenario = scenario.with_seed(s).map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    let realtime = args.realtime || (!args.lockstep && scenario.run.mode == config::Mode::Realtime);
+    bus::signals::install();
+    let sim = convert::build_sim(&scenario).context("building the simulation")?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let mode = if realtime { serve::Mode::Realtime(scenario.run.realtime_factor) } else { serve::Mode::Lockstep };
+    serve::serve(&scenario, sim, &args.mission_id, &args.out, mode)
+}

@@ -224,6 +224,15 @@ impl Inbox {
         }
     }
 
+    /// Keeps an envelope that arrived while the agent was not in an
+    /// exchange (e.g. during the start barrier) for its later exchange.
+    /// False when the inbox is full (the envelope is dropped).
+    pub fn push(&mut self, env: Envelope) -> bool {
+        let mut report = ExchangeReport::default();
+        self.hold(env, &mut report);
+        report.rejected.is_empty()
+    }
+
     fn hold(&mut self, env: Envelope, report: &mut ExchangeReport) {
         if self.len >= self.cap {
             report.reject(Reject::InboxFull);

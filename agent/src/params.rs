@@ -1,0 +1,50 @@
+//! The planner's parameters from the scenario (one place).
+
+use config::{Scenario, Shape};
+use formation::direction::{DirectionParams, uniform_headings};
+use formation::nalgebra::Vector3;
+use formation::optimize::{SqpSettings, Weights};
+use formation::region::IrisSettings;
+use formation::shape::ShapeKind;
+use formation::step::PlannerParams;
+
+/// Safety margin added to the body radius when the region is shrunk (m).
+pub const MARGIN: f64 = 0.1;
+
+/// [`PlannerParams`] of a scenario.
+pub fn planner(s: &Scenario) -> PlannerParams {
+    PlannerParams {
+        headings: uniform_headings(s.planner.angles as usize),
+        direction: DirectionParams {
+            w_a: s.weights.w_a,
+            w_d: s.weights.w_d,
+            r_det: s.sensing.r_det,
+            step_length: s.planner.step_length,
+            slab_half_height: 0.5,
+            inflate: s.vehicle.radius + MARGIN,
+        },
+        goal: Vector3::from(s.mission.goal),
+        preferred: shape(s.formation.shape),
+        switching: s.formation.switching,
+        switch_cost: s.formation.switch_cost,
+        s_pref: s.formation.s_pref,
+        s_lower: s.formation.s_lower,
+        theta_pref: s.formation.theta_pref,
+        theta_max: s.formation.theta_max,
+        weights: Weights { w_t: s.weights.w_t, w_s: s.weights.w_s, w_r: s.weights.w_r },
+        shrink: s.vehicle.radius + MARGIN,
+        split_merge: s.planner.split_merge,
+        sqp: SqpSettings::default(),
+        iris: IrisSettings::default(),
+        world_min: Vector3::from(s.world.min),
+        world_max: Vector3::from(s.world.max),
+    }
+}
+
+/// The formation crate's shape of a config shape.
+pub fn shape(s: Shape) -> ShapeKind {
+    match s {
+        Shape::Polygon => ShapeKind::Polygon,
+        Shape::Lattice => ShapeKind::Lattice,
+    }
+}

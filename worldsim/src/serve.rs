@@ -1,0 +1,227 @@
+//! The serve loop: sense out, commands in, one planning period simulated.
+//!
+//! **Lockstep** (default): for step k worldsim publishes every UAV's
+//! `SenseMsg { step: k }`, waits for the `CommandMsg { step: k }` of every
+//! live agent, then simulates one planning period `T = step_length / v_pref`
+//! (the time the formation needs to advance one step at the preferred
+//! speed) and moves to k + 1. The wait is bounded: an agent that has not
+//! answered within `comms.peer_timeout_ms` keeps its last target (hover)
+//! and is not waited for again until it answers; an agent whose iceoryx2
+//! node is dead is never waited for again (its UAV hovers and stays in the
+//! world as an obstacle). Sense messages are re-sent every
+//! [`RESEND`] to agents that have not answered, so agents that connect
+//! late (pub/sub has no history) still get their first scan.
+//!
+//! **Realtime**: every `T / realtime_factor` of wall time the commands that
+//! arrived are applied and one period is simulated; late agents keep their
+//! last target.
+
+use bus::signals::stop_requested;
+use anyhow::{Context, Result, anyhow};
+use bus::liveness::{NodeLiveness, Role as NodeRole, list_nodes};
+use bus::port::{MissionNode, ServiceSettings};
+use bus::world::{CommandMsg, CommandSubscriber, SenseMsg, SensePublisher};
+use config::Scenario;
+use report::events::WorldEvent;
+use sim::nalgebra::Vector3;
+use sim::{CollisionKind, Sim};
+use std::collections::BTreeSet;
+use std::io::Write;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Re-send period of sense messages to agents that have not answered.
+const RESEND: Duration = Duration::from_millis(100);
+/// How long step 0 waits for agents to start (process start-up included).
+const STARTUP: Duration = Duration::from_secs(60);
+
+/// Clock mode.
+#[derive(Clone, Copy, Debug)]
+pub enum Mode {
+    /// Wait for every live agent's command each step.
+    Lockstep,
+    /// Wall-clock paced at this factor.
+    Realtime(f64),
+}
+
+struct Io {
+    sense: Vec<SensePublisher>,
+    cmd: CommandSubscriber,
+    traj: std::io::BufWriter<std::fs::File>,
+    scan_buf: Vec<Vector3<f64>>,
+    reported: usize,
+}
+
+fn emit(e: &WorldEvent) {
+    let mut out = std::io::stdout().lock();
+    let _ = serde_json::to_writer(&mut out, e);
+    let _ = out.write_all(b"\n");
+    let _ = out.flush();
+}
+
+impl Io {
+    fn publish(&mut self, sim: &Sim, step: u64, ids: impl Iterator<Item = usize>) -> Result<()> {
+        let states = sim.states();
+        for id in ids {
+            sim.scan_into(id, &mut self.scan_buf).map_err(|e| anyhow!("{e}"))?;
+            let st = &states[id];
+            let msg = SenseMsg {
+                step,
+                t: sim.time(),
+                id: id as u32,
+                position: st.position.into(),
+                velocity: st.velocity.into(),
+                scan: self.scan_buf.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
+            };
+            self.sense[id].send(&msg).map_err(|e| anyhow!("sense/{id}: {e}"))?;
+        }
+        Ok(())
+    }
+
+    fn record(&mut self, sim: &mut Sim) -> Result<()> {
+        for s in sim.take_samples() {
+            writeln!(
+                self.traj,
+                "{:.3},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
+                s.t, s.uav, s.position.x, s.position.y, s.position.z, s.velocity.x, s.velocity.y, s.velocity.z
+            )?;
+        }
+        self.traj.flush()?;
+        for c in &sim.collisions()[self.reported..] {
+            let (uavs, kind) = match c.kind {
+                CollisionKind::Obstacle { .. } => (vec![c.uav as u32], "obstacle"),
+                CollisionKind::Ground => (vec![c.uav as u32], "ground"),
+                CollisionKind::Uav { other } => (vec![c.uav as u32, other as u32], "uav"),
+            };
+            emit(&WorldEvent::Collision { t: c.t, uavs, kind: kind.into(), penetration: c.penetration });
+        }
+        self.reported = sim.collisions().len();
+        Ok(())
+    }
+}
+
+fn apply(sim: &mut Sim, cmd: &CommandMsg) {
+    let id = cmd.id as usize;
+    let target = if cmd.hold { sim.states()[id].position } else { Vector3::from(cmd.target) };
+    if target.iter().all(|v| v.is_finite()) {
+        let _ = sim.set_target(id, target);
+    }
+}
+
+/// Agents whose iceoryx2 node is dead.
+fn dead_agents(mission: &str) -> BTreeSet<usize> {
+    list_nodes(mission)
+        .map(|nodes| {
+            nodes
+                .into_iter()
+                .filter(|n| n.state == NodeLiveness::Dead)
+                .filter_map(|n| match n.role {
+                    Some(NodeRole::Agent(id)) => Some(id as usize),
+                    _ => None,
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Runs the mission's world until SIGTERM/SIGINT.
+pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) -> Result<()> {
+    let n = s.mission.uavs;
+    let node = MissionNode::open(mission, NodeRole::Worldsim, ServiceSettings::for_agents(n))
+        .map_err(|e| anyhow!("opening the mission node: {e}"))?;
+    let ids: Vec<u32> = (0..n as u32).collect();
+    let sense = ids
+        .iter()
+        .map(|&id| SensePublisher::open(&node, id).map_err(|e| anyhow!("sense/{id}: {e}")))
+        .collect::<Result<Vec<_>>>()?;
+    let cmd = CommandSubscriber::open(&node, &ids).map_err(|e| anyhow!("cmd services: {e}"))?;
+    let path = out.join("trajectory.csv");
+    let mut traj = std::io::BufWriter::new(std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?);
+    writeln!(traj, "{}", report::files::TRAJECTORY_HEADER)?;
+    let mut io = Io { sense, cmd, traj, scan_buf: Vec::new(), reported: 0 };
+    io.record(&mut sim)?;
+    let period = s.planner.step_length / s.vehicle.v_pref;
+    let peer_timeout = Duration::from_millis(s.comms.peer_timeout_ms);
+    emit(&WorldEvent::Ready { uavs: n });
+    let mut dead: BTreeSet<usize> = BTreeSet::new();
+    let mut silent: BTreeSet<usize> = BTreeSet::new();
+    let mut step: u64 = 0;
+    let mut next_tick = Instant::now();
+    while !stop_requested() {
+        let mut pending: BTreeSet<usize> = (0..n).filter(|i| !dead.contains(i)).collect();
+        io.publish(&sim, step, pending.iter().copied())?;
+        let started = Instant::now();
+        let budget = if step == 0 { STARTUP } else { peer_timeout };
+        let mut last_send = Instant::now();
+        let mut late = Vec::new();
+        loop {
+            if stop_requested() {
+                break;
+            }
+            let waiting: Vec<usize> = pending.iter().copied().filter(|i| !silent.contains(i)).collect();
+            let deadline = match mode {
+                Mode::Lockstep if waiting.is_empty() => break,
+                Mode::Lockstep => started + budget,
+                Mode::Realtime(f) => {
+                    let d = next_tick + Duration::from_secs_f64(period / f);
+                    if Instant::now() >= d {
+                        next_tick = d;
+                        break;
+                    }
+                    d
+                }
+            };
+            let now = Instant::now();
+            if now >= deadline {
+                let gone = dead_agents(mission);
+                for i in waiting {
+                    if gone.contains(&i) {
+                        dead.insert(i);
+                    } else {
+                        silent.insert(i);
+                    }
+                    late.push(i as u32);
+                }
+                break;
+            }
+            let wait = RESEND.min(deadline - now);
+            match io.cmd.recv(wait).map_err(|e| anyhow!("receiving commands: {e}"))? {
+                Some(c) if c.step == step && pending.contains(&(c.id as usize)) => {
+                    apply(&mut sim, &c);
+                    pending.remove(&(c.id as usize));
+                    silent.remove(&(c.id as usize));
+                }
+                Some(c) if (c.id as usize) < n => {
+                    // An answer for an old step: the agent is back, wait for it again.
+                    silent.remove(&(c.id as usize));
+                }
+                _ => {}
+            }
+            if last_send.elapsed() >= RESEND {
+                io.publish(&sim, step, pending.iter().copied().filter(|i| !silent.contains(i)))?;
+                last_send = Instant::now();
+            }
+        }
+        if stop_requested() {
+            break;
+        }
+        sim.advance(period).map_err(|e| anyhow!("{e}"))?;
+        io.record(&mut sim)?;
+        emit(&WorldEvent::Step {
+            step,
+            t: sim.time(),
+            positions: sim.states().iter().map(|st| st.position.into()).collect(),
+            late,
+            collisions: sim.collisions().len(),
+        });
+        step += 1;
+    }
+    io.traj.flush()?;
+    emit(&WorldEvent::Done {
+        t: sim.time(),
+        collisions: sim.collisions().len(),
+        min_obstacle_clearance_m: sim.min_obstacle_clearance(),
+        min_separation_m: sim.min_separation(),
+    });
+    Ok(())
+}
