@@ -12,13 +12,10 @@
 //! that minimizes the total `Σ_i c_{i π(i)}`.
 //!
 //! Method (exact, `O(n³)` worst case):
-//! 1. `b*` is one of the matrix entries and at least
-//!    `max(max_i min_j c_ij, max_j min_i c_ij)`. Bisect over the candidate
-//!    entries (median selection, no full sort); an entry `t` is feasible when
-//!    the bipartite graph of the entries `≤ t` has a perfect matching.
-//!    Matchings are grown by BFS augmenting paths and warm-started from the
-//!    maximum matching of the largest infeasible threshold (a matching of a
-//!    smaller threshold is one of every larger threshold).
+//! 1. `b*` by minimum-bottleneck augmenting paths from a greedy matching
+//!    on the entries `≤ max(max_i min_j c_ij, max_j min_i c_ij)` (a lower
+//!    bound of `b*`): each free row is matched along the alternating path
+//!    whose largest entry is smallest, and the threshold rises to it.
 //! 2. Min-sum assignment (shortest augmenting paths with potentials, the
 //!    Hungarian / Jonker–Volgenant scheme) on the entries `≤ b*`; the others
 //!    are forbidden.
@@ -123,180 +120,194 @@ pub fn bottleneck_assignment(cost: &[Vec<f64>]) -> Result<Assignment, AssignErro
 
 /// Step 1: the optimal bottleneck `b*`, or `None` when no perfect matching
 /// of finite entries exists.
+///
+/// Minimum-bottleneck augmenting paths: start from a greedy matching on
+/// the entries `≤ t₀ = max(max_i min_j c_ij, max_j min_i c_ij)`, then for each
+/// free row find the augmenting path whose largest new entry `λ` is smallest
+/// (a minimax Dijkstra over alternating paths), set `t = max(t, λ)` and
+/// augment. Exact: if a perfect matching `M*` with all entries `< λ`
+/// existed, `M ⊕ M*` would contain an augmenting path from that row with
+/// bottleneck `< λ` (the matched entries are `≤ t < λ`).
 fn bottleneck_value(c: &[f64], n: usize) -> Option<f64> {
-    // Lower bound: every row and every column needs one entry.
-    let mut lb = f64::NEG_INFINITY;
+    const FREE: usize = usize::MAX;
+    let mut t = f64::NEG_INFINITY;
     for i in 0..n {
-        let row_min = c[i * n..(i + 1) * n].iter().copied().fold(f64::INFINITY, f64::min);
+        let row_min = c[i * n..(i + 1) * n]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
         let col_min = (0..n).map(|k| c[k * n + i]).fold(f64::INFINITY, f64::min);
-        lb = lb.max(row_min).max(col_min);
+        t = t.max(row_min).max(col_min);
     }
-    if !lb.is_finite() {
+    if !t.is_finite() {
         return None;
     }
-    let mut cand: Vec<f64> = c.iter().copied().filter(|&x| x >= lb && x.is_finite()).collect();
-    let mut matcher = Matcher::new(n);
-    let mut base = vec![usize::MAX; n]; // matching (row → col) of the last infeasible threshold
-    let mut best = None;
-    // Try the lower bound first: it is often the answer.
-    let m = matcher.grow(c, lb, &base);
-    if m.iter().all(|&j| j != usize::MAX) {
-        return Some(lb);
-    }
-    base = m;
-    cand.retain(|&x| x > lb);
-    while !cand.is_empty() {
-        let mid = cand.len() / 2;
-        let (_, &mut t, _) = cand.select_nth_unstable_by(mid, f64::total_cmp);
-        let m = matcher.grow(c, t, &base);
-        if m.iter().all(|&j| j != usize::MAX) {
-            best = Some(t);
-            cand.retain(|&x| x < t);
-        } else {
-            base = m;
-            cand.retain(|&x| x > t);
+    let mut col_of = vec![FREE; n];
+    let mut row_of = vec![FREE; n];
+    for i in 0..n {
+        if let Some(j) = (0..n).find(|&j| row_of[j] == FREE && c[i * n + j] <= t) {
+            col_of[i] = j;
+            row_of[j] = i;
         }
     }
-    best
-}
-
-/// Maximum bipartite matching on the entries `≤ t` by BFS augmenting paths.
-struct Matcher {
-    row_of: Vec<usize>,
-    parent: Vec<usize>,
-    queue: Vec<usize>,
-}
-
-impl Matcher {
-    fn new(n: usize) -> Self {
-        Self {
-            row_of: vec![usize::MAX; n],
-            parent: vec![usize::MAX; n],
-            queue: Vec::with_capacity(n),
+    // label[j]: smallest bottleneck (clamped below at t) of an alternating
+    // path from the root to column j; pred[j]: the row before j.
+    let mut label = vec![f64::INFINITY; n];
+    let mut pred = vec![FREE; n];
+    let mut done = vec![false; n];
+    for root in 0..n {
+        if col_of[root] != FREE {
+            continue;
         }
-    }
-
-    /// A maximum matching (row → col, `usize::MAX` = free) of the graph of
-    /// entries `≤ t`, grown from `start` (which must be a matching of that
-    /// graph).
-    fn grow(&mut self, c: &[f64], t: f64, start: &[usize]) -> Vec<usize> {
-        let n = start.len();
-        let mut col_of = start.to_vec();
-        self.row_of.iter_mut().for_each(|r| *r = usize::MAX);
-        for (i, &j) in col_of.iter().enumerate() {
-            if j != usize::MAX {
-                self.row_of[j] = i;
-            }
-        }
-        for root in 0..n {
-            if col_of[root] != usize::MAX {
-                continue;
-            }
-            // BFS over rows; parent[col] = row that reached col.
-            self.parent.iter_mut().for_each(|p| *p = usize::MAX);
-            self.queue.clear();
-            self.queue.push(root);
-            let mut head = 0;
-            let mut free_col = usize::MAX;
-            'bfs: while head < self.queue.len() {
-                let i = self.queue[head];
-                head += 1;
-                for j in 0..n {
-                    if self.parent[j] != usize::MAX || c[i * n + j] > t {
-                        continue;
-                    }
-                    self.parent[j] = i;
-                    let r = self.row_of[j];
-                    if r == usize::MAX {
-                        free_col = j;
-                        break 'bfs;
-                    }
-                    self.queue.push(r);
-                }
-            }
-            // Flip the path back to the root.
-            let mut j = free_col;
-            while j != usize::MAX {
-                let i = self.parent[j];
-                let prev = col_of[i];
-                col_of[i] = j;
-                self.row_of[j] = i;
-                j = prev;
-            }
-        }
-        col_of
-    }
-}
-
-/// Step 2: min-sum perfect matching using only entries `≤ limit`
-/// (shortest augmenting paths with row/column potentials). `None` when no
-/// perfect matching exists on those entries.
-fn min_sum(c: &[f64], n: usize, limit: f64) -> Option<Vec<usize>> {
-    let cost = |i: usize, j: usize| {
-        let x = c[i * n + j];
-        if x <= limit { x } else { f64::INFINITY }
-    };
-    // 1-based columns; column 0 is the virtual start.
-    let mut u = vec![0.0; n + 1];
-    let mut v = vec![0.0; n + 1];
-    let mut row_of = vec![0usize; n + 1]; // row_of[j] = 1-based row on column j
-    let mut way = vec![0usize; n + 1];
-    let mut minv = vec![f64::INFINITY; n + 1];
-    let mut used = vec![false; n + 1];
-    for i in 1..=n {
-        row_of[0] = i;
-        let mut j0 = 0;
-        minv.iter_mut().for_each(|m| *m = f64::INFINITY);
-        used.iter_mut().for_each(|b| *b = false);
-        loop {
-            used[j0] = true;
-            let i0 = row_of[j0];
-            let mut delta = f64::INFINITY;
-            let mut j1 = usize::MAX;
-            for j in 1..=n {
-                if used[j] {
+        label.iter_mut().for_each(|l| *l = f64::INFINITY);
+        done.iter_mut().for_each(|d| *d = false);
+        let (mut row, mut reach) = (root, t);
+        let end = 'search: loop {
+            // Relax from `row` and pick the unfinished column of smallest
+            // label (smallest index on ties) in one pass. Labels never fall
+            // below `reach`, so a free column reached at `reach` is optimal.
+            let mut best = FREE;
+            let mut best_label = f64::INFINITY;
+            for j in 0..n {
+                if done[j] {
                     continue;
                 }
-                let cur = cost(i0 - 1, j - 1) - u[i0] - v[j];
-                if cur < minv[j] {
-                    minv[j] = cur;
-                    way[j] = j0;
+                let cand = reach.max(c[row * n + j]);
+                if cand < label[j] {
+                    label[j] = cand;
+                    pred[j] = row;
+                    if cand <= reach && row_of[j] == FREE {
+                        break 'search j;
+                    }
                 }
-                if minv[j] < delta {
-                    delta = minv[j];
-                    j1 = j;
+                if label[j] < best_label {
+                    best_label = label[j];
+                    best = j;
                 }
             }
-            if j1 == usize::MAX || !delta.is_finite() {
+            if best == FREE {
                 return None;
             }
-            for j in 0..=n {
-                if used[j] {
-                    u[row_of[j]] += delta;
-                    v[j] -= delta;
-                } else {
-                    minv[j] -= delta;
+            done[best] = true;
+            if row_of[best] == FREE {
+                break best;
+            }
+            row = row_of[best];
+            reach = best_label;
+        };
+        t = t.max(label[end]);
+        let mut j = end;
+        while j != FREE {
+            let i = pred[j];
+            let prev = col_of[i];
+            col_of[i] = j;
+            row_of[j] = i;
+            j = prev;
+        }
+    }
+    Some(t)
+}
+
+/// Step 2: min-sum perfect matching using only entries `≤ limit`, by
+/// shortest augmenting paths on reduced costs `r_ij = c_ij − u_i − v_j ≥ 0`.
+///
+/// Duals start from column then row reduction and the matching from the
+/// tight entries, so only the remaining rows are augmented. For a free root
+/// a Dijkstra over columns gives distances `dist_j`; with `d` the distance
+/// of the free column reached, every finished column gets
+/// `v_j −= d − dist_j`, the row it is matched to `u_i += d − dist_j` and the
+/// root `u += d`: this keeps `r ≥ 0` everywhere and makes the path tight.
+/// `None` when no perfect matching exists on those entries.
+fn min_sum(c: &[f64], n: usize, limit: f64) -> Option<Vec<usize>> {
+    const FREE: usize = usize::MAX;
+    let masked: Vec<f64> = c
+        .iter()
+        .map(|&x| if x <= limit { x } else { f64::INFINITY })
+        .collect();
+    let mut v: Vec<f64> = (0..n)
+        .map(|j| {
+            (0..n)
+                .map(|i| masked[i * n + j])
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    if v.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let mut u = vec![0.0; n];
+    let mut row_of = vec![FREE; n];
+    let mut col_of = vec![FREE; n];
+    for i in 0..n {
+        let row = &masked[i * n..(i + 1) * n];
+        u[i] = (0..n).map(|j| row[j] - v[j]).fold(f64::INFINITY, f64::min);
+        if !u[i].is_finite() {
+            return None;
+        }
+        if let Some(j) = (0..n).find(|&j| row_of[j] == FREE && row[j] - v[j] - u[i] == 0.0) {
+            row_of[j] = i;
+            col_of[i] = j;
+        }
+    }
+    let mut dist = vec![f64::INFINITY; n];
+    let mut pred = vec![FREE; n];
+    let mut todo: Vec<usize> = Vec::with_capacity(n);
+    let mut finished: Vec<usize> = Vec::with_capacity(n);
+    for root in 0..n {
+        if col_of[root] != FREE {
+            continue;
+        }
+        dist.iter_mut().for_each(|d| *d = f64::INFINITY);
+        todo.clear();
+        todo.extend(0..n);
+        finished.clear();
+        let (mut row, mut reach) = (root, 0.0);
+        let sink = 'search: loop {
+            let r = &masked[row * n..(row + 1) * n];
+            let ur = u[row];
+            let mut best = FREE; // position in `todo`
+            let mut best_d = f64::INFINITY;
+            for (k, &j) in todo.iter().enumerate() {
+                let nd = reach + (r[j] - v[j] - ur);
+                if nd < dist[j] {
+                    dist[j] = nd;
+                    pred[j] = row;
+                    if nd <= reach && row_of[j] == FREE {
+                        break 'search j;
+                    }
+                }
+                if dist[j] < best_d || (best != FREE && dist[j] == best_d && j < todo[best]) {
+                    best_d = dist[j];
+                    best = k;
                 }
             }
-            j0 = j1;
-            if row_of[j0] == 0 {
-                break;
+            if best == FREE || !best_d.is_finite() {
+                return None;
             }
+            let j = todo.swap_remove(best);
+            if row_of[j] == FREE {
+                break j;
+            }
+            finished.push(j);
+            row = row_of[j];
+            reach = best_d;
+        };
+        let d = dist[sink];
+        u[root] += d;
+        for &j in &finished {
+            let shift = d - dist[j];
+            v[j] -= shift;
+            u[row_of[j]] += shift;
         }
-        loop {
-            let j1 = way[j0];
-            row_of[j0] = row_of[j1];
-            j0 = j1;
-            if j0 == 0 {
-                break;
-            }
+        let mut j = sink;
+        while j != FREE {
+            let i = pred[j];
+            let prev = col_of[i];
+            col_of[i] = j;
+            row_of[j] = i;
+            j = prev;
         }
     }
-    let mut target_of = vec![0; n];
-    for j in 1..=n {
-        target_of[row_of[j] - 1] = j - 1;
-    }
-    Some(target_of)
+    Some(col_of)
 }
 
 #[cfg(test)]
@@ -326,7 +337,11 @@ mod tests {
         ];
         for i in 0..4 {
             for j in 0..4 {
-                assert!((c[i][j] - printed[i][j]).abs() < 0.01, "({i}, {j}) = {}", c[i][j]);
+                assert!(
+                    (c[i][j] - printed[i][j]).abs() < 0.01,
+                    "({i}, {j}) = {}",
+                    c[i][j]
+                );
             }
         }
         let a = bottleneck_assignment(&c).unwrap();
@@ -340,7 +355,14 @@ mod tests {
     /// Brute force: the optimal bottleneck and the minimal total among the
     /// bottleneck-optimal permutations (`None` if every one hits `∞`).
     fn brute_force(c: &[Vec<f64>]) -> Option<(f64, f64)> {
-        fn rec(c: &[Vec<f64>], i: usize, used: &mut [bool], mx: f64, sum: f64, best: &mut Option<(f64, f64)>) {
+        fn rec(
+            c: &[Vec<f64>],
+            i: usize,
+            used: &mut [bool],
+            mx: f64,
+            sum: f64,
+            best: &mut Option<(f64, f64)>,
+        ) {
             let n = c.len();
             if i == n {
                 let better = match *best {
@@ -361,7 +383,14 @@ mod tests {
             }
         }
         let mut best = None;
-        rec(c, 0, &mut vec![false; c.len()], f64::NEG_INFINITY, 0.0, &mut best);
+        rec(
+            c,
+            0,
+            &mut vec![false; c.len()],
+            f64::NEG_INFINITY,
+            0.0,
+            &mut best,
+        );
         best
     }
 
@@ -374,11 +403,16 @@ mod tests {
                     assert!(!seen[j], "{case}: not a permutation");
                     seen[j] = true;
                 }
-                let mx = (0..n).map(|i| c[i][a.target_of[i]]).fold(f64::NEG_INFINITY, f64::max);
+                let mx = (0..n)
+                    .map(|i| c[i][a.target_of[i]])
+                    .fold(f64::NEG_INFINITY, f64::max);
                 let sum: f64 = (0..n).map(|i| c[i][a.target_of[i]]).sum();
                 assert_eq!(mx, b, "{case}: bottleneck");
                 assert_eq!(a.bottleneck, b, "{case}");
-                assert!((sum - s).abs() <= 1e-9 * s.abs().max(1.0), "{case}: total {sum} vs {s}");
+                assert!(
+                    (sum - s).abs() <= 1e-9 * s.abs().max(1.0),
+                    "{case}: total {sum} vs {s}"
+                );
                 assert!((a.total - sum).abs() <= 1e-9 * s.abs().max(1.0), "{case}");
             }
             (Err(AssignError::Infeasible), None) => {}
@@ -417,7 +451,8 @@ mod tests {
         // Distances between random points, as in flight.
         for case in 0..100 {
             let n = 2 + case % 6;
-            let mut pt = || Vector3::new(rng.random_range(0.0..5.0), rng.random_range(0.0..5.0), 1.5);
+            let mut pt =
+                || Vector3::new(rng.random_range(0.0..5.0), rng.random_range(0.0..5.0), 1.5);
             let a: Vec<_> = (0..n).map(|_| pt()).collect();
             let b: Vec<_> = (0..n).map(|_| pt()).collect();
             check(&distance_matrix(&a, &b), &format!("points {case}"));
@@ -446,15 +481,27 @@ mod tests {
     fn bad_input_is_an_error() {
         assert_eq!(
             bottleneck_assignment(&[]).unwrap(),
-            Assignment { target_of: vec![], bottleneck: 0.0, total: 0.0 }
+            Assignment {
+                target_of: vec![],
+                bottleneck: 0.0,
+                total: 0.0
+            }
         );
         assert_eq!(
             bottleneck_assignment(&[vec![]]),
-            Err(AssignError::NotSquare { row: 0, len: 0, n: 1 })
+            Err(AssignError::NotSquare {
+                row: 0,
+                len: 0,
+                n: 1
+            })
         );
         assert_eq!(
             bottleneck_assignment(&[vec![1.0, 2.0], vec![3.0]]),
-            Err(AssignError::NotSquare { row: 1, len: 1, n: 2 })
+            Err(AssignError::NotSquare {
+                row: 1,
+                len: 1,
+                n: 2
+            })
         );
         assert_eq!(
             bottleneck_assignment(&[vec![1.0, f64::NAN], vec![3.0, 4.0]]),
@@ -493,7 +540,13 @@ mod tests {
     }
 
     fn kuhn_size(c: &[Vec<f64>], ok: impl Fn(f64) -> bool + Copy) -> usize {
-        fn try_row(c: &[Vec<f64>], i: usize, seen: &mut [bool], m: &mut [Option<usize>], ok: impl Fn(f64) -> bool + Copy) -> bool {
+        fn try_row(
+            c: &[Vec<f64>],
+            i: usize,
+            seen: &mut [bool],
+            m: &mut [Option<usize>],
+            ok: impl Fn(f64) -> bool + Copy,
+        ) -> bool {
             for j in 0..c.len() {
                 if ok(c[i][j]) && !seen[j] {
                     seen[j] = true;
@@ -507,6 +560,8 @@ mod tests {
         }
         let n = c.len();
         let mut m = vec![None; n];
-        (0..n).filter(|&i| try_row(c, i, &mut vec![false; n], &mut m, ok)).count()
+        (0..n)
+            .filter(|&i| try_row(c, i, &mut vec![false; n], &mut m, ok))
+            .count()
     }
 }

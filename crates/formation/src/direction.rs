@@ -346,7 +346,9 @@ mod tests {
     /// value 1.010 is 1.100 = 63°), α = 90°, R_det = 3, w_a = w_d = 1.
     fn table_3_1_data() -> (Vec<f64>, f64, [Vec<f64>; 3], Vector3<f64>) {
         let theta: Vec<f64> = (0..11).map(|k| deg(45.0 + 9.0 * k as f64)).collect();
-        let d1 = vec![3.0, 1.57, 1.43, 1.34, 1.28, 1.27, 1.29, 1.34, 1.43, 1.57, 1.80];
+        let d1 = vec![
+            3.0, 1.57, 1.43, 1.34, 1.28, 1.27, 1.29, 1.34, 1.43, 1.57, 1.80,
+        ];
         let d2 = vec![3.0; 11];
         let d3 = vec![3.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0, 2.20, 1.70, 1.41];
         (theta, deg(90.0), [d1, d2, d3], Vector3::new(5.0, 2.0, 0.0))
@@ -386,7 +388,11 @@ mod tests {
                 if want.is_infinite() {
                     assert_eq!(row[j], INF, "heading {j}");
                 } else {
-                    assert!((row[j] - want).abs() < 1e-12, "heading {j}: {} vs {want}", row[j]);
+                    assert!(
+                        (row[j] - want).abs() < 1e-12,
+                        "heading {j}: {} vs {want}",
+                        row[j]
+                    );
                 }
             }
         }
@@ -408,7 +414,10 @@ mod tests {
         let j = best_heading(&sum, &theta, alpha).unwrap();
         assert_eq!(j, 0);
         let w = waypoint(&center, theta[j], 1.5);
-        assert!((w.x - 6.06).abs() < 0.005 && (w.y - 3.06).abs() < 0.005, "{w}");
+        assert!(
+            (w.x - 6.06).abs() < 0.005 && (w.y - 3.06).abs() < 0.005,
+            "{w}"
+        );
         assert_eq!(w.z, center.z);
 
         // Step 1.0: every heading is finite, 90° wins with c_sum = 3 − 1.27.
@@ -479,13 +488,13 @@ mod tests {
         let h = uniform_headings(36);
         let p = DirectionParams::default();
         let pts = vec![
-            Vector3::new(1.0, 0.0, 2.6),              // above the slab
-            Vector3::new(0.0, 1.0, 1.4),              // below
-            Vector3::new(f64::NAN, 1.0, 2.0),         // garbage
-            Vector3::new(f64::INFINITY, 0.0, 2.0),    // garbage
-            Vector3::new(0.0, 0.0, 2.1),              // on the robot
-            Vector3::new(-3.0, 0.0, 2.5),             // inside the slab, 180°
-            Vector3::new(0.0, -10.0, 2.0),            // beyond R_det, 270°
+            Vector3::new(1.0, 0.0, 2.6),           // above the slab
+            Vector3::new(0.0, 1.0, 1.4),           // below
+            Vector3::new(f64::NAN, 1.0, 2.0),      // garbage
+            Vector3::new(f64::INFINITY, 0.0, 2.0), // garbage
+            Vector3::new(0.0, 0.0, 2.1),           // on the robot
+            Vector3::new(-3.0, 0.0, 2.5),          // inside the slab, 180°
+            Vector3::new(0.0, -10.0, 2.0),         // beyond R_det, 270°
         ];
         let d = ranges(&pts, &pos, &h, &p);
         assert!((d[18] - 3.0).abs() < 1e-12);
@@ -529,7 +538,12 @@ mod tests {
         let at = |a: f64, r: f64| Vector3::new(r * deg(a).cos(), r * deg(a).sin(), 0.0);
         // 49° is nearest to 45° (bin 0), 50° to 54° (bin 1); 40° is within
         // half a gap outside 45°; 200° is nowhere near the set.
-        let d = ranges(&[at(49.0, 2.0), at(50.0, 2.5), at(40.9, 1.0), at(200.0, 0.5)], &pos, &theta, &p);
+        let d = ranges(
+            &[at(49.0, 2.0), at(50.0, 2.5), at(40.9, 1.0), at(200.0, 0.5)],
+            &pos,
+            &theta,
+            &p,
+        );
         assert!((d[0] - 1.0).abs() < 1e-12);
         assert!((d[1] - 2.5).abs() < 1e-12);
         assert!(d[2..].iter().all(|x| *x == 3.0));

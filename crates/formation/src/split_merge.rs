@@ -280,11 +280,10 @@ mod tests {
     fn robot_on_the_line_goes_to_the_smaller_side() {
         // Pentagon of eq. (3-1) heading +y: vertex 2 is on the axis behind.
         let f = Frame::from_heading(std::f64::consts::FRAC_PI_2);
-        let p: Vec<Vector2<f64>> =
-            vertices(ShapeKind::Polygon, 5, &Vector3::zeros(), 1.5, 0.0, &f)
-                .iter()
-                .map(|x| x.xy())
-                .collect();
+        let p: Vec<Vector2<f64>> = vertices(ShapeKind::Polygon, 5, &Vector3::zeros(), 1.5, 0.0, &f)
+            .iter()
+            .map(|x| x.xy())
+            .collect();
         let goal = v(0.0, 10.0);
         let c = p.iter().sum::<Vector2<f64>>() / 5.0;
         assert!(sigma(&c, &goal, &p[2]).abs() <= 1e-9);
@@ -330,8 +329,16 @@ mod tests {
     #[test]
     fn angles_compare_on_the_circle() {
         // Goal towards −x (α = 180°): θ* = −170° is 10° left of α.
-        assert!(split_condition(1.0, (-170f64).to_radians(), std::f64::consts::PI));
-        assert!(!split_condition(-1.0, (-170f64).to_radians(), std::f64::consts::PI));
+        assert!(split_condition(
+            1.0,
+            (-170f64).to_radians(),
+            std::f64::consts::PI
+        ));
+        assert!(!split_condition(
+            -1.0,
+            (-170f64).to_radians(),
+            std::f64::consts::PI
+        ));
         // α = 0 and θ* = 350°: 10° to the right.
         assert!(split_condition(-1.0, 350f64.to_radians(), 0.0));
         assert!(!split_condition(1.0, f64::NAN, 0.0));
@@ -341,7 +348,16 @@ mod tests {
     /// trunk, centres `d` apart along x.
     fn triangles(d: f64) -> [Vec<Vector3<f64>>; 2] {
         let f = Frame::from_heading(std::f64::consts::FRAC_PI_2);
-        let put = |x: f64| vertices(ShapeKind::Polygon, 3, &Vector3::new(x, 0.0, 1.5), 1.4, 0.0, &f);
+        let put = |x: f64| {
+            vertices(
+                ShapeKind::Polygon,
+                3,
+                &Vector3::new(x, 0.0, 1.5),
+                1.4,
+                0.0,
+                &f,
+            )
+        };
         [put(-d / 2.0), put(d / 2.0)]
     }
 
@@ -384,7 +400,10 @@ mod tests {
         // The thesis's d_G < s_pref side by side: facing UAVs coincide.
         assert!(min_cross_distance(&triangles(1.4)) < 1e-9);
         // Bad sizes never allow a merge.
-        let bad = GroupOutline { size: f64::NAN, ..triangle() };
+        let bad = GroupOutline {
+            size: f64::NAN,
+            ..triangle()
+        };
         assert!(merge_distance(1.4, &bad, &triangle()).is_nan());
     }
 
@@ -399,8 +418,14 @@ mod tests {
         let d = 3.0;
         assert!(d - 2.0 * triangle().circumradius() <= 1.4);
         let groups = [
-            GroupState { center: v(-d / 2.0, 0.0), heading: deg(80.0) },
-            GroupState { center: v(d / 2.0, 0.0), heading: deg(100.0) },
+            GroupState {
+                center: v(-d / 2.0, 0.0),
+                heading: deg(80.0),
+            },
+            GroupState {
+                center: v(d / 2.0, 0.0),
+                heading: deg(100.0),
+            },
         ];
         assert!(merge_decision(&groups, &center, &goal, t));
         assert!((min_cross_distance(&triangles(d)) - 1.6).abs() < 1e-9);
@@ -408,18 +433,42 @@ mod tests {
         assert!(!merge_decision(&groups, &center, &goal, 1.4));
         // Too far apart.
         let far = [
-            GroupState { center: v(-2.0, 0.0), ..groups[0] },
-            GroupState { center: v(2.0, 0.0), ..groups[1] },
+            GroupState {
+                center: v(-2.0, 0.0),
+                ..groups[0]
+            },
+            GroupState {
+                center: v(2.0, 0.0),
+                ..groups[1]
+            },
         ];
         assert!(!merge_decision(&far, &center, &goal, t));
         // One group turning away (left group going left).
-        let away = [GroupState { heading: deg(95.0), ..groups[0] }, groups[1]];
+        let away = [
+            GroupState {
+                heading: deg(95.0),
+                ..groups[0]
+            },
+            groups[1],
+        ];
         assert!(!merge_decision(&away, &center, &goal, t));
         // Straight on is not "towards".
-        let straight = [GroupState { heading: deg(90.0), ..groups[0] }, groups[1]];
+        let straight = [
+            GroupState {
+                heading: deg(90.0),
+                ..groups[0]
+            },
+            groups[1],
+        ];
         assert!(!merge_decision(&straight, &center, &goal, t));
         // A holding group does not merge.
-        let hold = [GroupState { heading: None, ..groups[0] }, groups[1]];
+        let hold = [
+            GroupState {
+                heading: None,
+                ..groups[0]
+            },
+            groups[1],
+        ];
         assert!(!merge_decision(&hold, &center, &goal, t));
         // Goal at the centre.
         assert!(!merge_decision(&groups, &center, &center, t));
