@@ -1,96 +1,57 @@
-use formation::nalgebra::{Vector2, Vector3};
-use formation::region::*;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-/// Lidar at `origin`: first hit of each ray with the ground (z = 0) or a
-/// vertical cylinder `(cx, cy, r)`, within `range`.
-fn forest_scan(origin: Vector3<f64>, trunks: &[(f64, f64, f64)], range: f64) -> Vec<Vector3<f64>> {
-    let mut out = Vec::new();
-    for ring in 0..16 {
-        let el = (-30.0 + 60.0 * ring as f64 / 15.0_f64).to_radians();
-        for az in 0..360 {
-            let az = (az as f64).to_radians();
-            let dir = Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
-            let mut t = if dir.z < 0.0 {
-                -origin.z / dir.z
-            } else {
-                f64::INFINITY
-            };
-            for &(cx, cy, r) in trunks {
-                // |o_xy + t d_xy − c|² = r²
-                let (ox, oy) = (origin.x - cx, origin.y - cy);
-                let a = dir.x * dir.x + dir.y * dir.y;
-                let b = 2.0 * (ox * dir.x + oy * dir.y);
-                let c = ox * ox + oy * oy - r * r;
-                let disc = b * b - 4.0 * a * c;
-                if a > 0.0 && disc >= 0.0 {
-                    let t0 = (-b - disc.sqrt()) / (2.0 * a);
-                    if t0 > 0.0 {
-                        t = t.min(t0);
-                    }
-                }
-            }
-            if t <= range {
-                out.push(origin + dir * t);
-            }
-        }
-    }
-    out
-}
+//! IRIS on the 2-D example of thesis §3.5 (Tables 3.6 and 3.7): bounds
+//! 0-10 m × 0-7 m, three rectangular obstacles, waypoint (5, 4). Prints the
+//! region rows `aᵀ x ≤ b` (eq. 3-11), the inscribed ellipse and the volume
+//! (area) after each IRIS iteration.
+//!
+//! `cargo run -p formation --example iris`
 
-/// A dense stand: trunks of radius 0.2..0.45 m on a jittered 1.25 m grid,
-/// with the waypoint 1.1 m ahead of the sensor kept clear.
-fn forest() -> (Vector3<f64>, Vec<Vector3<f64>>, Polytope<3>) {
-    let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let origin = Vector3::new(0.0, 0.0, 1.5);
-    let seed = Vector3::new(0.0, 1.1, 1.5);
-    let mut trunks = Vec::new();
-    for i in -4..=4 {
-        for j in -4..=4 {
-            let c = Vector2::new(
-                1.25 * i as f64 + rng.random_range(-0.5..0.5),
-                1.25 * j as f64 + rng.random_range(-0.5..0.5),
-            );
-            let r = rng.random_range(0.2..0.45);
-            let clear = (c - origin.xy()).norm() > r + 0.5 && (c - seed.xy()).norm() > r + 0.6;
-            if clear {
-                trunks.push((c.x, c.y, r));
-            }
-        }
-    }
-    let points = forest_scan(origin, &trunks, 4.0);
-    // sensing box around the sensor ∩ world (z ∈ [0, 8])
-    let bounds = Polytope::from_box(&Vector3::new(-4.0, -4.0, 0.0), &Vector3::new(4.0, 4.0, 5.5));
-    (seed, points, bounds)
-}
+use formation::nalgebra::Vector2;
+use formation::region::{IrisSettings, Obstacles, Polytope, iris, remove_redundant};
 
 fn main() {
-    let (seed, points, bounds) = forest();
-    eprintln!("{} points", points.len());
-    let obs = Obstacles {
-        points,
-        polytopes: Vec::new(),
+    // Table 3.7: centre (x, y), width (X), length (Y).
+    let table = [
+        (2.5, 3.5, 1.0, 5.0),
+        (5.5, 5.5, 1.0, 1.0),
+        (7.5, 3.5, 1.0, 5.0),
+    ];
+    let polytopes = table
+        .iter()
+        .map(|&(cx, cy, w, l)| {
+            let (hw, hl) = (w / 2.0, l / 2.0);
+            vec![
+                Vector2::new(cx - hw, cy - hl),
+                Vector2::new(cx + hw, cy - hl),
+                Vector2::new(cx + hw, cy + hl),
+                Vector2::new(cx - hw, cy + hl),
+            ]
+        })
+        .collect();
+    let obstacles = Obstacles {
+        points: Vec::new(),
+        polytopes,
     };
-    for o in [MvieObjective::LogDet, MvieObjective::GeoMean] {
-        let s = IrisSettings {
-            mvie_objective: o,
-            ..IrisSettings::default()
-        };
-        let r = iris(&seed, &obs, &bounds, &s).unwrap();
-        let n = 200;
-        let t = std::time::Instant::now();
-        for _ in 0..n {
-            iris(&seed, &obs, &bounds, &s).unwrap();
+    let bounds = Polytope::from_box(&Vector2::new(0.0, 0.0), &Vector2::new(10.0, 7.0));
+    let waypoint = Vector2::new(5.0, 4.0);
+
+    match iris(&waypoint, &obstacles, &bounds, &IrisSettings::default()) {
+        Ok(region) => {
+            let rows = remove_redundant(&region.polytope, 1e-9);
+            println!(
+                "{} rows ({} before redundancy removal):",
+                rows.len(),
+                region.polytope.len()
+            );
+            for (a, b) in rows.a.iter().zip(&rows.b) {
+                println!("  [{:8.4} {:8.4}] x ≤ {:8.4}", a.x, a.y, b);
+            }
+            let e = &region.ellipsoid;
+            println!(
+                "ellipse centre ({:.3}, {:.3}), L = {:.3?}",
+                e.center.x, e.center.y, e.l
+            );
+            println!("areas per iteration: {:.4?}", region.volumes);
         }
-        let ti = t.elapsed() / n;
-        let t = std::time::Instant::now();
-        for _ in 0..n {
-            mvie(&r.polytope, &s.mvie_settings()).unwrap();
-        }
-        let tm = t.elapsed() / n;
-        eprintln!(
-            "{o:?}: iris {ti:?} one mvie {tm:?} rows {}",
-            r.polytope.len()
-        );
+        Err(e) => eprintln!("IRIS failed: {e}"),
     }
 }

@@ -11,6 +11,8 @@
 //! ```
 //!
 //! which clarabel solves with its default features (no PSD cone).
+// `!(x > 0.0)` is deliberate: NaN must fail these checks.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use clarabel::solver::SolverStatus;
 use clarabel::solver::SupportedConeT;

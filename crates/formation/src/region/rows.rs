@@ -182,3 +182,76 @@ pub fn from_rows(rows: &[Row3]) -> Polytope<3> {
     }
     p
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::region::union_rows;
+    use nalgebra::Vector3;
+
+    fn unit_box() -> Polytope<3> {
+        Polytope::from_box(&Vector3::new(0.0, 0.0, 0.0), &Vector3::new(1.0, 2.0, 3.0))
+    }
+
+    #[test]
+    fn union_then_remove_redundant() {
+        let mine = to_rows(&unit_box());
+        // a duplicate, a looser parallel copy of x ≤ 1, an implied oblique row
+        // (x + y ≤ 3.5 / √2 · √2: max x + y over the box is 3), and one real cut
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let theirs = vec![
+            mine[0],
+            [1.0, 0.0, 0.0, 1.5],
+            [s, s, 0.0, 3.5 * s],
+            [0.0, 0.0, 1.0, 2.0],
+        ];
+        let mut known = mine.clone();
+        let added = union_rows(&mut known, &theirs, 1e-9);
+        assert_eq!(added, 3);
+        let out = remove_redundant(&from_rows(&known), 1e-9);
+        // z ≤ 3 is implied by z ≤ 2; x ≤ 1.5 and the oblique row by the box
+        let want = canonical(&{
+            let mut p = Polytope::from_box(&Vector3::zeros(), &Vector3::new(1.0, 2.0, 2.0));
+            p.a.truncate(6);
+            p
+        });
+        assert_eq!(out, want);
+        // input order does not matter
+        let mut rev = known.clone();
+        rev.reverse();
+        let p = Polytope {
+            a: rev.iter().map(|r| Vector3::new(r[0], r[1], r[2])).collect(),
+            b: rev.iter().map(|r| r[3]).collect(),
+        };
+        assert_eq!(remove_redundant(&p, 1e-9), out);
+    }
+
+    #[test]
+    fn non_redundant_oblique_row_is_kept() {
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let mut p = unit_box();
+        p.a.push(Vector3::new(s, s, 0.0));
+        p.b.push(2.5 * s); // x + y ≤ 2.5 cuts the corner (1, 2), implies nothing
+        let out = remove_redundant(&p, 1e-9);
+        assert_eq!(out.len(), 7);
+        assert!(out.b.contains(&(2.5 * s)));
+        // x + y ≤ 2 makes y ≤ 2 redundant (with x ≥ 0)
+        p.b[6] = 2.0 * s;
+        let out = remove_redundant(&p, 1e-9);
+        assert_eq!(out.len(), 6);
+        assert!(!out.a.contains(&Vector3::new(0.0, 1.0, 0.0)));
+    }
+
+    #[test]
+    fn shrink_and_wire_round_trip() {
+        let p = unit_box();
+        let q = shrink(&p, 0.25);
+        assert!(q.contains(&Vector3::new(0.25, 0.25, 0.25), 1e-12));
+        assert!(!q.contains(&Vector3::new(0.2, 1.0, 1.0), 1e-12));
+        assert_eq!(shrink(&p, f64::NAN), p);
+        assert_eq!(from_rows(&to_rows(&p)), p);
+        let odd = from_rows(&[[2.0, 0.0, 0.0, 4.0], [f64::NAN, 0.0, 0.0, 1.0], [0.0; 4]]);
+        assert_eq!(odd.a, vec![Vector3::new(1.0, 0.0, 0.0)]);
+        assert_eq!(odd.b, vec![2.0]);
+    }
+}

@@ -3,6 +3,8 @@
 //! `{x : ‖L⁻¹ (x − d)‖ ≤ r}` at the obstacle's closest point in that metric,
 //! taken greedily in order of ellipsoid distance, skipping obstacles that a
 //! previous plane already excludes.
+// `!(x > 0.0)` is deliberate: NaN must fail these checks.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use nalgebra::SVector;
 
@@ -172,15 +174,15 @@ pub(crate) fn separate<const D: usize>(
     points: &[SVector<f64, D>],
     polytopes: &[Vec<SVector<f64, D>>],
 ) -> Result<Vec<Plane<D>>, RegionError> {
-    // (metric², index, unit-space image) of every point.
-    let mut order: Vec<(f64, usize, SVector<f64, D>)> = Vec::with_capacity(points.len());
-    for (k, p) in points.iter().enumerate() {
-        let u = e
-            .to_unit(p)
+    // (metric², index) of every point not yet excluded.
+    let linv =
+        e.l.solve_lower_triangular(&nalgebra::SMatrix::<f64, D, D>::identity())
             .ok_or(RegionError::Solver("singular ellipsoid".into()))?;
-        order.push((u.norm_squared(), k, u));
-    }
-    order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    let alive_init = points
+        .iter()
+        .enumerate()
+        .map(|(k, p)| ((linv * (p - e.center)).norm_squared(), k));
+    let mut alive: Vec<(f64, usize)> = alive_init.collect();
     let mut polys: Vec<(f64, usize, Plane<D>)> = Vec::new();
     for (k, vs) in polytopes.iter().enumerate() {
         if vs.is_empty() {
@@ -193,34 +195,101 @@ pub(crate) fn separate<const D: usize>(
     }
     polys.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
 
+    // One pass per plane: drop the points it excludes and find the
+    // closest survivor (ties by index), which is the next greedy candidate.
+    let closest = |alive: &[(f64, usize)]| {
+        alive
+            .iter()
+            .copied()
+            .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)))
+    };
     let mut planes: Vec<Plane<D>> = Vec::new();
-    let excludes =
-        |planes: &[Plane<D>], x: &SVector<f64, D>| planes.iter().any(|(a, b)| a.dot(x) >= *b);
     let mut next_poly = 0;
-    let mut take_polys_until = |limit: f64, planes: &mut Vec<Plane<D>>| {
-        while next_poly < polys.len() && polys[next_poly].0 <= limit {
+    let mut best = closest(&alive);
+    loop {
+        let point_dist = best.map_or(f64::INFINITY, |b| b.0);
+        let plane = if next_poly < polys.len() && polys[next_poly].0 <= point_dist {
             let (_, k, plane) = polys[next_poly];
             next_poly += 1;
             let vs = &polytopes[k];
             let done = planes
                 .iter()
                 .any(|(a, b)| vs.iter().all(|v| a.dot(v) >= *b));
-            if !done {
-                planes.push(plane);
+            if done {
+                continue;
             }
-        }
-    };
-    for (dist, k, u) in &order {
-        take_polys_until(*dist, &mut planes);
-        let p = &points[*k];
-        if excludes(&planes, p) {
-            continue;
-        }
-        match point_plane(e, p, u) {
-            Some(pl) => planes.push(pl),
-            None => return Err(RegionError::SeedInObstacle),
-        }
+            plane
+        } else if let Some((_, k)) = best {
+            let p = &points[k];
+            let u = e
+                .to_unit(p)
+                .ok_or(RegionError::Solver("singular ellipsoid".into()))?;
+            point_plane(e, p, &u).ok_or(RegionError::SeedInObstacle)?
+        } else {
+            break;
+        };
+        let (a, b) = plane;
+        alive.retain(|r| a.dot(&points[r.1]) < b);
+        best = closest(&alive);
+        planes.push(plane);
     }
-    take_polys_until(f64::INFINITY, &mut planes);
     Ok(planes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Vector2, Vector3};
+
+    #[test]
+    fn min_norm_point_known_cases() {
+        // segment (1, −1)–(1, 2): closest point (1, 0)
+        let x = min_norm_point(&[Vector2::new(1.0, -1.0), Vector2::new(1.0, 2.0)]);
+        assert!((x - Vector2::new(1.0, 0.0)).norm() < 1e-12);
+        // triangle containing the origin
+        let x = min_norm_point(&[
+            Vector2::new(1.0, -1.0),
+            Vector2::new(-1.0, -1.0),
+            Vector2::new(0.0, 1.0),
+        ]);
+        assert!(x.norm() < 1e-12);
+        // unit cube shifted to [1, 2]³: vertex (1, 1, 1)
+        let cube: Vec<Vector3<f64>> = (0..8)
+            .map(|m| {
+                Vector3::new(
+                    1.0 + (m & 1) as f64,
+                    1.0 + (m >> 1 & 1) as f64,
+                    1.0 + (m >> 2 & 1) as f64,
+                )
+            })
+            .collect();
+        assert!((min_norm_point(&cube) - Vector3::repeat(1.0)).norm() < 1e-12);
+        // face [1, 2]² × {z} of a box straddling the axes: (0, 0, 1) on z = 1
+        let slab: Vec<Vector3<f64>> = (0..8)
+            .map(|m| {
+                Vector3::new(
+                    -1.0 + 2.0 * (m & 1) as f64,
+                    -1.0 + 3.0 * (m >> 1 & 1) as f64,
+                    1.0 + (m >> 2 & 1) as f64,
+                )
+            })
+            .collect();
+        assert!((min_norm_point(&slab) - Vector3::new(0.0, 0.0, 1.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn tangent_plane_of_axis_ellipse() {
+        // E: half-axes 2 (x), 1 (y). The point (0, 3) gives the plane y ≤ 3;
+        // (4, 0) gives x ≤ 4.
+        let e = Ellipsoid {
+            center: Vector2::zeros(),
+            l: nalgebra::Matrix2::new(2.0, 0.0, 0.0, 1.0),
+        };
+        let pts = [Vector2::new(0.0, 3.0), Vector2::new(4.0, 0.0)];
+        let planes = separate(&e, &pts, &[]).unwrap();
+        // (0, 3) has metric 3, (4, 0) metric 2: (4, 0) first
+        assert_eq!(planes.len(), 2);
+        assert!((planes[0].0 - Vector2::new(1.0, 0.0)).norm() < 1e-12 && planes[0].1 == 4.0);
+        assert!((planes[1].0 - Vector2::new(0.0, 1.0)).norm() < 1e-12 && planes[1].1 == 3.0);
+    }
 }
