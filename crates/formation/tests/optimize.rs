@@ -706,3 +706,48 @@ fn sqp_reports_an_infeasible_problem() {
     assert_ne!(r.status, SqpStatus::Converged, "{r:?}");
     assert!(r.max_violation >= 1.0);
 }
+
+/// Why the θ seeds exist: from the nominal start of Fig. 3.23 alone, SQP
+/// stops at the symmetric stationary point θ = 0, s = 2 (the region's
+/// width), J = w_s (2 − 2.5)² = 0.25, far above the optimum 0.0779.
+#[test]
+fn nominal_start_alone_stops_at_the_symmetric_point() {
+    let case = fig_3_23_case(Weights {
+        w_t: 1.0,
+        w_s: 1.0,
+        w_r: 0.2,
+    });
+    let poly = case.region.polytope();
+    let p = formation::optimize::ReducedProblem::new(&case.input(&poly)).unwrap();
+    let r = Sqp::new(SqpSettings::default())
+        .unwrap()
+        .solve(&p, &p.start(0.0))
+        .unwrap();
+    assert_eq!(r.status, SqpStatus::Converged);
+    assert!(r.x[4].abs() < 1e-9 && (r.x[3] - 2.0).abs() < 1e-6, "{r:?}");
+    assert!((r.objective - 0.25).abs() < 1e-6);
+}
+
+/// In the slot that holds the square only near θ_max (see
+/// `too_narrow_region_is_infeasible`) a single SQP iteration per start
+/// converges nowhere; the fallbacks (fixed-θ polish, phase 1) still return
+/// a point inside and not below the optimum.
+#[test]
+fn phase_one_fallback_returns_a_feasible_point() {
+    let settings = SqpSettings {
+        max_iterations: 1,
+        ..SqpSettings::default()
+    };
+    let mut case = fig_3_23_case(Weights {
+        w_t: 1.0,
+        w_s: 1.0,
+        w_r: 0.2,
+    });
+    case.region = BoxRegion::axis([1.72, 2.0, 0.0], [2.28, 6.0, 4.0]);
+    let (j, _, _) = case.grid_optimum().unwrap();
+    let poly = case.region.polytope();
+    let sol = optimize_formation(&case.input(&poly), &settings).unwrap();
+    assert!(worst_violation(&poly, 0.0, &sol.vertices) <= 1e-7);
+    assert!(sol.cost >= j - 1e-6, "{sol:?} vs {j}");
+    assert!(sol.size >= 1.5 - 1e-12 && sol.rotation.abs() <= 1.2 + 1e-12);
+}

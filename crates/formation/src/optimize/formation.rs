@@ -36,6 +36,10 @@ use crate::shape::{Frame, ShapeKind};
 /// caller is `1e-7`; this leaves a margin).
 const ACCEPT: f64 = 1e-8;
 
+/// Distance (m, rad, per coordinate) at which a multi-start run is taken to
+/// have joined the basin of an optimum already found.
+const JOIN: f64 = 1e-3;
+
 /// Everything one formation optimization needs (eq. 3-13 … 3-18).
 #[derive(Clone, Debug)]
 pub struct FormationInput<'a> {
@@ -213,23 +217,34 @@ impl Problem {
         }
     }
 
-    /// SQP from `(c, s, θ)`; returns the last iterate and whether it converged.
+    /// SQP from `(c, s, θ)`; returns the last iterate and whether it
+    /// converged. With `known`, the run stops (not converged) as soon as its
+    /// `(c, s, θ)` comes within `JOIN` of that converged optimum in every
+    /// coordinate: it has joined that optimum's basin.
     fn run(
         &self,
         sqp: &Sqp,
-        c: &Vector3<f64>,
-        s: f64,
-        theta: f64,
+        start: (&Vector3<f64>, f64, f64),
+        known: Option<&Candidate>,
     ) -> Result<(Vector3<f64>, f64, f64, bool), SqpError> {
+        let joined = |(c, s, t): (Vector3<f64>, f64, f64)| {
+            known.is_some_and(|k| {
+                k.converged
+                    && (c - k.c).amax() <= JOIN
+                    && (s - k.s).abs() <= JOIN
+                    && (t - k.theta).abs() <= JOIN
+            })
+        };
+        let (c, s, theta) = start;
         let (x, r) = match self {
             Problem::Reduced(p) => {
                 let x0 = [c.x, c.y, c.z, s, theta];
-                let r = sqp.solve(p, &x0)?;
+                let r = sqp.solve_observed(p, &x0, &mut |x| joined(p.unpack(x)))?;
                 (p.unpack(&r.x), r)
             }
             Problem::Vertices(p) => {
                 let x0 = p.pack(c, s, theta);
-                let r = sqp.solve(p, &x0)?;
+                let r = sqp.solve_observed(p, &x0, &mut |x| joined(p.unpack(x)))?;
                 (p.unpack(&r.x), r)
             }
         };
@@ -345,7 +360,7 @@ pub fn optimize_formation_in(
             accept(geo, *nominal.0, nominal.1, nominal.2, true),
         );
     } else {
-        let (c, s, t, conv) = problem.run(&sqp, nominal.0, nominal.1, nominal.2)?;
+        let (c, s, t, conv) = problem.run(&sqp, nominal, None)?;
         let first = accept(geo, c, s, t, conv);
         consider(&mut best, first);
         // Mirror seeds: the side the nominal run did not reach, or both when
@@ -358,7 +373,8 @@ pub fn optimize_formation_in(
         };
         for &theta in seeds {
             if theta != geo.theta_pref {
-                let (c, s, t, conv) = problem.run(&sqp, &geo.waypoint, geo.s_pref, theta)?;
+                let start = (&geo.waypoint, geo.s_pref, theta);
+                let (c, s, t, conv) = problem.run(&sqp, start, best.as_ref())?;
                 consider(&mut best, accept(geo, c, s, t, conv));
             }
         }
@@ -368,7 +384,7 @@ pub fn optimize_formation_in(
             return Err(OptimizeError::Infeasible);
         };
         consider(&mut best, accept(geo, c0, geo.s_lower, theta0, false));
-        let (c, s, t, conv) = problem.run(&sqp, &c0, geo.s_lower, theta0)?;
+        let (c, s, t, conv) = problem.run(&sqp, (&c0, geo.s_lower, theta0), None)?;
         consider(&mut best, accept(geo, c, s, t, conv));
     }
     let b = snap(geo, best.ok_or(OptimizeError::SolverFailed)?);
@@ -584,4 +600,53 @@ fn phase1(geo: &Geometry) -> Option<(Vector3<f64>, f64)> {
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square_in_slot(width: f64) -> Geometry {
+        let region = Polytope::from_box(
+            &Vector3::new(2.0 - width / 2.0, 2.0, 0.0),
+            &Vector3::new(2.0 + width / 2.0, 6.0, 4.0),
+        );
+        let input = FormationInput {
+            kind: ShapeKind::Polygon,
+            n: 4,
+            frame: Frame::from_heading(std::f64::consts::FRAC_PI_2),
+            waypoint: Vector3::new(2.0, 3.5, 2.0),
+            region: &region,
+            shrink: 0.0,
+            weights: Weights {
+                w_t: 1.0,
+                w_s: 1.0,
+                w_r: 0.2,
+            },
+            s_pref: 2.5,
+            s_lower: 1.5,
+            theta_pref: 0.0,
+            theta_max: 1.2,
+            switch_cost: 0.0,
+            preferred: ShapeKind::Polygon,
+        };
+        Geometry::new(&input).unwrap()
+    }
+
+    /// The square of side 1.5 spans 1.5 cos θ in x: a slot of 0.56 m holds
+    /// it only for |θ| ≥ acos(0.56 / 1.5) ≈ 1.188 rad, one of 0.5 m never.
+    #[test]
+    fn phase1_finds_the_narrow_feasible_band_or_certifies_none() {
+        let geo = square_in_slot(0.56);
+        let (c, theta) = phase1(&geo).unwrap();
+        assert!(theta.abs() >= (0.56f64 / 1.5).acos() - 1e-9, "θ = {theta}");
+        assert!(geo.max_violation(&c, 1.5, theta) <= 1e-9);
+        assert_eq!(phase1(&square_in_slot(0.5)), None);
+        // Polish at that θ: the largest size that fits, s = 0.56 / cos θ
+        // (≤ s_pref), centred on the waypoint, still inside.
+        let (c, s) = polish(&geo, theta).unwrap();
+        assert!(geo.max_violation(&c, s, theta) <= ACCEPT);
+        assert!((s - (0.56 / theta.cos()).min(2.5)).abs() < 1e-6, "s = {s}");
+        assert!((c - geo.waypoint).norm() < 1e-6);
+    }
 }

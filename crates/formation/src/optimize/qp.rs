@@ -226,6 +226,9 @@ fn solve_once(
         tol_gap_abs: 1e-10,
         tol_gap_rel: 1e-10,
         tol_feas: 1e-10,
+        // The KKT systems here are tiny and well conditioned; refinement
+        // costs a fifth of the solve time and changes no digit that matters.
+        iterative_refinement_enable: false,
         ..DefaultSettings::default()
     };
     let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings) else {

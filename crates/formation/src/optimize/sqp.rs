@@ -156,6 +156,8 @@ pub enum SqpStatus {
     QpFailed,
     /// A stationary point of the constraint violation that is not feasible.
     LocallyInfeasible,
+    /// The observer of [`Sqp::solve_observed`] asked to stop.
+    Stopped,
 }
 
 /// Result of [`Sqp::solve`]: the last iterate, always within the bounds.
@@ -298,6 +300,18 @@ impl Sqp {
     /// Runs SQP on `problem` from `x0` (clamped into the bounds).
     /// Deterministic: the same problem and start give bit-identical results.
     pub fn solve(&self, problem: &impl NlpProblem, x0: &[f64]) -> Result<SqpResult, SqpError> {
+        self.solve_observed(problem, x0, &mut |_| false)
+    }
+
+    /// [`Sqp::solve`] calling `observer(x)` after every accepted step; the
+    /// run ends with [`SqpStatus::Stopped`] when it returns true (used by
+    /// multi-start to abandon a start that joins a known optimum's basin).
+    pub fn solve_observed(
+        &self,
+        problem: &impl NlpProblem,
+        x0: &[f64],
+        observer: &mut dyn FnMut(&[f64]) -> bool,
+    ) -> Result<SqpResult, SqpError> {
         let st = &self.settings;
         let n = problem.dim();
         let (meq, min) = (problem.n_eq(), problem.n_ineq());
@@ -508,6 +522,10 @@ impl Sqp {
             let (_, hmax) = violation(&cur.ceq, &cur.cin);
             if step <= st.step_tolerance * (1.0 + xnorm) && hmax <= st.feasibility_tolerance {
                 status = SqpStatus::Converged;
+                break;
+            }
+            if observer(&x) {
+                status = SqpStatus::Stopped;
                 break;
             }
         }
