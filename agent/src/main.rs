@@ -56,7 +56,11 @@ fn run(args: &Args) -> Result<()> {
         scenario = scenario.with_seed(s).map_err(|e| anyhow::anyhow!("{e}"))?;
     }
     if args.id as usize >= scenario.mission.uavs {
-        anyhow::bail!("--id {} but the mission has {} UAVs", args.id, scenario.mission.uavs);
+        anyhow::bail!(
+            "--id {} but the mission has {} UAVs",
+            args.id,
+            scenario.mission.uavs
+        );
     }
     mission::fly(&scenario, args.id, &args.mission_id)
 }

@@ -2,16 +2,17 @@
 
 use crate::params;
 use crate::scan::obstacle_points;
-use bus::signals::stop_requested;
 use anyhow::{Result, anyhow, bail};
 use bus::liveness::{NodeLiveness, Role as NodeRole, list_nodes};
 use bus::port::{MissionNode, ServiceSettings};
+use bus::signals::stop_requested;
 use bus::swarm::SwarmLink;
 use bus::world::{CommandMsg, CommandPublisher, SenseMsg, SenseSubscriber};
 use config::Scenario;
 use consensus::{
-    CostRow, DigestFlood, SummaryFlood, Dissemination, Envelope, Fnv1a, GroupSummary, Header, HyperplaneUnion, Inbox, Link,
-    MaxMerge, Membership, PROTOCOL_VERSION, Payload, Phase, RoundCtx, SystemClock, run_exchange,
+    CostRow, DigestFlood, Dissemination, Envelope, Fnv1a, GroupSummary, Header, HyperplaneUnion,
+    Inbox, Link, MaxMerge, Membership, PROTOCOL_VERSION, Payload, Phase, RoundCtx, SummaryFlood,
+    SystemClock, run_exchange,
 };
 use formation::direction;
 use formation::nalgebra::{Vector2, Vector3};
@@ -51,11 +52,17 @@ struct Swarm {
     groups: Vec<BTreeSet<u32>>,
     /// Last agreed position of every live agent.
     positions: BTreeMap<u32, [f64; 3]>,
+    /// Last target of every agent of the own group (as every member computed it).
+    targets: BTreeMap<u32, [f64; 3]>,
 }
 
 impl Swarm {
     fn group_of(&self, id: u32) -> BTreeSet<u32> {
-        self.groups.iter().find(|g| g.contains(&id)).cloned().unwrap_or_default()
+        self.groups
+            .iter()
+            .find(|g| g.contains(&id))
+            .cloned()
+            .unwrap_or_default()
     }
     fn split(&self) -> bool {
         self.groups.len() > 1
@@ -81,7 +88,8 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
     let n = s.mission.uavs;
     let node = MissionNode::open(mission, NodeRole::Agent(id), ServiceSettings::for_agents(n))
         .map_err(|e| anyhow!("opening the mission node: {e}"))?;
-    let link = SwarmLink::with_node(&node, id).map_err(|e| anyhow!("opening the swarm bus: {e}"))?;
+    let link =
+        SwarmLink::with_node(&node, id).map_err(|e| anyhow!("opening the swarm bus: {e}"))?;
     let sense = SenseSubscriber::open(&node, id).map_err(|e| anyhow!("opening sense/{id}: {e}"))?;
     let cmd = CommandPublisher::open(&node, id).map_err(|e| anyhow!("opening cmd/{id}: {e}"))?;
     let mut a = Agent {
@@ -112,12 +120,21 @@ impl Agent<'_> {
     fn exit(&mut self, reason: &str) {
         let mut rejected = self.rejected.clone();
         let r = self.link.rejected();
-        for (k, v) in [("decode", r.decode), ("version", r.version), ("mission", r.mission), ("oversized", r.oversized)] {
+        for (k, v) in [
+            ("decode", r.decode),
+            ("version", r.version),
+            ("mission", r.mission),
+            ("oversized", r.oversized),
+        ] {
             if v > 0 {
                 *rejected.entry(k.to_string()).or_default() += v;
             }
         }
-        emit(&AgentEvent::Exit { id: self.id, reason: reason.to_string(), rejected });
+        emit(&AgentEvent::Exit {
+            id: self.id,
+            reason: reason.to_string(),
+            rejected,
+        });
     }
 
     fn count(&mut self, report: &consensus::ExchangeReport) {
@@ -128,7 +145,11 @@ impl Agent<'_> {
 
     fn worldsim_alive(&self) -> bool {
         list_nodes(&self.mission)
-            .map(|nodes| nodes.iter().any(|n| n.role == Some(NodeRole::Worldsim) && n.state == NodeLiveness::Alive))
+            .map(|nodes| {
+                nodes
+                    .iter()
+                    .any(|n| n.role == Some(NodeRole::Worldsim) && n.state == NodeLiveness::Alive)
+            })
             .unwrap_or(false)
     }
 
@@ -139,12 +160,18 @@ impl Agent<'_> {
             if stop_requested() {
                 return Ok(None);
             }
-            match self.sense.recv(Duration::from_millis(100)).map_err(|e| anyhow!("sense: {e}"))? {
+            match self
+                .sense
+                .recv(Duration::from_millis(100))
+                .map_err(|e| anyhow!("sense: {e}"))?
+            {
                 Some(m) if m.step == step => return Ok(Some(m)),
                 Some(_) => {}
                 None if since.elapsed() >= budget => {
                     if !self.worldsim_alive() {
-                        bail!("the simulator is gone (no sense message for step {step} and no live worldsim node)");
+                        bail!(
+                            "the simulator is gone (no sense message for step {step} and no live worldsim node)"
+                        );
                     }
                     since = Instant::now();
                 }
@@ -153,7 +180,14 @@ impl Agent<'_> {
         }
     }
 
-    fn envelope(&self, step: u64, phase: Phase, group: u32, position: [f64; 3], payload: Payload) -> Envelope {
+    fn envelope(
+        &self,
+        step: u64,
+        phase: Phase,
+        group: u32,
+        position: [f64; 3],
+        payload: Payload,
+    ) -> Envelope {
         Envelope {
             version: PROTOCOL_VERSION,
             mission: self.mission_hash,
@@ -179,8 +213,18 @@ impl Agent<'_> {
             let all_heard = heard.len() as u32 == n;
             let all_done = all_heard && heard.iter().all(|(&i, (_, full))| i == self.id || *full);
             if last.elapsed() >= Duration::from_millis(50) || all_done {
-                let env = self.envelope(0, Phase::Hello, 0, position, Payload::Hello { heard: heard.keys().copied().collect() });
-                self.link.send(&env).map_err(|e| anyhow!("swarm bus: {e}"))?;
+                let env = self.envelope(
+                    0,
+                    Phase::Hello,
+                    0,
+                    position,
+                    Payload::Hello {
+                        heard: heard.keys().copied().collect(),
+                    },
+                );
+                self.link
+                    .send(&env)
+                    .map_err(|e| anyhow!("swarm bus: {e}"))?;
                 last = Instant::now();
             }
             if all_done {
@@ -189,9 +233,15 @@ impl Agent<'_> {
             if started.elapsed() > STARTUP || stop_requested() {
                 bail!("start barrier: heard {} of {} agents", heard.len(), n);
             }
-            if let Some(env) = self.link.recv(Duration::from_millis(20)).map_err(|e| anyhow!("swarm bus: {e}"))? {
+            if let Some(env) = self
+                .link
+                .recv(Duration::from_millis(20))
+                .map_err(|e| anyhow!("swarm bus: {e}"))?
+            {
                 match &env.payload {
-                    Payload::Hello { heard: h } if env.sender < n && env.position.iter().all(|v| v.is_finite()) => {
+                    Payload::Hello { heard: h }
+                        if env.sender < n && env.position.iter().all(|v| v.is_finite()) =>
+                    {
                         heard.insert(env.sender, (env.position, h.len() as u32 == n));
                     }
                     _ if env.step == 0 && env.phase != Phase::Hello => {
@@ -213,6 +263,7 @@ impl Agent<'_> {
         let mut swarm = Swarm {
             live: positions.keys().copied().collect(),
             groups: vec![positions.keys().copied().collect()],
+            targets: positions.clone(),
             positions,
         };
         let mut formation: Option<FormationState> = None;
@@ -220,7 +271,8 @@ impl Agent<'_> {
         let mut msg = first;
         let mut step = 0u64;
         loop {
-            let (next_swarm, next_formation, reassign) = self.step(step, &msg, &swarm, formation.as_ref(), force_reassign)?;
+            let (next_swarm, next_formation, reassign) =
+                self.step(step, &msg, &swarm, formation.as_ref(), force_reassign)?;
             swarm = next_swarm;
             formation = next_formation;
             force_reassign = reassign;
@@ -248,7 +300,8 @@ impl Agent<'_> {
             &self.clock,
         )
         .map_err(|e| anyhow!("{e}"))?;
-        let report = run_exchange(&mut self.link, &ctx, machine, &mut self.inbox).map_err(|e| anyhow!("{e}"))?;
+        let report = run_exchange(&mut self.link, &ctx, machine, &mut self.inbox)
+            .map_err(|e| anyhow!("{e}"))?;
         round_us.extend(&report.round_us);
         self.count(&report);
         Ok(report)
@@ -274,29 +327,72 @@ impl Agent<'_> {
 
         // 1-2. Sense and direction costs (eq. 3-4).
         let t = Instant::now();
-        let others: Vec<Vector3<f64>> =
-            group.iter().filter(|&&i| i != me).filter_map(|i| swarm.positions.get(i)).map(|&p| v3(p)).collect();
-        let mut bodies = others.clone();
-        bodies.push(v3(pos));
+        let mut bodies: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
+        let mut unknown: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
+        for i in group.iter().filter(|&&i| i != me) {
+            if let Some(&p) = swarm.positions.get(i) {
+                match swarm.targets.get(i) {
+                    Some(t) => bodies.push((v3(p), v3(*t))),
+                    None => unknown.push((v3(p), v3(p))),
+                }
+            }
+        }
+        bodies.push((v3(pos), v3(pos)));
         let clearance = self.s.vehicle.radius + 0.25;
-        let points = obstacle_points(&msg.scan, &bodies, clearance);
+        let mut points = obstacle_points(&msg.scan, &bodies, clearance);
+        if !unknown.is_empty() {
+            let reach = clearance + self.p.direction.step_length;
+            let u: Vec<[f32; 3]> = points
+                .iter()
+                .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+                .collect();
+            points = obstacle_points(&u, &unknown, reach);
+        }
         let ranges = direction::ranges(&points, &v3(pos), &self.p.headings, &self.p.direction);
         let obstacle = direction::obstacle_costs(&ranges, &self.p.direction);
-        let bins: Vec<(u16, f64)> =
-            obstacle.iter().enumerate().filter(|(_, c)| **c != 0.0).map(|(j, &c)| (j as u16, c)).collect();
+        let bins: Vec<(u16, f64)> = obstacle
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| **c != 0.0)
+            .map(|(j, &c)| (j as u16, c))
+            .collect();
         busy += t.elapsed();
+        let mut stage_ms = [t.elapsed().as_secs_f64() * 1e3, 0.0, 0.0];
 
         // 3. Cost consensus (Alg. 3.1) within the group.
-        let mut known: BTreeMap<u32, [f64; 3]> =
-            group.iter().filter_map(|i| swarm.positions.get(i).map(|p| (*i, *p))).collect();
+        let mut known: BTreeMap<u32, [f64; 3]> = group
+            .iter()
+            .filter_map(|i| swarm.positions.get(i).map(|p| (*i, *p)))
+            .collect();
         known.insert(me, pos);
         let membership = Membership::new(known.clone());
         let mission = self.mission_hash;
-        let header = |phase, group| Header { mission, step, phase, me, group, position: pos };
-        let own = CostRow { robot: me, position: pos, bins };
-        let mut mm = MaxMerge::new(own, self.p.headings.len(), group.iter().copied(), Dissemination::Delta)
-            .map_err(|e| anyhow!("{e}"))?;
-        self.exchange(header(Phase::Costs, gid), &membership, &mut mm, &mut round_us)?;
+        let header = |phase, group| Header {
+            mission,
+            step,
+            phase,
+            me,
+            group,
+            position: pos,
+        };
+        let own = CostRow {
+            robot: me,
+            position: pos,
+            bins,
+        };
+        let mut mm = MaxMerge::new(
+            own,
+            self.p.headings.len(),
+            group.iter().copied(),
+            Dissemination::Delta,
+        )
+        .map_err(|e| anyhow!("{e}"))?;
+        self.exchange(
+            header(Phase::Costs, gid),
+            &membership,
+            &mut mm,
+            &mut round_us,
+        )?;
         let t = Instant::now();
         let m = self.p.headings.len();
         let members: Vec<Member> = mm
@@ -309,7 +405,11 @@ impl Agent<'_> {
                         *x = c;
                     }
                 }
-                Member { id: r.robot, position: v3(r.position), obstacle: row }
+                Member {
+                    id: r.robot,
+                    position: v3(r.position),
+                    obstacle: row,
+                }
             })
             .collect();
         let ids: Vec<u32> = members.iter().map(|m| m.id).collect();
@@ -320,8 +420,15 @@ impl Agent<'_> {
 
         // Merge test (Alg. 3.3): both groups' summaries over the whole swarm.
         let mut merge = false;
+        let mut other_positions: BTreeMap<u32, [f64; 3]> = BTreeMap::new();
         if swarm.split() {
-            let own = GroupSummary { group: gid, members: ids.clone(), center: dir.center.into(), heading: dir.heading };
+            let own = GroupSummary {
+                group: gid,
+                members: ids.clone(),
+                center: dir.center.into(),
+                heading: dir.heading,
+                positions: members.iter().map(|m| m.position.into()).collect(),
+            };
             let all: BTreeMap<u32, [f64; 3]> = swarm
                 .positions
                 .iter()
@@ -329,9 +436,19 @@ impl Agent<'_> {
                 .map(|(i, p)| (*i, if *i == me { pos } else { *p }))
                 .collect();
             let mut flood = SummaryFlood::new(own, all.keys().copied().collect());
-            self.exchange(header(Phase::Groups, SWARM), &Membership::new(all), &mut flood, &mut round_us)?;
+            self.exchange(
+                header(Phase::Groups, SWARM),
+                &Membership::new(all),
+                &mut flood,
+                &mut round_us,
+            )?;
             let t = Instant::now();
             let known = flood.known();
+            for g in known.values().filter(|g| g.group != gid) {
+                for (id, p) in g.members.iter().zip(&g.positions) {
+                    other_positions.insert(*id, *p);
+                }
+            }
             if known.len() == 2 {
                 let g: Vec<&GroupSummary> = known.values().collect();
                 let outline = |s: &GroupSummary| GroupOutline {
@@ -339,38 +456,64 @@ impl Agent<'_> {
                     members: s.members.len(),
                     size: self.p.s_pref,
                 };
-                let state = |s: &GroupSummary| GroupState { center: Vector2::new(s.center[0], s.center[1]), heading: s.heading };
+                let state = |s: &GroupSummary| GroupState {
+                    center: Vector2::new(s.center[0], s.center[1]),
+                    heading: s.heading,
+                };
                 let total: f64 = g.iter().map(|s| s.members.len() as f64).sum();
                 let overall = g.iter().fold(Vector2::zeros(), |c, s| {
                     c + Vector2::new(s.center[0], s.center[1]) * (s.members.len() as f64 / total)
                 });
                 let d = split_merge::merge_distance(self.p.s_pref, &outline(g[0]), &outline(g[1]));
-                merge = split_merge::merge_decision(&[state(g[0]), state(g[1])], &overall, &self.p.goal.xy(), d);
+                merge = split_merge::merge_decision(
+                    &[state(g[0]), state(g[1])],
+                    &overall,
+                    &self.p.goal.xy(),
+                    d,
+                );
             }
             busy += t.elapsed();
         }
 
         // 5. Own region (Alg. 3.4 line 2) and hyperplane union.
         let t = Instant::now();
-        let own_rows = match step::own_region(&points, &v3(pos), &dir.waypoint, &self.p) {
+        let now: Vec<(Vector3<f64>, Vector3<f64>)> =
+            members.iter().map(|m| (m.position, m.position)).collect();
+        let iris_points = obstacle_points(&msg.scan, &now, clearance);
+        let own_rows = match step::own_region(&iris_points, &v3(pos), &dir.waypoint, &self.p) {
             Ok(poly) => region::to_rows(&poly),
             Err(e) => {
                 events.push(format!("region: {e}"));
                 let r = Vector3::repeat(self.p.direction.r_det);
-                let b = Polytope::from_box(&(v3(pos) - r).sup(&self.p.world_min), &(v3(pos) + r).inf(&self.p.world_max));
+                let b = Polytope::from_box(
+                    &(v3(pos) - r).sup(&self.p.world_min),
+                    &(v3(pos) + r).inf(&self.p.world_max),
+                );
                 region::to_rows(&b)
             }
         };
         busy += t.elapsed();
-        let mut hu = HyperplaneUnion::new(&own_rows, Dissemination::Delta, 1e-9, MAX_ROWS_PER_AGENT * group.len().max(1))
-            .map_err(|e| anyhow!("{e}"))?;
-        self.exchange(header(Phase::Region, gid), &membership, &mut hu, &mut round_us)?;
+        stage_ms[1] = t.elapsed().as_secs_f64() * 1e3;
+        let mut hu = HyperplaneUnion::new(
+            &own_rows,
+            Dissemination::Delta,
+            1e-9,
+            MAX_ROWS_PER_AGENT * group.len().max(1),
+        )
+        .map_err(|e| anyhow!("{e}"))?;
+        self.exchange(
+            header(Phase::Region, gid),
+            &membership,
+            &mut hu,
+            &mut round_us,
+        )?;
         let t = Instant::now();
         let merged = region::remove_redundant(&region::from_rows(hu.rows()), 1e-9);
 
         // 6-7. Optimization and assignment.
         let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
         busy += t.elapsed();
+        stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
         if fd.infeasible {
             events.push("hold".into());
         }
@@ -391,13 +534,24 @@ impl Agent<'_> {
             h = h.u64(u64::from(*id)).f64s(t.as_slice());
         }
         let digest = h.finish();
-        let mut df = DigestFlood::new(me, digest, group.iter().copied(), Dissemination::Delta).map_err(|e| anyhow!("{e}"))?;
-        self.exchange(header(Phase::Decision, gid), &membership, &mut df, &mut round_us)?;
+        let mut df = DigestFlood::new(me, digest, group.iter().copied(), Dissemination::Delta)
+            .map_err(|e| anyhow!("{e}"))?;
+        self.exchange(
+            header(Phase::Decision, gid),
+            &membership,
+            &mut df,
+            &mut round_us,
+        )?;
         let disagree = df.tally().is_some_and(|t| t.resolved != digest);
 
         // 8. Command.
         let target = fd.targets.iter().find(|(i, _)| *i == me).map(|(_, t)| *t);
-        let cmd = CommandMsg { step, id: me, target: target.map(Into::into).unwrap_or(pos), hold: target.is_none() };
+        let cmd = CommandMsg {
+            step,
+            id: me,
+            target: target.map(Into::into).unwrap_or(pos),
+            hold: target.is_none(),
+        };
         self.cmd.send(&cmd).map_err(|e| anyhow!("cmd/{me}: {e}"))?;
 
         // Next step's swarm: split / merge apply from the next step on.
@@ -405,9 +559,21 @@ impl Agent<'_> {
         for m in &members {
             next.positions.insert(m.id, m.position.into());
         }
+        for (id, t) in &fd.targets {
+            next.targets.insert(*id, (*t).into());
+        }
+        for (id, p) in &other_positions {
+            // The other group's targets are not known here: assume each
+            // body may have moved up to one step length towards anywhere.
+            next.positions.insert(*id, *p);
+            next.targets.remove(id);
+        }
         let mut reassign = false;
         if let Some((left, right)) = &dir.split {
-            let (l, r): (BTreeSet<u32>, BTreeSet<u32>) = (left.iter().copied().collect(), right.iter().copied().collect());
+            let (l, r): (BTreeSet<u32>, BTreeSet<u32>) = (
+                left.iter().copied().collect(),
+                right.iter().copied().collect(),
+            );
             next.groups.retain(|g| *g != group);
             next.groups.push(l);
             next.groups.push(r);
@@ -442,6 +608,7 @@ impl Agent<'_> {
             },
             hyperplanes: merged.len(),
             planning_ms: busy.as_secs_f64() * 1e3,
+            stage_ms,
             step_wall_ms: wall.elapsed().as_secs_f64() * 1e3,
             round_us,
             disagreements: u32::from(disagree),

@@ -31,7 +31,11 @@ pub fn planner(s: &Scenario) -> PlannerParams {
         s_lower: s.formation.s_lower,
         theta_pref: s.formation.theta_pref,
         theta_max: s.formation.theta_max,
-        weights: Weights { w_t: s.weights.w_t, w_s: s.weights.w_s, w_r: s.weights.w_r },
+        weights: Weights {
+            w_t: s.weights.w_t,
+            w_s: s.weights.w_s,
+            w_r: s.weights.w_r,
+        },
         shrink: s.vehicle.radius + MARGIN,
         split_merge: s.planner.split_merge,
         sqp: SqpSettings::default(),

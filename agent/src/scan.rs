@@ -1,16 +1,41 @@
 //! Sensing (DESIGN §3 step 1): the own scan minus the bodies of the live
 //! members of the own group; everything else is an obstacle.
+//!
+//! An agent knows the other members' positions only as of the previous
+//! step's consensus, and they have moved since, towards the targets that
+//! every member computed alike. So a member's body is somewhere on the
+//! segment from its last agreed position to its last target: points within
+//! `clearance` of that segment are its body, not an obstacle.
 
 use formation::nalgebra::Vector3;
 
-/// Scan points (world frame) farther than `clearance` from every position
-/// in `members` (the own group's UAV centres, own position included).
-pub fn obstacle_points(scan: &[[f32; 3]], members: &[Vector3<f64>], clearance: f64) -> Vec<Vector3<f64>> {
-    let c2 = clearance * clearance;
+/// Distance from `p` to the segment `[a, b]`.
+fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * t)).norm()
+}
+
+/// Scan points (world frame) farther than `clearance` from every member
+/// body segment `(last position, last target)` (own body included).
+pub fn obstacle_points(
+    scan: &[[f32; 3]],
+    members: &[(Vector3<f64>, Vector3<f64>)],
+    clearance: f64,
+) -> Vec<Vector3<f64>> {
     scan.iter()
         .map(|p| Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
         .filter(|p| p.iter().all(|v| v.is_finite()))
-        .filter(|p| members.iter().all(|m| (p - m).norm_squared() > c2))
+        .filter(|p| {
+            members
+                .iter()
+                .all(|(a, b)| segment_distance(p, a, b) > clearance)
+        })
         .collect()
 }
 
@@ -20,11 +45,22 @@ mod tests {
 
     #[test]
     fn member_bodies_are_removed_others_kept() {
-        let scan = [[1.0, 0.0, 0.0], [1.25, 0.0, 0.0], [3.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0]];
-        let members = [Vector3::new(1.0, 0.1, 0.0)];
-        let kept = obstacle_points(&scan, &members, 0.35);
+        let scan = [
+            [1.0, 0.0, 0.0],
+            [1.25, 0.0, 0.0],
+            [3.0, 0.0, 0.0],
+            [f32::NAN, 0.0, 0.0],
+            [2.0, 0.3, 0.0],
+        ];
+        let at = Vector3::new(1.0, 0.1, 0.0);
+        let kept = obstacle_points(&scan, &[(at, at)], 0.35);
+        assert_eq!(
+            kept,
+            vec![Vector3::new(3.0, 0.0, 0.0), Vector3::new(2.0, 0.3, 0.0)]
+        );
+        // A member moving from (1, 0.1) to (2, 0.1) may be anywhere on the way.
+        let kept = obstacle_points(&scan, &[(at, Vector3::new(2.0, 0.1, 0.0))], 0.35);
         assert_eq!(kept, vec![Vector3::new(3.0, 0.0, 0.0)]);
-        let kept = obstacle_points(&scan, &[], 0.35);
-        assert_eq!(kept.len(), 3);
+        assert_eq!(obstacle_points(&scan, &[], 0.35).len(), 4);
     }
 }

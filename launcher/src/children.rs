@@ -47,12 +47,16 @@ pub struct Children {
 impl Children {
     /// An empty set whose children will report on `tx`.
     pub fn new(tx: mpsc::UnboundedSender<ChildMsg>) -> Self {
-        Self { procs: Vec::new(), tx }
+        Self {
+            procs: Vec::new(),
+            tx,
+        }
     }
 
     /// Spawns `program args…` as `role`, stderr to `log`.
     pub fn spawn(&mut self, role: Role, program: &Path, args: &[String], log: &Path) -> Result<()> {
-        let log = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+        let log =
+            std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
         let mut child = Command::new(program)
             .args(args)
             .stdin(Stdio::null())
@@ -78,7 +82,10 @@ impl Children {
 
     /// Process id of `role`, if it is still running.
     pub fn pid(&self, role: Role) -> Option<u32> {
-        self.procs.iter().find(|(r, _)| *r == role).and_then(|(_, c)| c.id())
+        self.procs
+            .iter()
+            .find(|(r, _)| *r == role)
+            .and_then(|(_, c)| c.id())
     }
 
     /// Sends `signal` to `role` (no-op if it is gone).
@@ -94,13 +101,14 @@ impl Children {
     /// Roles whose process has exited (reaped here), with their status text.
     pub fn reap_exited(&mut self) -> Vec<(Role, String)> {
         let mut gone = Vec::new();
-        self.procs.retain_mut(|(role, child)| match child.try_wait() {
-            Ok(Some(status)) => {
-                gone.push((*role, status.to_string()));
-                false
-            }
-            _ => true,
-        });
+        self.procs
+            .retain_mut(|(role, child)| match child.try_wait() {
+                Ok(Some(status)) => {
+                    gone.push((*role, status.to_string()));
+                    false
+                }
+                _ => true,
+            });
         gone
     }
 
@@ -122,7 +130,10 @@ impl Children {
             if !which(*role) {
                 continue;
             }
-            if tokio::time::timeout_at(deadline, child.wait()).await.is_err() {
+            if tokio::time::timeout_at(deadline, child.wait())
+                .await
+                .is_err()
+            {
                 let _ = child.start_kill();
                 let _ = child.wait().await;
             }

@@ -41,7 +41,10 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
             return Ok(ExitCode::from(2));
         }
     };
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
     let (outcome, flight) = rt.block_on(fly(&plan))?;
     let summary = output::write_all(&plan, outcome, &flight)?;
     eprintln!(
@@ -51,51 +54,91 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         summary.mission_time_s,
         summary.steps,
         summary.collisions,
-        summary.path_length_m.iter().copied().fold(f64::INFINITY, f64::min),
+        summary
+            .path_length_m
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min),
         summary.path_length_m.iter().copied().fold(0.0, f64::max),
         plan.out.display()
     );
-    Ok(if summary.reached_goal { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if summary.reached_goal {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 fn prepare(args: &RunArgs) -> Result<Plan> {
     let (text, origin) = match &args.config {
-        Some(p) => (std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?, p.display().to_string()),
-        None => (config::FOREST_TOML.to_string(), "<built-in forest.toml>".to_string()),
+        Some(p) => (
+            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+            p.display().to_string(),
+        ),
+        None => (
+            config::FOREST_TOML.to_string(),
+            "<built-in forest.toml>".to_string(),
+        ),
     };
     let mut scenario = config::parse(&text, &origin).map_err(|e| anyhow::anyhow!("{e}"))?;
     if let Some(n) = args.uavs {
-        scenario.set("mission.uavs", &n.to_string()).map_err(|e| anyhow::anyhow!("--uavs: {e}"))?;
+        scenario
+            .set("mission.uavs", &n.to_string())
+            .map_err(|e| anyhow::anyhow!("--uavs: {e}"))?;
     }
     if let Some(s) = args.seed {
-        scenario.set("mission.seed", &s.to_string()).map_err(|e| anyhow::anyhow!("--seed: {e}"))?;
+        scenario
+            .set("mission.seed", &s.to_string())
+            .map_err(|e| anyhow::anyhow!("--seed: {e}"))?;
     }
-    let mission_id = args.mission_id.clone().unwrap_or_else(|| scenario.mission.name.clone());
+    let mission_id = args
+        .mission_id
+        .clone()
+        .unwrap_or_else(|| scenario.mission.name.clone());
     bus::mission::MissionId::new(&mission_id).map_err(|e| anyhow::anyhow!("--mission-id: {e}"))?;
     let out = match &args.out {
         Some(o) => o.clone(),
         None => PathBuf::from("runs").join(format!("{mission_id}-{}", timestamp())),
     };
-    std::fs::create_dir_all(out.join("logs")).with_context(|| format!("creating {}", out.display()))?;
+    std::fs::create_dir_all(out.join("logs"))
+        .with_context(|| format!("creating {}", out.display()))?;
     let config_path = out.join("scenario.toml");
-    std::fs::write(&config_path, scenario.to_toml()).with_context(|| format!("writing {}", config_path.display()))?;
+    std::fs::write(&config_path, scenario.to_toml())
+        .with_context(|| format!("writing {}", config_path.display()))?;
     let world = scenario.world().map_err(|e| anyhow::anyhow!("{e}"))?;
     std::fs::write(out.join("world.json"), world.to_json()).context("writing world.json")?;
     let bin_dir = match &args.bin_dir {
         Some(d) => d.clone(),
-        None => std::env::current_exe()?.parent().context("launcher has no directory")?.to_path_buf(),
+        None => std::env::current_exe()?
+            .parent()
+            .context("launcher has no directory")?
+            .to_path_buf(),
     };
     for b in ["agent", "worldsim"] {
         if !bin_dir.join(b).is_file() {
-            bail!("{} not found in {} (build the workspace: cargo build --release)", b, bin_dir.display());
+            bail!(
+                "{} not found in {} (build the workspace: cargo build --release)",
+                b,
+                bin_dir.display()
+            );
         }
     }
     let progress = args.progress || std::io::stderr().is_terminal();
-    Ok(Plan { scenario, mission_id, out, config_path, bin_dir, progress })
+    Ok(Plan {
+        scenario,
+        mission_id,
+        out,
+        config_path,
+        bin_dir,
+        progress,
+    })
 }
 
 fn timestamp() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
     format!("{secs}")
 }
 
@@ -115,15 +158,28 @@ async fn fly(plan: &Plan) -> Result<(Outcome, Flight)> {
     let mut children = Children::new(tx);
     let mut flight = Flight::new(n);
     if let Err(e) = bus::liveness::cleanup_stale(&plan.mission_id) {
-        eprintln!("launcher: cleaning stale resources of {}: {e}", plan.mission_id);
+        eprintln!(
+            "launcher: cleaning stale resources of {}: {e}",
+            plan.mission_id
+        );
     }
     let mut world_args = common_args(plan);
     world_args.extend(["--out".to_string(), plan.out.display().to_string()]);
-    children.spawn(Role::World, &plan.bin_dir.join("worldsim"), &world_args, &plan.out.join("logs/worldsim.log"))?;
+    children.spawn(
+        Role::World,
+        &plan.bin_dir.join("worldsim"),
+        &world_args,
+        &plan.out.join("logs/worldsim.log"),
+    )?;
     for id in 0..n {
         let mut a = common_args(plan);
         a.extend(["--id".to_string(), id.to_string()]);
-        children.spawn(Role::Agent(id as u32), &plan.bin_dir.join("agent"), &a, &plan.out.join(format!("logs/agent-{id}.log")))?;
+        children.spawn(
+            Role::Agent(id as u32),
+            &plan.bin_dir.join("agent"),
+            &a,
+            &plan.out.join(format!("logs/agent-{id}.log")),
+        )?;
     }
     let outcome = supervise(plan, &mut children, &mut rx, &mut flight).await;
     children.stop_all(GRACE).await;
@@ -133,8 +189,11 @@ async fn fly(plan: &Plan) -> Result<(Outcome, Flight)> {
             absorb(role, &line, &mut flight);
         }
     }
-    if let Err(e) = bus::liveness::cleanup_stale(&plan.mission_id) {
-        eprintln!("launcher: cleaning resources of {}: {e}", plan.mission_id);
+    if let Err(e) = bus::liveness::remove_mission_files(&plan.mission_id) {
+        eprintln!(
+            "launcher: removing the shared memory of {}: {e}",
+            plan.mission_id
+        );
     }
     if plan.progress {
         eprintln!();

@@ -35,15 +35,33 @@ impl Flight {
     pub fn world(&mut self, e: WorldEvent) {
         match e {
             WorldEvent::Ready { .. } => {}
-            WorldEvent::Step { step, t, positions, collisions, .. } => {
+            WorldEvent::Step {
+                step,
+                t,
+                positions,
+                collisions,
+                ..
+            } => {
                 self.collisions = self.collisions.max(collisions);
                 self.world_steps.push((step, t, positions));
             }
-            WorldEvent::Collision { t, uavs, kind, penetration } => {
-                eprintln!("\ncollision at t = {t:.3} s: {kind} {uavs:?}, penetration {penetration:.3} m");
+            WorldEvent::Collision {
+                t,
+                uavs,
+                kind,
+                penetration,
+            } => {
+                eprintln!(
+                    "\ncollision at t = {t:.3} s: {kind} {uavs:?}, penetration {penetration:.3} m"
+                );
                 self.collisions += 1;
             }
-            WorldEvent::Done { t, collisions, min_obstacle_clearance_m, min_separation_m } => {
+            WorldEvent::Done {
+                t,
+                collisions,
+                min_obstacle_clearance_m,
+                min_separation_m,
+            } => {
                 self.collisions = self.collisions.max(collisions);
                 self.done = Some((t, collisions, min_obstacle_clearance_m, min_separation_m));
             }
@@ -78,13 +96,19 @@ impl Flight {
     }
 
     pub fn last_world_step(&self) -> Option<(u64, f64, &[[f64; 3]])> {
-        self.world_steps.last().map(|(s, t, p)| (*s, *t, p.as_slice()))
+        self.world_steps
+            .last()
+            .map(|(s, t, p)| (*s, *t, p.as_slice()))
     }
 
     /// Mean position of the UAVs whose agents are alive.
     pub fn live_centre(&self, positions: &[[f64; 3]]) -> [f64; 3] {
-        let live: Vec<&[f64; 3]> =
-            positions.iter().enumerate().filter(|(i, _)| !self.lost.contains_key(&(*i as u32))).map(|(_, p)| p).collect();
+        let live: Vec<&[f64; 3]> = positions
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !self.lost.contains_key(&(*i as u32)))
+            .map(|(_, p)| p)
+            .collect();
         let n = live.len().max(1) as f64;
         let mut c = [0.0; 3];
         for p in live {
@@ -97,14 +121,23 @@ impl Flight {
 
     /// Number of groups in the latest agent step.
     pub fn groups_now(&self) -> usize {
-        let Some(((last, _), _)) = self.agent_steps.last_key_value() else { return 1 };
-        self.agent_steps.range((*last, 0)..).map(|(_, s)| s.group).collect::<BTreeSet<_>>().len()
+        let Some(((last, _), _)) = self.agent_steps.last_key_value() else {
+            return 1;
+        };
+        self.agent_steps
+            .range((*last, 0)..)
+            .map(|(_, s)| s.group)
+            .collect::<BTreeSet<_>>()
+            .len()
     }
 
     /// One record per (step, group): the smallest-id member that reported.
     fn group_rows(&self) -> Vec<&AgentStep> {
         let mut seen = BTreeSet::new();
-        self.agent_steps.values().filter(|s| seen.insert((s.step, s.group))).collect()
+        self.agent_steps
+            .values()
+            .filter(|s| seen.insert((s.step, s.group)))
+            .collect()
     }
 }
 
@@ -113,19 +146,43 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
     let s = &plan.scenario;
     let rows = flight.group_rows();
     files::write_steps_csv(&plan.out.join("steps.csv"), &rows).context("writing steps.csv")?;
-    let traj = files::read_trajectory(&plan.out.join("trajectory.csv"), flight.uavs).unwrap_or_default();
-    let path_length_m: Vec<f64> =
-        (0..flight.uavs).map(|i| traj.get(i).map(|p| metrics::path_length(p)).unwrap_or(0.0)).collect();
+    let mut jsonl = String::new();
+    for r in flight.agent_steps.values() {
+        jsonl.push_str(&serde_json::to_string(r)?);
+        jsonl.push('\n');
+    }
+    std::fs::write(plan.out.join("agent_steps.jsonl"), jsonl)
+        .context("writing agent_steps.jsonl")?;
+    let traj =
+        files::read_trajectory(&plan.out.join("trajectory.csv"), flight.uavs).unwrap_or_default();
+    let path_length_m: Vec<f64> = (0..flight.uavs)
+        .map(|i| traj.get(i).map(|p| metrics::path_length(p)).unwrap_or(0.0))
+        .collect();
     let count = |ev: &str| -> u32 {
         let mut seen = BTreeSet::new();
-        flight.agent_steps.values().filter(|r| r.events.iter().any(|e| e == ev) && seen.insert(r.step)).count() as u32
+        flight
+            .agent_steps
+            .values()
+            .filter(|r| r.events.iter().any(|e| e == ev) && seen.insert(r.step))
+            .count() as u32
     };
     let all: Vec<&AgentStep> = flight.agent_steps.values().collect();
     let planning: Vec<f64> = all.iter().map(|r| r.planning_ms).collect();
     let wall: Vec<f64> = all.iter().map(|r| r.step_wall_ms).collect();
-    let rounds: Vec<f64> = all.iter().flat_map(|r| r.round_us.iter().map(|&u| u as f64)).collect();
-    let centres: Vec<([f64; 3], f64, f64)> = rows.iter().map(|r| (r.waypoint, r.size, r.rotation)).collect();
-    let (dt, ds, dr) = metrics::deltas(&centres, s.mission.start, s.mission.goal, s.formation.s_pref);
+    let rounds: Vec<f64> = all
+        .iter()
+        .flat_map(|r| r.round_us.iter().map(|&u| u as f64))
+        .collect();
+    let centres: Vec<([f64; 3], f64, f64)> = rows
+        .iter()
+        .map(|r| (r.waypoint, r.size, r.rotation))
+        .collect();
+    let (dt, ds, dr) = metrics::deltas(
+        &centres,
+        s.mission.start,
+        s.mission.goal,
+        s.formation.s_pref,
+    );
     let (t_end, collisions, clearance, separation) = flight.done.unwrap_or((
         flight.last_world_step().map(|w| w.1).unwrap_or(0.0),
         flight.collisions,

@@ -10,7 +10,11 @@ use std::process::Command;
 /// built with (`target/<profile>/`, next to `deps/` where test binaries live).
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
-    let dir = exe.parent().and_then(Path::parent).expect("target/<profile>").to_path_buf();
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>")
+        .to_path_buf();
     for b in ["launcher", "agent", "worldsim"] {
         assert!(
             dir.join(b).is_file(),
@@ -24,7 +28,10 @@ pub fn bin_dir() -> PathBuf {
 
 /// The workspace root.
 pub fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .to_path_buf()
 }
 
 /// A mission id unique to this test and process.
@@ -51,7 +58,13 @@ impl Run {
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next().expect("header").split(',').collect();
         lines
-            .map(|l| header.iter().map(|h| h.to_string()).zip(l.split(',').map(str::to_string)).collect())
+            .map(|l| {
+                header
+                    .iter()
+                    .map(|h| h.to_string())
+                    .zip(l.split(',').map(str::to_string))
+                    .collect()
+            })
             .collect()
     }
 }
@@ -77,7 +90,12 @@ pub fn launch(test: &str, config: &str, extra: &[&str]) -> Run {
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or(Value::Null);
     assert_no_leftovers(&id);
-    Run { code: output.status.code().unwrap_or(-1), out, summary, stderr }
+    Run {
+        code: output.status.code().unwrap_or(-1),
+        out,
+        summary,
+        stderr,
+    }
 }
 
 /// No process of this mission is running and no iceoryx2 file names it.
@@ -86,7 +104,10 @@ pub fn assert_no_leftovers(mission: &str) {
     for dir in ["/dev/shm", "/tmp/iceoryx2"] {
         walk(Path::new(dir), mission, &mut left);
     }
-    assert!(left.is_empty(), "leftover iceoryx2 files of {mission}: {left:?}");
+    assert!(
+        left.is_empty(),
+        "leftover iceoryx2 files of {mission}: {left:?}"
+    );
     let procs = std::fs::read_dir("/proc").expect("/proc");
     for p in procs.flatten() {
         if let Ok(cmd) = std::fs::read(p.path().join("cmdline")) {
@@ -99,7 +120,9 @@ pub fn assert_no_leftovers(mission: &str) {
 }
 
 fn walk(dir: &Path, needle: &str, out: &mut Vec<PathBuf>) {
-    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
     for e in rd.flatten() {
         let p = e.path();
         if p.to_string_lossy().contains(needle) {

@@ -13,24 +13,49 @@ pub fn world(s: &Scenario) -> Result<World> {
         .obstacles
         .iter()
         .map(|o| match o {
-            C::Cylinder { center, radius, height } => {
-                Obstacle::Cylinder { center: Vector2::new(center[0], center[1]), radius: *radius, height: *height }
-            }
-            C::Box { center, size, yaw_deg } => Obstacle::Box {
+            C::Cylinder {
+                center,
+                radius,
+                height,
+            } => Obstacle::Cylinder {
+                center: Vector2::new(center[0], center[1]),
+                radius: *radius,
+                height: *height,
+            },
+            C::Box {
+                center,
+                size,
+                yaw_deg,
+            } => Obstacle::Box {
                 center: Vector3::from(*center),
                 size: Vector3::from(*size),
                 yaw: yaw_deg.to_radians(),
             },
-            C::Sphere { center, radius } => Obstacle::Sphere { center: Vector3::from(*center), radius: *radius },
+            C::Sphere { center, radius } => Obstacle::Sphere {
+                center: Vector3::from(*center),
+                radius: *radius,
+            },
         })
         .collect();
-    Ok(World { min: Vector3::from(spec.min), max: Vector3::from(spec.max), ground: spec.ground, obstacles })
+    Ok(World {
+        min: Vector3::from(spec.min),
+        max: Vector3::from(spec.max),
+        ground: spec.ground,
+        obstacles,
+    })
 }
 
 /// Vehicle, controller and lidar parameters from the scenario.
 pub fn params(s: &Scenario) -> (VehicleParams, ControllerParams, LidarParams) {
-    let vehicle = VehicleParams { radius: s.vehicle.radius, physics_hz: f64::from(s.vehicle.physics_hz), ..Default::default() };
-    let controller = ControllerParams { v_pref: s.vehicle.v_pref, ..Default::default() };
+    let vehicle = VehicleParams {
+        radius: s.vehicle.radius,
+        physics_hz: f64::from(s.vehicle.physics_hz),
+        ..Default::default()
+    };
+    let controller = ControllerParams {
+        v_pref: s.vehicle.v_pref,
+        ..Default::default()
+    };
     let lidar = LidarParams {
         channels: s.sensing.lidar_channels as usize,
         vfov_deg: s.sensing.lidar_vfov_deg,

@@ -64,7 +64,12 @@ fn run(args: Args) -> Result<()> {
     let realtime = args.realtime || (!args.lockstep && scenario.run.mode == config::Mode::Realtime);
     bus::signals::install();
     let sim = convert::build_sim(&scenario).context("building the simulation")?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let mode = if realtime { serve::Mode::Realtime(scenario.run.realtime_factor) } else { serve::Mode::Lockstep };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let mode = if realtime {
+        serve::Mode::Realtime(scenario.run.realtime_factor)
+    } else {
+        serve::Mode::Lockstep
+    };
     serve::serve(&scenario, sim, &args.mission_id, &args.out, mode)
 }

@@ -16,10 +16,10 @@
 //! arrived are applied and one period is simulated; late agents keep their
 //! last target.
 
-use bus::signals::stop_requested;
 use anyhow::{Context, Result, anyhow};
 use bus::liveness::{NodeLiveness, Role as NodeRole, list_nodes};
 use bus::port::{MissionNode, ServiceSettings};
+use bus::signals::stop_requested;
 use bus::world::{CommandMsg, CommandSubscriber, SenseMsg, SensePublisher};
 use config::Scenario;
 use report::events::WorldEvent;
@@ -34,6 +34,17 @@ use std::time::{Duration, Instant};
 const RESEND: Duration = Duration::from_millis(100);
 /// How long step 0 waits for agents to start (process start-up included).
 const STARTUP: Duration = Duration::from_secs(60);
+
+/// The simulated time between two planning steps (s): the time the
+/// formation needs for half a step at the preferred speed,
+/// `T = step_length / (2 v_pref)`. With `step_length / v_pref` (one full
+/// step) the UAVs would reach every target and slow down before the next
+/// one arrives; planning twice per step keeps the target about one step
+/// ahead, so they fly at ≈ v_pref without stopping — the "uninterrupted
+/// flight" the thesis asks of its step length (§4.2).
+pub fn planning_period(s: &Scenario) -> f64 {
+    s.planner.step_length / (2.0 * s.vehicle.v_pref)
+}
 
 /// Clock mode.
 #[derive(Clone, Copy, Debug)]
@@ -63,7 +74,8 @@ impl Io {
     fn publish(&mut self, sim: &Sim, step: u64, ids: impl Iterator<Item = usize>) -> Result<()> {
         let states = sim.states();
         for id in ids {
-            sim.scan_into(id, &mut self.scan_buf).map_err(|e| anyhow!("{e}"))?;
+            sim.scan_into(id, &mut self.scan_buf)
+                .map_err(|e| anyhow!("{e}"))?;
             let st = &states[id];
             let msg = SenseMsg {
                 step,
@@ -71,9 +83,15 @@ impl Io {
                 id: id as u32,
                 position: st.position.into(),
                 velocity: st.velocity.into(),
-                scan: self.scan_buf.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
+                scan: self
+                    .scan_buf
+                    .iter()
+                    .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+                    .collect(),
             };
-            self.sense[id].send(&msg).map_err(|e| anyhow!("sense/{id}: {e}"))?;
+            self.sense[id]
+                .send(&msg)
+                .map_err(|e| anyhow!("sense/{id}: {e}"))?;
         }
         Ok(())
     }
@@ -83,7 +101,14 @@ impl Io {
             writeln!(
                 self.traj,
                 "{:.3},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
-                s.t, s.uav, s.position.x, s.position.y, s.position.z, s.velocity.x, s.velocity.y, s.velocity.z
+                s.t,
+                s.uav,
+                s.position.x,
+                s.position.y,
+                s.position.z,
+                s.velocity.x,
+                s.velocity.y,
+                s.velocity.z
             )?;
         }
         self.traj.flush()?;
@@ -93,7 +118,12 @@ impl Io {
                 CollisionKind::Ground => (vec![c.uav as u32], "ground"),
                 CollisionKind::Uav { other } => (vec![c.uav as u32, other as u32], "uav"),
             };
-            emit(&WorldEvent::Collision { t: c.t, uavs, kind: kind.into(), penetration: c.penetration });
+            emit(&WorldEvent::Collision {
+                t: c.t,
+                uavs,
+                kind: kind.into(),
+                penetration: c.penetration,
+            });
         }
         self.reported = sim.collisions().len();
         Ok(())
@@ -102,7 +132,11 @@ impl Io {
 
 fn apply(sim: &mut Sim, cmd: &CommandMsg) {
     let id = cmd.id as usize;
-    let target = if cmd.hold { sim.states()[id].position } else { Vector3::from(cmd.target) };
+    let target = if cmd.hold {
+        sim.states()[id].position
+    } else {
+        Vector3::from(cmd.target)
+    };
     if target.iter().all(|v| v.is_finite()) {
         let _ = sim.set_target(id, target);
     }
@@ -136,11 +170,19 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
         .collect::<Result<Vec<_>>>()?;
     let cmd = CommandSubscriber::open(&node, &ids).map_err(|e| anyhow!("cmd services: {e}"))?;
     let path = out.join("trajectory.csv");
-    let mut traj = std::io::BufWriter::new(std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?);
+    let mut traj = std::io::BufWriter::new(
+        std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?,
+    );
     writeln!(traj, "{}", report::files::TRAJECTORY_HEADER)?;
-    let mut io = Io { sense, cmd, traj, scan_buf: Vec::new(), reported: 0 };
+    let mut io = Io {
+        sense,
+        cmd,
+        traj,
+        scan_buf: Vec::new(),
+        reported: 0,
+    };
     io.record(&mut sim)?;
-    let period = s.planner.step_length / s.vehicle.v_pref;
+    let period = planning_period(s);
     let peer_timeout = Duration::from_millis(s.comms.peer_timeout_ms);
     emit(&WorldEvent::Ready { uavs: n });
     let mut dead: BTreeSet<usize> = BTreeSet::new();
@@ -158,7 +200,11 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
             if stop_requested() {
                 break;
             }
-            let waiting: Vec<usize> = pending.iter().copied().filter(|i| !silent.contains(i)).collect();
+            let waiting: Vec<usize> = pending
+                .iter()
+                .copied()
+                .filter(|i| !silent.contains(i))
+                .collect();
             let deadline = match mode {
                 Mode::Lockstep if waiting.is_empty() => break,
                 Mode::Lockstep => started + budget,
@@ -185,7 +231,11 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
                 break;
             }
             let wait = RESEND.min(deadline - now);
-            match io.cmd.recv(wait).map_err(|e| anyhow!("receiving commands: {e}"))? {
+            match io
+                .cmd
+                .recv(wait)
+                .map_err(|e| anyhow!("receiving commands: {e}"))?
+            {
                 Some(c) if c.step == step && pending.contains(&(c.id as usize)) => {
                     apply(&mut sim, &c);
                     pending.remove(&(c.id as usize));
@@ -198,7 +248,11 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
                 _ => {}
             }
             if last_send.elapsed() >= RESEND {
-                io.publish(&sim, step, pending.iter().copied().filter(|i| !silent.contains(i)))?;
+                io.publish(
+                    &sim,
+                    step,
+                    pending.iter().copied().filter(|i| !silent.contains(i)),
+                )?;
                 last_send = Instant::now();
             }
         }

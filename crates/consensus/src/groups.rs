@@ -16,7 +16,11 @@ impl SummaryFlood {
     /// Knows only the own group's summary; `members` is the whole swarm.
     pub fn new(own: GroupSummary, members: BTreeSet<u32>) -> Self {
         let g = own.group;
-        Self { known: BTreeMap::from([(g, own)]), fresh: BTreeSet::from([g]), members }
+        Self {
+            known: BTreeMap::from([(g, own)]),
+            fresh: BTreeSet::from([g]),
+            members,
+        }
     }
 
     /// Summaries known so far, by group id.
@@ -32,14 +36,24 @@ fn valid(s: &GroupSummary, members: &BTreeSet<u32>) -> bool {
         && s.members.len() <= members.len()
         && s.members.iter().all(|m| members.contains(m))
         && s.members.first() == Some(&s.group)
+        && s.positions.len() == s.members.len()
+        && s.positions.iter().flatten().all(|v| v.is_finite())
 }
 
 impl Protocol for SummaryFlood {
     fn outgoing(&mut self, _round: u32, _max_payload_len: usize) -> Vec<Payload> {
-        let out: Vec<Payload> =
-            self.fresh.iter().filter_map(|g| self.known.get(g)).map(|s| Payload::Groups(s.clone())).collect();
+        let out: Vec<Payload> = self
+            .fresh
+            .iter()
+            .filter_map(|g| self.known.get(g))
+            .map(|s| Payload::Groups(s.clone()))
+            .collect();
         self.fresh.clear();
-        if out.is_empty() { vec![Payload::Heartbeat] } else { out }
+        if out.is_empty() {
+            vec![Payload::Heartbeat]
+        } else {
+            out
+        }
     }
 
     fn absorb(&mut self, _from: u32, payload: &Payload) -> Result<(), Reject> {

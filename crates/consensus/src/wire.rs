@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Bumped on every incompatible change of [`Envelope`] or [`Payload`].
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// Which exchange of a planning step a message belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -49,6 +49,9 @@ pub struct GroupSummary {
     pub center: [f64; 3],
     /// Agreed heading θ* of the group (rad), `None` when holding.
     pub heading: Option<f64>,
+    /// Position of each member (same order as `members`, m), so that after
+    /// a merge every agent knows where the other group's bodies are.
+    pub positions: Vec<[f64; 3]>,
 }
 
 /// The payload of one envelope.

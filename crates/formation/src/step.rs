@@ -97,17 +97,26 @@ fn sorted(members: &[Member]) -> Vec<&Member> {
 /// Mean of the members' positions.
 pub fn center_of(members: &[Member]) -> Vector3<f64> {
     let n = members.len().max(1) as f64;
-    sorted(members).iter().fold(Vector3::zeros(), |c, m| c + m.position) / n
+    sorted(members)
+        .iter()
+        .fold(Vector3::zeros(), |c, m| c + m.position)
+        / n
 }
 
 /// Direction half of the step (Alg. 3.1 lines 10–11, eq. 3-5 … 3-8, Alg. 3.2).
 /// `split_allowed`: the group is not split already and splitting is on.
-pub fn direction_step(members: &[Member], split_allowed: bool, p: &PlannerParams) -> DirectionDecision {
+pub fn direction_step(
+    members: &[Member],
+    split_allowed: bool,
+    p: &PlannerParams,
+) -> DirectionDecision {
     let ms = sorted(members);
     let center = center_of(members);
     let alpha = direction::angle_to_goal(&center, &p.goal);
-    let rows: Vec<Vec<f64>> =
-        ms.iter().map(|m| direction::angle_costs(&m.obstacle, &p.headings, alpha, p.direction.w_a)).collect();
+    let rows: Vec<Vec<f64>> = ms
+        .iter()
+        .map(|m| direction::angle_costs(&m.obstacle, &p.headings, alpha, p.direction.w_a))
+        .collect();
     let sum = direction::cost_sum(&rows);
     let heading = direction::best_heading(&sum, &p.headings, alpha).map(|j| p.headings[j]);
     let to_goal = Vector2::new(p.goal.x - center.x, p.goal.y - center.y).norm();
@@ -116,21 +125,36 @@ pub fn direction_step(members: &[Member], split_allowed: bool, p: &PlannerParams
         Some(_) if to_goal <= p.direction.step_length => p.goal,
         Some(h) => {
             let mut w = direction::waypoint(&center, h, p.direction.step_length);
-            w.z = center.z + (p.goal.z - center.z).clamp(-p.direction.step_length, p.direction.step_length);
+            w.z = center.z
+                + (p.goal.z - center.z).clamp(-p.direction.step_length, p.direction.step_length);
             w
         }
     };
-    let best: Vec<Option<f64>> =
-        rows.iter().map(|r| direction::best_heading(r, &p.headings, alpha).map(|j| p.headings[j])).collect();
+    let best: Vec<Option<f64>> = rows
+        .iter()
+        .map(|r| direction::best_heading(r, &p.headings, alpha).map(|j| p.headings[j]))
+        .collect();
     let ids: Vec<u32> = ms.iter().map(|m| m.id).collect();
     let split = if split_allowed && p.split_merge && ms.len() >= 2 {
         let pos: Vec<Vector2<f64>> = ms.iter().map(|m| m.position.xy()).collect();
-        split_merge::split_decision(&pos, &p.goal.xy(), &best)
-            .map(|s: Split| (s.left.iter().map(|&i| ids[i]).collect(), s.right.iter().map(|&i| ids[i]).collect()))
+        split_merge::split_decision(&pos, &p.goal.xy(), &best).map(|s: Split| {
+            (
+                s.left.iter().map(|&i| ids[i]).collect(),
+                s.right.iter().map(|&i| ids[i]).collect(),
+            )
+        })
     } else {
         None
     };
-    DirectionDecision { center, alpha, heading, waypoint, best, ids, split }
+    DirectionDecision {
+        center,
+        alpha,
+        heading,
+        waypoint,
+        best,
+        ids,
+        split,
+    }
 }
 
 /// The agent's own region (Alg. 3.4 line 2): IRIS around the waypoint from
@@ -146,7 +170,10 @@ pub fn own_region(
     let lo = (position - r).sup(&p.world_min);
     let hi = (position + r).inf(&p.world_max);
     let bounds = Polytope::from_box(&lo, &hi);
-    let obstacles = Obstacles { points: points_world.to_vec(), polytopes: Vec::new() };
+    let obstacles = Obstacles {
+        points: points_world.to_vec(),
+        polytopes: Vec::new(),
+    };
     region::iris(waypoint, &obstacles, &bounds, &p.iris).map(|r| r.polytope)
 }
 
@@ -213,7 +240,12 @@ pub fn formation_step(
         targets: ms.iter().map(|m| (m.id, m.position)).collect(),
         reassigned: false,
         infeasible: true,
-        state: prev.cloned().unwrap_or(FormationState { kind: prev_kind, members: ids.clone(), vertex_of: (0..n).collect(), frame }),
+        state: prev.cloned().unwrap_or(FormationState {
+            kind: prev_kind,
+            members: ids.clone(),
+            vertex_of: (0..n).collect(),
+            frame,
+        }),
     };
     if n == 0 || dir.heading.is_none() {
         return hold(frame);
@@ -253,9 +285,14 @@ pub fn formation_step(
             Err(_) => (0..n).collect(),
         }
     } else {
-        prev.map(|s| s.vertex_of.clone()).unwrap_or_else(|| (0..n).collect())
+        prev.map(|s| s.vertex_of.clone())
+            .unwrap_or_else(|| (0..n).collect())
     };
-    let targets = ids.iter().zip(&vertex_of).map(|(&id, &v)| (id, sol.vertices[v])).collect();
+    let targets = ids
+        .iter()
+        .zip(&vertex_of)
+        .map(|(&id, &v)| (id, sol.vertices[v]))
+        .collect();
     FormationDecision {
         kind: sol.kind,
         center: sol.center,
@@ -265,7 +302,12 @@ pub fn formation_step(
         targets,
         reassigned: reassign,
         infeasible: false,
-        state: FormationState { kind: sol.kind, members: ids, vertex_of, frame },
+        state: FormationState {
+            kind: sol.kind,
+            members: ids,
+            vertex_of,
+            frame,
+        },
     }
 }
 
@@ -296,8 +338,18 @@ pub struct Decision {
 /// Both halves of the step for a caller that holds the merged region.
 pub fn plan_step(input: &StepInput, p: &PlannerParams) -> Decision {
     let direction = direction_step(&input.members, input.split_allowed, p);
-    let formation = formation_step(&input.members, &direction, &input.region, input.prev.as_ref(), input.force_reassign, p);
-    Decision { direction, formation }
+    let formation = formation_step(
+        &input.members,
+        &direction,
+        &input.region,
+        input.prev.as_ref(),
+        input.force_reassign,
+        p,
+    );
+    Decision {
+        direction,
+        formation,
+    }
 }
 
 /// Shape helpers re-exported for callers that place the initial formation.

@@ -78,6 +78,9 @@ pub struct AgentStep {
     pub hyperplanes: usize,
     /// Own planning time for the step, consensus waits excluded (ms).
     pub planning_ms: f64,
+    /// Own time per stage (ms): direction costs, IRIS region, SQP + LBAP.
+    #[serde(default)]
+    pub stage_ms: [f64; 3],
     /// Wall time of the whole step, sense to command (ms).
     pub step_wall_ms: f64,
     /// Wall time of each consensus round of the step (µs).

@@ -65,7 +65,7 @@ pub struct ControllerParams {
 impl Default for ControllerParams {
     fn default() -> Self {
         Self {
-            kp_pos_xy: 1.3,
+            kp_pos_xy: 2.0,
             kp_pos_z: 1.5,
             v_pref: 1.6,
             v_max_z: 1.0,
