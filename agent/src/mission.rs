@@ -480,7 +480,16 @@ impl Agent<'_> {
         let now: Vec<(Vector3<f64>, Vector3<f64>)> =
             members.iter().map(|m| (m.position, m.position)).collect();
         let iris_points = obstacle_points(&msg.scan, &now, clearance);
-        let own_rows = match step::own_region(&iris_points, &v3(pos), &dir.waypoint, &self.p) {
+        let keep_out: Vec<Vector3<f64>> = other_positions.values().map(|&p| v3(p)).collect();
+        let keep_out_radius = (self.p.s_lower - self.p.shrink).max(self.s.vehicle.radius);
+        let own_rows = match step::own_region(
+            &iris_points,
+            &keep_out,
+            keep_out_radius,
+            &v3(pos),
+            &dir.waypoint,
+            &self.p,
+        ) {
             Ok(poly) => region::to_rows(&poly),
             Err(e) => {
                 events.push(format!("region: {e}"));

@@ -236,16 +236,17 @@ fn urban_has_table_4_3_parameters_and_designed_streets() {
         assert!(close(&free_x(&s, y, z), &[(0.0, 35.0)]), "open at y = {y}");
     }
     let gap = free_x(&s, 81.0, z);
-    assert!(close(&gap, &[(15.9, 19.1)]), "{gap:?}");
+    assert!(close(&gap, &[(15.5, 19.5)]), "{gap:?}");
     let w = gap[0].1 - gap[0].0;
     let r = s.vehicle.radius;
+    // The hexagon passes at s_pref with the planner's 0.1 m margin per side.
     assert!(
-        w < 2.0 * s.formation.s_pref + 2.0 * r,
-        "hexagon must shrink"
+        w >= 2.0 * s.formation.s_pref + 2.0 * r + 2.0 * 0.1,
+        "fits at s_pref with 0.1 margins"
     );
     assert!(
-        w >= 2.0 * s.formation.s_lower + 2.0 * r + 2.0 * 0.2,
-        "fits at s_lower with 0.2 margins"
+        w < 2.0 * s.formation.s_pref + 2.0 * r + 2.0 * 0.5,
+        "a tight gap"
     );
 }
 

@@ -160,8 +160,16 @@ pub fn direction_step(
 /// The agent's own region (Alg. 3.4 line 2): IRIS around the waypoint from
 /// the agent's own obstacle points, bounded by the world and by the agent's
 /// sensing box (unknown space is not free space).
+///
+/// `keep_out` are the positions of the other group's UAVs after a split:
+/// each becomes a cube obstacle of half-size `keep_out_radius`, so the
+/// group's targets (the region is further shrunk by body radius + margin)
+/// stay that far from where the other group is, even while both groups
+/// move towards each other before a merge.
 pub fn own_region(
     points_world: &[Vector3<f64>],
+    keep_out: &[Vector3<f64>],
+    keep_out_radius: f64,
     position: &Vector3<f64>,
     waypoint: &Vector3<f64>,
     p: &PlannerParams,
@@ -170,9 +178,25 @@ pub fn own_region(
     let lo = (position - r).sup(&p.world_min);
     let hi = (position + r).inf(&p.world_max);
     let bounds = Polytope::from_box(&lo, &hi);
+    let cube = |c: &Vector3<f64>| -> Vec<Vector3<f64>> {
+        (0..8)
+            .map(|k| {
+                let sgn = |b: usize| {
+                    if k & b == 0 {
+                        -keep_out_radius
+                    } else {
+                        keep_out_radius
+                    }
+                };
+                c + Vector3::new(sgn(1), sgn(2), sgn(4))
+            })
+            .collect()
+    };
+    let near = |c: &&Vector3<f64>| (*c - position).norm() <= p.direction.r_det + keep_out_radius;
+    let polytopes = keep_out.iter().filter(near).map(cube).collect();
     let obstacles = Obstacles {
         points: points_world.to_vec(),
-        polytopes: Vec::new(),
+        polytopes,
     };
     region::iris(waypoint, &obstacles, &bounds, &p.iris).map(|r| r.polytope)
 }
