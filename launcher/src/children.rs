@@ -80,24 +80,6 @@ impl Children {
         Ok(())
     }
 
-    /// Process id of `role`, if it is still running.
-    pub fn pid(&self, role: Role) -> Option<u32> {
-        self.procs
-            .iter()
-            .find(|(r, _)| *r == role)
-            .and_then(|(_, c)| c.id())
-    }
-
-    /// Sends `signal` to `role` (no-op if it is gone).
-    pub fn signal(&self, role: Role, signal: i32) {
-        if let Some(pid) = self.pid(role) {
-            // SAFETY: kill(2) with a pid we spawned and have not reaped yet.
-            unsafe {
-                libc::kill(pid as i32, signal);
-            }
-        }
-    }
-
     /// Roles whose process has exited (reaped here), with their status text.
     pub fn reap_exited(&mut self) -> Vec<(Role, String)> {
         let mut gone = Vec::new();

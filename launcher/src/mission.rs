@@ -258,8 +258,11 @@ async fn supervise(
                 }
             }
             msg = rx.recv() => {
-                let Some(msg) = msg else { return Ok(Outcome::SimulatorLost) };
-                let ChildMsg::Line(role, line) = msg else { continue };
+                let (role, line) = match msg {
+                    None | Some(ChildMsg::Closed(Role::World)) => return Ok(Outcome::SimulatorLost),
+                    Some(ChildMsg::Closed(_)) => continue,
+                    Some(ChildMsg::Line(role, line)) => (role, line),
+                };
                 absorb(role, &line, flight);
                 if role != Role::World {
                     continue;

@@ -69,8 +69,13 @@ impl Run {
     }
 }
 
+/// Missions of one test binary fly one at a time: each is 1 + N processes
+/// on a 2-core machine, and the lockstep rounds have timeouts.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Runs `launcher run <config> --mission-id <id> --out <tmp> <extra…>`.
 pub fn launch(test: &str, config: &str, extra: &[&str]) -> Run {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let bins = bin_dir();
     let id = mission_id(test);
     let out = std::env::temp_dir().join(format!("formation-e2e-{id}"));
