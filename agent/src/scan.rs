@@ -50,13 +50,13 @@ mod tests {
             [1.25, 0.0, 0.0],
             [3.0, 0.0, 0.0],
             [f32::NAN, 0.0, 0.0],
-            [2.0, 0.3, 0.0],
+            [2.0, 0.25, 0.0],
         ];
         let at = Vector3::new(1.0, 0.1, 0.0);
         let kept = obstacle_points(&scan, &[(at, at)], 0.35);
         assert_eq!(
             kept,
-            vec![Vector3::new(3.0, 0.0, 0.0), Vector3::new(2.0, 0.3, 0.0)]
+            vec![Vector3::new(3.0, 0.0, 0.0), Vector3::new(2.0, 0.25, 0.0)]
         );
         // A member moving from (1, 0.1) to (2, 0.1) may be anywhere on the way.
         let kept = obstacle_points(&scan, &[(at, Vector3::new(2.0, 0.1, 0.0))], 0.35);

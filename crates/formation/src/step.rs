@@ -378,3 +378,129 @@ pub fn plan_step(input: &StepInput, p: &PlannerParams) -> Decision {
 
 /// Shape helpers re-exported for callers that place the initial formation.
 pub use shape::vertices as formation_vertices;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::direction::uniform_headings;
+
+    fn params() -> PlannerParams {
+        PlannerParams {
+            headings: uniform_headings(360),
+            direction: DirectionParams {
+                inflate: 0.3,
+                ..DirectionParams::default()
+            },
+            goal: Vector3::new(0.0, 30.0, 1.5),
+            preferred: ShapeKind::Polygon,
+            switching: true,
+            switch_cost: 2.0,
+            s_pref: 1.4,
+            s_lower: 1.0,
+            theta_pref: 0.0,
+            theta_max: 1.2,
+            weights: Weights {
+                w_t: 1.0,
+                w_s: 0.5,
+                w_r: 0.45,
+            },
+            shrink: 0.3,
+            split_merge: true,
+            sqp: SqpSettings::default(),
+            iris: IrisSettings::default(),
+            world_min: Vector3::new(-20.0, -20.0, 0.0),
+            world_max: Vector3::new(20.0, 40.0, 6.0),
+        }
+    }
+
+    /// Six robots in a hexagon at the origin, a corridor |x| ≤ 1.6 ahead
+    /// (too narrow for the hexagon at s_pref), obstacle rows from a wall of
+    /// points on the right.
+    fn input(p: &PlannerParams) -> StepInput {
+        let c = Vector3::new(0.0, 0.0, 1.5);
+        let f = Frame::towards(&c, &p.goal).unwrap();
+        let pos = shape::vertices(ShapeKind::Polygon, 6, &c, 1.4, 0.0, &f);
+        let wall: Vec<Vector3<f64>> = (0..40)
+            .map(|k| Vector3::new(2.5, -2.0 + 0.1 * k as f64, 1.5))
+            .collect();
+        let members = pos
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                let r = direction::ranges(&wall, q, &p.headings, &p.direction);
+                Member {
+                    id: i as u32 * 3 + 1,
+                    position: *q,
+                    obstacle: direction::obstacle_costs(&r, &p.direction),
+                }
+            })
+            .collect();
+        let region =
+            Polytope::from_box(&Vector3::new(-1.6, -3.0, 0.0), &Vector3::new(1.6, 6.0, 4.0));
+        StepInput {
+            members,
+            split_allowed: true,
+            region,
+            prev: None,
+            force_reassign: true,
+        }
+    }
+
+    #[test]
+    fn plan_step_is_bit_identical_and_order_free() {
+        let p = params();
+        let a = input(&p);
+        let first = plan_step(&a, &p);
+        assert_eq!(plan_step(&a, &p), first, "same input, same bits");
+        let mut shuffled = a.clone();
+        shuffled.members.reverse();
+        shuffled.members.swap(1, 4);
+        assert_eq!(
+            plan_step(&shuffled, &p),
+            first,
+            "member order must not matter"
+        );
+    }
+
+    #[test]
+    fn plan_step_keeps_every_target_inside_the_shrunk_region() {
+        let p = params();
+        let a = input(&p);
+        let d = plan_step(&a, &p);
+        assert!(!d.formation.infeasible);
+        assert!(d.direction.heading.is_some());
+        assert_eq!(d.formation.targets.len(), 6);
+        for (_, t) in &d.formation.targets {
+            assert!(a.region.slack(t) >= p.shrink - 1e-7, "target {t:?} outside");
+        }
+        // The corridor is 3.2 m wide: the hexagon at s_pref (2.8 m + 2 × 0.3)
+        // does not fit flat, so the formation shrinks, rotates or switches.
+        let f = &d.formation;
+        assert!(
+            f.size < p.s_pref - 1e-6 || f.rotation.abs() > 1e-6 || f.kind == ShapeKind::Lattice,
+            "{f:?}"
+        );
+        // Targets are pairwise distinct by at least s_lower · min spacing.
+        for (i, (_, x)) in f.targets.iter().enumerate() {
+            for (_, y) in &f.targets[i + 1..] {
+                assert!((x - y).norm() >= p.s_lower - 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn all_headings_blocked_means_hold() {
+        let p = params();
+        let mut a = input(&p);
+        for m in &mut a.members {
+            m.obstacle = vec![f64::INFINITY; p.headings.len()];
+        }
+        let d = plan_step(&a, &p);
+        assert_eq!(d.direction.heading, None);
+        assert!(d.formation.infeasible);
+        for (id, t) in &d.formation.targets {
+            let m = a.members.iter().find(|m| m.id == *id).unwrap();
+            assert_eq!(*t, m.position, "holds position");
+        }
+    }
+}
