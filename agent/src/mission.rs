@@ -517,10 +517,7 @@ impl Agent<'_> {
             &mut round_us,
         )?;
         let t = Instant::now();
-        // The union is already free of duplicates; redundant rows are left
-        // to the SQP's working set (an LP per row here cost more than the
-        // whole optimization on urban regions).
-        let merged = region::from_rows(hu.rows());
+        let merged = region::remove_redundant(&region::from_rows(hu.rows()), 1e-9);
 
         // 6-7. Optimization and assignment.
         let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);

@@ -63,7 +63,12 @@ impl Flight {
                 min_separation_m,
             } => {
                 self.collisions = self.collisions.max(collisions);
-                self.done = Some((t, collisions, min_obstacle_clearance_m, min_separation_m));
+                self.done = Some((
+                    t,
+                    collisions,
+                    min_obstacle_clearance_m.unwrap_or(f64::NAN),
+                    min_separation_m.unwrap_or(f64::NAN),
+                ));
             }
         }
     }

@@ -274,8 +274,8 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
     emit(&WorldEvent::Done {
         t: sim.time(),
         collisions: sim.collisions().len(),
-        min_obstacle_clearance_m: sim.min_obstacle_clearance(),
-        min_separation_m: sim.min_separation(),
+        min_obstacle_clearance_m: Some(sim.min_obstacle_clearance()).filter(|v| v.is_finite()),
+        min_separation_m: Some(sim.min_separation()).filter(|v| v.is_finite()),
     });
     Ok(())
 }

@@ -86,7 +86,12 @@ fn forest_trunks_sizes_gaps_and_clear_start_goal() {
     let t = cylinders(&s);
     assert!(t.len() >= 30);
     for (i, &(c, r, h)) in t.iter().enumerate() {
-        assert!((0.15..=0.4).contains(&r), "trunk {i} radius {r}");
+        // Every trunk is 0.15-0.4 m but the old split tree (r 1.3, see forest.toml).
+        let split_tree = dist(c, [17.4, 14.5]) < 1e-9 && r == 1.3;
+        assert!(
+            (0.15..=0.4).contains(&r) || split_tree,
+            "trunk {i} radius {r}"
+        );
         assert_eq!(h, 8.0);
         for p in [[17.5, 5.0], [17.5, 40.0]] {
             assert!(dist(c, p) - r >= 2.5, "trunk {i} within 2.5 m of {p:?}");
@@ -106,9 +111,9 @@ fn forest_split_trunk_has_passages_for_both_triangles() {
     let t = cylinders(&s);
     let &(c, r, _) = t
         .iter()
-        .find(|(c, _, _)| dist(*c, [17.3, 14.0]) < 1e-9)
-        .expect("split trunk at (17.3, 14)");
-    assert_eq!(r, 0.4);
+        .find(|(c, _, _)| dist(*c, [17.4, 14.5]) < 1e-9)
+        .expect("split tree at (17.4, 14.5)");
+    assert_eq!(r, 1.3);
     // Lateral passage between the split trunk's surface and the nearest
     // trunk surface on each side, among trunks within ±2 m in y.
     let near: Vec<_> = t
@@ -125,11 +130,13 @@ fn forest_split_trunk_has_passages_for_both_triangles() {
         .filter(|(q, _, _)| q[0] > c[0])
         .map(|(q, rq, _)| (q[0] - rq) - (c[0] + r))
         .fold(f64::INFINITY, f64::min);
-    // A triangle of side 1.4 is 1.4 m wide, 1.8 m with its bodies; ≥ 3 m each side.
-    assert!(left >= 3.0 && left.is_finite(), "left passage {left}");
-    assert!(right >= 3.0 && right.is_finite(), "right passage {right}");
+    // A triangle of side 1.4 is 1.4 m wide, 1.8 m with its bodies (2.0 m
+    // with the planner's margins); the hexagon at s_lower (2.6 m) is not
+    // meant to squeeze through one side.
+    assert!(left >= 2.2 && left.is_finite(), "left passage {left}");
+    assert!(right >= 2.2 && right.is_finite(), "right passage {right}");
     assert!(
-        (left - 3.35).abs() < 1e-9 && (right - 3.6).abs() < 1e-9,
+        (left - 2.55).abs() < 1e-9 && (right - 2.6).abs() < 1e-9,
         "{left} {right}"
     );
 }

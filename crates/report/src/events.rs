@@ -42,10 +42,11 @@ pub enum WorldEvent {
         t: f64,
         /// Collision events over the flight.
         collisions: usize,
-        /// Minimum clearance between any UAV body and any obstacle (m).
-        min_obstacle_clearance_m: f64,
-        /// Minimum centre distance between two UAVs (m).
-        min_separation_m: f64,
+        /// Minimum clearance between any UAV body and any obstacle (m);
+        /// `None` when there is no obstacle.
+        min_obstacle_clearance_m: Option<f64>,
+        /// Minimum centre distance between two UAVs (m); `None` for one UAV.
+        min_separation_m: Option<f64>,
     },
 }
 
