@@ -600,7 +600,7 @@ impl Agent<'_> {
             events.push(format!("missing {missing:?}"));
         }
 
-        emit(&AgentEvent::Step(AgentStep {
+        emit(&AgentEvent::Step(Box::new(AgentStep {
             id: me,
             step,
             t: msg.t,
@@ -623,7 +623,7 @@ impl Agent<'_> {
             disagreements: u32::from(disagree),
             events,
             target: cmd.target,
-        }));
+        })));
         let next_formation = if reassign { None } else { Some(fd.state) };
         Ok((next, next_formation, reassign))
     }

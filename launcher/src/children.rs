@@ -98,12 +98,12 @@ impl Children {
     /// `grace`) and reaps them.
     pub async fn stop(&mut self, which: impl Fn(Role) -> bool, grace: Duration) {
         for (role, child) in &self.procs {
-            if which(*role) {
-                if let Some(pid) = child.id() {
-                    // SAFETY: as in `signal`.
-                    unsafe {
-                        libc::kill(pid as i32, libc::SIGTERM);
-                    }
+            if which(*role)
+                && let Some(pid) = child.id()
+            {
+                // SAFETY: kill(2) with a pid we spawned and have not reaped yet.
+                unsafe {
+                    libc::kill(pid as i32, libc::SIGTERM);
                 }
             }
         }

@@ -223,7 +223,7 @@ async fn supervise(
     let s = &plan.scenario;
     let goal = s.mission.goal;
     let started = Instant::now();
-    let timeout = Duration::from_secs_f64(s.run.timeout_s as f64);
+    let timeout = Duration::from_secs_f64(s.run.timeout_s);
     let mut best = f64::INFINITY;
     let mut best_step = 0u64;
     let mut last_heard = Instant::now();

@@ -77,7 +77,7 @@ impl Flight {
         match e {
             AgentEvent::Ready { .. } => {}
             AgentEvent::Step(s) => {
-                self.agent_steps.insert((s.step, s.id), s);
+                self.agent_steps.insert((s.step, s.id), *s);
             }
             AgentEvent::Exit { rejected, .. } => {
                 for (k, v) in rejected {

@@ -60,8 +60,8 @@ impl Protocol for SummaryFlood {
         match payload {
             Payload::Heartbeat => Ok(()),
             Payload::Groups(s) if valid(s, &self.members) => {
-                if !self.known.contains_key(&s.group) {
-                    self.known.insert(s.group, s.clone());
+                if let std::collections::btree_map::Entry::Vacant(e) = self.known.entry(s.group) {
+                    e.insert(s.clone());
                     self.fresh.insert(s.group);
                 }
                 Ok(())

@@ -104,7 +104,7 @@ pub enum AgentEvent {
         id: u32,
     },
     /// A planning step.
-    Step(AgentStep),
+    Step(Box<AgentStep>),
     /// The agent stops (reason in text).
     Exit {
         /// Agent id.
