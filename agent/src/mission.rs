@@ -623,6 +623,7 @@ impl Agent<'_> {
             disagreements: u32::from(disagree),
             events,
             target: cmd.target,
+            region: region::to_rows(&merged),
         })));
         let next_formation = if reassign { None } else { Some(fd.state) };
         Ok((next, next_formation, reassign))

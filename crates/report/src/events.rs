@@ -92,6 +92,11 @@ pub struct AgentStep {
     pub events: Vec<String>,
     /// Own target (m).
     pub target: [f64; 3],
+    /// The merged obstacle-free region of the step (rows a·x ≤ b as
+    /// `[a_x, a_y, a_z, b]`, redundant rows removed), for the region
+    /// snapshots of the report.
+    #[serde(default)]
+    pub region: Vec<[f64; 4]>,
 }
 
 /// One line of an agent's stdout.
