@@ -348,8 +348,17 @@ impl Agent<'_> {
                 .collect();
             points = obstacle_points(&u, &unknown, reach);
         }
-        let ranges = direction::ranges(&points, &v3(pos), &self.p.headings, &self.p.direction);
-        let obstacle = direction::obstacle_costs(&ranges, &self.p.direction);
+        let mates: Vec<Vector3<f64>> = group
+            .iter()
+            .filter_map(|i| {
+                if *i == me {
+                    Some(v3(pos))
+                } else {
+                    swarm.positions.get(i).map(|p| v3(*p))
+                }
+            })
+            .collect();
+        let obstacle = step::direction_costs(&points, &v3(pos), &mates, &self.p);
         let bins: Vec<(u16, f64)> = obstacle
             .iter()
             .enumerate()

@@ -68,6 +68,89 @@ pub struct Member {
     pub obstacle: Vec<f64>,
 }
 
+/// The half-width the formation's footprint can be brought down to across
+/// the goal direction: `s_lower · cos θ_max · max |aᵢ|` for the narrowest
+/// candidate shape (the preferred one, and the other one when switching is
+/// enabled), with `aᵢ` the lateral unit offsets of eq. (3-1) … (3-3).
+pub fn min_half_width(n: usize, p: &PlannerParams) -> f64 {
+    let half = |kind| {
+        shape::offsets(kind, n)
+            .iter()
+            .map(|v| v.x.abs())
+            .fold(0.0, f64::max)
+    };
+    let mut w = half(p.preferred);
+    if p.switching {
+        w = w.min(half(p.preferred.other()));
+    }
+    p.s_lower * p.theta_max.min(std::f64::consts::FRAC_PI_2).cos() * w
+}
+
+/// One agent's obstacle row of eq. (3-4), with the `∞` rule (`d_θ < d_s`)
+/// judged at the agent's *reachable* position instead of where it is.
+///
+/// Deviation from the thesis (DESIGN notes): the thesis blocks a heading
+/// for the whole group as soon as one member sees an obstacle within one
+/// step along it (max-consensus keeps the `∞`). A member on the edge of the
+/// formation then blocks every gap narrower than the current formation,
+/// before the optimization (eq. 3-14) gets the chance to shrink or rotate
+/// the formation into it, and the team turns away (Fig. 3.13's narrow
+/// passage becomes a deadlock). Here the `∞` is decided from
+/// `p' = p − (1 − k)·((p − c)·l)·l`, the agent's position with its lateral
+/// offset from the group centre `c` scaled by
+/// `k = min(1, min_half_width / current half-width)` (`l` the horizontal
+/// unit vector across the direction to the goal): the narrowest the
+/// formation can become. The finite part `(R_det − d_θ)·w_d` still uses
+/// the agent's own ranges, so the per-member preferences that drive the
+/// split decision (eq. 3-6 … 3-8) are unchanged. Safety does not rest on
+/// this rule: targets always lie in the obstacle-free region.
+///
+/// `group` holds the positions of the group's members (own included); with
+/// fewer than two the rule is the thesis's. The result has one value per
+/// heading of `p.headings`.
+pub fn direction_costs(
+    points_world: &[Vector3<f64>],
+    position: &Vector3<f64>,
+    group: &[Vector3<f64>],
+    p: &PlannerParams,
+) -> Vec<f64> {
+    let own = direction::ranges(points_world, position, &p.headings, &p.direction);
+    let finite: Vec<&Vector3<f64>> = group
+        .iter()
+        .filter(|q| q.iter().all(|v| v.is_finite()))
+        .collect();
+    let reachable = if finite.len() < 2 || !position.iter().all(|v| v.is_finite()) {
+        None
+    } else {
+        let c = finite.iter().fold(Vector3::zeros(), |a, q| a + *q) / finite.len() as f64;
+        Frame::towards(&c, &p.goal).map(|frame| {
+            let lat = |q: &Vector3<f64>| (q - c).dot(&frame.right);
+            let current = finite.iter().map(|q| lat(q).abs()).fold(0.0, f64::max);
+            let k = if current > 1e-9 {
+                (min_half_width(finite.len(), p) / current).min(1.0)
+            } else {
+                1.0
+            };
+            position - frame.right * ((1.0 - k) * lat(position))
+        })
+    };
+    let blocked = match &reachable {
+        Some(q) => direction::ranges(points_world, q, &p.headings, &p.direction),
+        None => own.clone(),
+    };
+    let d = &p.direction;
+    own.iter()
+        .zip(&blocked)
+        .map(|(&r, &b)| {
+            if b.is_nan() || b < d.step_length || r.is_nan() {
+                f64::INFINITY
+            } else {
+                direction::obstacle_costs(&[r.max(d.step_length)], d)[0]
+            }
+        })
+        .collect()
+}
+
 /// Result of the direction half (eq. 3-4 … 3-8).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DirectionDecision {
