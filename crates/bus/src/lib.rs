@@ -12,6 +12,7 @@ pub mod liveness;
 pub mod mission;
 pub mod port;
 pub mod signals;
+pub mod socket;
 pub mod swarm;
 pub mod wire;
 pub mod world;
