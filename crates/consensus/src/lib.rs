@@ -7,7 +7,7 @@
 //!
 //! Modules: [`graph`] (communication graph and diameter `d`, §3.1.7),
 //! [`max_merge`] (Alg. 3.1), [`union`] (Alg. 3.4), [`digest`] (decision
-//! digests), [`round`] (the `d`-round driver [`run_exchange`]),
+//! digests), [`loss`] (agreed membership change after a failure), [`round`] (the `d`-round driver [`run_exchange`]),
 //! [`membership`] (the group and its agreed positions), [`wire`] (messages
 //! and their size bounds).
 #![warn(missing_docs)]
@@ -17,6 +17,7 @@ pub mod clock;
 pub mod digest;
 pub mod graph;
 pub mod groups;
+pub mod loss;
 pub mod max_merge;
 pub mod membership;
 pub mod protocol;
@@ -32,6 +33,7 @@ pub use clock::{Clock, SystemClock, TickClock};
 pub use digest::{DigestFlood, Fnv1a, Tally, digest_f64s, tally};
 pub use graph::CommGraph;
 pub use groups::SummaryFlood;
+pub use loss::LossFlood;
 pub use max_merge::MaxMerge;
 pub use membership::Membership;
 pub use protocol::{Dissemination, Protocol, Reject};

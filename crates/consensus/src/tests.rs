@@ -730,3 +730,111 @@ fn tick_clock_makes_round_times_deterministic() {
     // Per round: the start reading, one reading per receive, the end reading.
     assert_eq!(r1.round_us, vec![3, 3]);
 }
+
+/// One step of the survivors of a 4-agent group whose agent 3 died: the
+/// cost exchange of step `k` times out on 3, agent 0 alone proposes to drop
+/// it (the others have not seen its deadline yet), the loss flood runs over
+/// the members whose rows arrived, and at step `k + 1` every survivor runs
+/// with the same 3-member group and no timeout.
+#[test]
+fn membership_change_is_agreed_at_one_step_boundary() {
+    use crate::LossFlood;
+    let members: Vec<_> = (0..4).map(|i| (i, [i as f64, 0.0, 0.0])).collect();
+    let mut links = Hub::endpoints(&ids(&members), usize::MAX);
+    let _dead = links.pop();
+    let live = &members[..3];
+    let before = Membership::new(members.clone());
+    type Out = (BTreeSet<u32>, BTreeSet<u32>, ExchangeReport, BTreeSet<u32>);
+    let out: BTreeMap<u32, Out> = std::thread::scope(|s| {
+        let hs: Vec<_> = live
+            .iter()
+            .zip(links)
+            .map(|(&(id, pos), mut link)| {
+                let before = &before;
+                s.spawn(move || {
+                    // Real time: the deadlines must pass while peers are blocked.
+                    let clock = crate::SystemClock::new();
+                    let t = Duration::from_millis(300);
+                    let hdr = |phase, step| Header {
+                        step,
+                        ..header(id, pos, phase)
+                    };
+                    let mut inbox = Inbox::default();
+                    // Step k: costs over the old group.
+                    let ctx = RoundCtx::new(hdr(Phase::Costs, STEP), before, 100.0, t, &clock)
+                        .unwrap();
+                    let mut m = MaxMerge::new(
+                        own_row(id, pos),
+                        M,
+                        before.ids(),
+                        Dissemination::Delta,
+                    )
+                    .unwrap();
+                    let r = run_exchange(&mut link, &ctx, &mut m, &mut inbox).unwrap();
+                    let missing = r.missing.clone();
+                    // Loss flood over the members whose rows arrived.
+                    let present = Membership::from_rows(m.rows());
+                    let ctx =
+                        RoundCtx::new(hdr(Phase::Membership, STEP), &present, 100.0, t, &clock)
+                            .unwrap();
+                    let suspects: Vec<u32> = if id == 0 { vec![3] } else { vec![] };
+                    let mut lf = LossFlood::new(suspects, before.ids(), Dissemination::Delta);
+                    run_exchange(&mut link, &ctx, &mut lf, &mut inbox).unwrap();
+                    let lost = lf.lost().clone();
+                    // Step k + 1: the new group.
+                    let after = before.without(lost.iter().copied());
+                    let ctx = RoundCtx::new(hdr(Phase::Costs, STEP + 1), &after, 100.0, t, &clock)
+                        .unwrap();
+                    let mut m =
+                        MaxMerge::new(own_row(id, pos), M, after.ids(), Dissemination::Delta)
+                            .unwrap();
+                    let r2 = run_exchange(&mut link, &ctx, &mut m, &mut inbox).unwrap();
+                    let rows: BTreeSet<u32> = m.rows().keys().copied().collect();
+                    (id, (missing, lost, r2, rows))
+                })
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(out.len(), 3);
+    for (id, (missing, lost, r2, rows)) in &out {
+        assert_eq!(missing, &BTreeSet::from([3]), "agent {id}");
+        assert_eq!(lost, &BTreeSet::from([3]), "agent {id}");
+        assert!(r2.missing.is_empty(), "agent {id}: {:?}", r2.missing);
+        assert_eq!(rows, &BTreeSet::from([0, 1, 2]), "agent {id}");
+    }
+}
+
+/// A member that comes back after being dropped is not heard: its
+/// envelopes for the old step are stale, for the new step not a member's.
+#[test]
+fn dropped_member_that_resumes_is_ignored() {
+    let members: Vec<_> = (0..3).map(|i| (i, [i as f64, 0.0, 0.0])).collect();
+    let group = Membership::new(members.clone()).without([2]);
+    let script = vec![
+        // Step STEP − 1 (before it hung): stale.
+        Envelope {
+            step: STEP - 1,
+            ..env(2, 1, Payload::Costs(vec![row_at(2)]))
+        },
+        // Current step, but no longer a member.
+        env(2, 1, Payload::Costs(vec![row_at(2)])),
+        env(1, 1, Payload::Costs(vec![row_at(1)])),
+    ];
+    let mut link = ScriptLink::new(script);
+    let clock = TickClock::new(1);
+    let ctx = RoundCtx::new(
+        header(0, [0.0; 3], Phase::Costs),
+        &group,
+        100.0,
+        Duration::from_millis(50),
+        &clock,
+    )
+    .unwrap();
+    let mut m = MaxMerge::new(row_at(0), M, group.ids(), Dissemination::Delta).unwrap();
+    let r = run_exchange(&mut link, &ctx, &mut m, &mut Inbox::default()).unwrap();
+    assert_eq!(m.rows().keys().copied().collect::<Vec<_>>(), vec![0, 1]);
+    assert_eq!(r.rejected.get(&Reject::Stale), Some(&1));
+    assert_eq!(r.rejected.get(&Reject::NotMember), Some(&1));
+    assert!(r.missing.is_empty());
+}

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Bumped on every incompatible change of [`Envelope`] or [`Payload`].
-pub const PROTOCOL_VERSION: u16 = 2;
+pub const PROTOCOL_VERSION: u16 = 3;
 
 /// Which exchange of a planning step a message belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -22,6 +22,9 @@ pub enum Phase {
     Decision,
     /// What the merge test (eq. 3-9/3-10) needs from the other group.
     Groups,
+    /// Which members the group drops at the end of the step
+    /// ([`LossFlood`](crate::LossFlood)).
+    Membership,
 }
 
 /// One robot's row of the cost matrix (eq. 3-4) in compact form: only the
@@ -76,6 +79,9 @@ pub enum Payload {
     /// Decision digests known to the sender, `(agent, digest)` with agents
     /// strictly increasing (flooded over the group like the cost rows).
     Digests(Vec<(u32, u64)>),
+    /// Members the sender proposes to drop (dead or silent for
+    /// `peer_timeout_ms`), ids strictly increasing.
+    Lost(Vec<u32>),
     /// Part `index` of `count` of one round's message when it does not fit
     /// in one envelope ([`Link::max_message_len`](crate::Link)); `body` is
     /// never itself a `Part`. A round's message without a wrapper is part 0
@@ -120,6 +126,7 @@ pub fn payload_len_bound(payload: &Payload) -> usize {
         Payload::Decision(_) => 8,
         Payload::Groups(g) => 64 + 8 * g.members.len(),
         Payload::Digests(d) => DIGEST_BOUND * d.len(),
+        Payload::Lost(ids) => 4 * ids.len(),
         Payload::Part { body, .. } => payload_len_bound(body),
     }
 }
