@@ -14,7 +14,6 @@ use consensus::{
     Inbox, Link, MaxMerge, Membership, PROTOCOL_VERSION, Payload, Phase, RoundCtx, SummaryFlood,
     SystemClock, run_exchange,
 };
-use formation::direction;
 use formation::nalgebra::{Vector2, Vector3};
 use formation::region::{self, Polytope};
 use formation::shape::ShapeKind;
@@ -496,7 +495,7 @@ impl Agent<'_> {
             &keep_out,
             keep_out_radius,
             &v3(pos),
-            &dir.waypoint,
+            &step::iris_seed(&dir, &self.p),
             &self.p,
         ) {
             Ok(poly) => region::to_rows(&poly),

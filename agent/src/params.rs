@@ -20,7 +20,9 @@ pub fn planner(s: &Scenario) -> PlannerParams {
             w_d: s.weights.w_d,
             r_det: s.sensing.r_det,
             step_length: s.planner.step_length,
-            slab_half_height: 0.5,
+            // The vertical extent of the flat formation (body + margin):
+            // a floor or roof outside it does not block a heading.
+            slab_half_height: s.vehicle.radius + MARGIN,
             inflate: s.vehicle.radius + MARGIN,
         },
         goal: Vector3::from(s.mission.goal),

@@ -114,30 +114,37 @@ pub fn direction_costs(
     group: &[Vector3<f64>],
     p: &PlannerParams,
 ) -> Vec<f64> {
-    let own = direction::ranges(points_world, position, &p.headings, &p.direction);
+    let thesis = || {
+        direction::obstacle_costs(
+            &direction::ranges(points_world, position, &p.headings, &p.direction),
+            &p.direction,
+        )
+    };
     let finite: Vec<&Vector3<f64>> = group
         .iter()
         .filter(|q| q.iter().all(|v| v.is_finite()))
         .collect();
-    let reachable = if finite.len() < 2 || !position.iter().all(|v| v.is_finite()) {
-        None
+    if finite.len() < 2 || !position.iter().all(|v| v.is_finite()) {
+        return thesis();
+    }
+    let c = finite.iter().fold(Vector3::zeros(), |a, q| a + *q) / finite.len() as f64;
+    let Some(frame) = Frame::towards(&c, &p.goal) else {
+        return thesis();
+    };
+    let lat = |q: &Vector3<f64>| (q - c).dot(&frame.right);
+    let current = finite.iter().map(|q| lat(q).abs()).fold(0.0, f64::max);
+    let k = if current > 1e-9 {
+        (min_half_width(finite.len(), p) / current).min(1.0)
     } else {
-        let c = finite.iter().fold(Vector3::zeros(), |a, q| a + *q) / finite.len() as f64;
-        Frame::towards(&c, &p.goal).map(|frame| {
-            let lat = |q: &Vector3<f64>| (q - c).dot(&frame.right);
-            let current = finite.iter().map(|q| lat(q).abs()).fold(0.0, f64::max);
-            let k = if current > 1e-9 {
-                (min_half_width(finite.len(), p) / current).min(1.0)
-            } else {
-                1.0
-            };
-            position - frame.right * ((1.0 - k) * lat(position))
-        })
+        1.0
     };
-    let blocked = match &reachable {
-        Some(q) => direction::ranges(points_world, q, &p.headings, &p.direction),
-        None => own.clone(),
-    };
+    // Both positions at the group's flight level: the formation can be
+    // flattened (θ = 0 is horizontal), so a member's vertical offset is not
+    // where the formation will be.
+    let level = Vector3::new(position.x, position.y, c.z);
+    let reachable = level - frame.right * ((1.0 - k) * lat(position));
+    let own = direction::ranges(points_world, &level, &p.headings, &p.direction);
+    let blocked = direction::ranges(points_world, &reachable, &p.headings, &p.direction);
     let d = &p.direction;
     own.iter()
         .zip(&blocked)
@@ -237,6 +244,31 @@ pub fn direction_step(
         best,
         ids,
         split,
+    }
+}
+
+/// How far beyond the waypoint IRIS is seeded, as a fraction of the step
+/// length (see [`iris_seed`]).
+pub const SEED_LOOKAHEAD: f64 = 0.5;
+
+/// The seed of every member's IRIS (Alg. 3.4 line 2): the waypoint moved
+/// `SEED_LOOKAHEAD · step_length` further along the agreed heading (the
+/// waypoint itself when holding or at the goal).
+///
+/// Deviation from the thesis, which grows the region from the waypoint: in
+/// front of a passage (a gap, a tunnel) a region grown from a waypoint just
+/// short of it fills the open space before the passage and never contains
+/// it, so the formation cannot enter and stalls. Seeded a little further,
+/// the region is the passage extended backwards, which contains the
+/// waypoint whenever the way is free. Every member computes the same seed
+/// from the shared decision.
+pub fn iris_seed(dir: &DirectionDecision, p: &PlannerParams) -> Vector3<f64> {
+    match dir.heading {
+        Some(h) if (dir.waypoint - p.goal).xy().norm() > 1e-9 => {
+            dir.waypoint
+                + Vector3::new(h.cos(), h.sin(), 0.0) * (SEED_LOOKAHEAD * p.direction.step_length)
+        }
+        _ => dir.waypoint,
     }
 }
 
