@@ -19,6 +19,10 @@ pub enum Command {
     Run(RunArgs),
     /// Check a scenario file and print what it describes.
     Validate(ValidateArgs),
+    /// Fly a scenario once per value of one parameter (thesis chapter 5).
+    Sweep(crate::sweep::SweepArgs),
+    /// Regenerate plots/ and report.html of finished run directories.
+    Plot(crate::plots::PlotArgs),
 }
 
 #[derive(Args, Clone, Debug)]

@@ -7,6 +7,8 @@ mod children;
 mod cli;
 mod mission;
 mod output;
+mod plots;
+mod sweep;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -16,6 +18,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         cli::Command::Validate(args) => cli::validate(&args),
         cli::Command::Run(args) => mission::run(args),
+        cli::Command::Sweep(args) => sweep::run(&args),
+        cli::Command::Plot(args) => plots::run(&args),
     };
     match result {
         Ok(code) => code,

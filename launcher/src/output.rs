@@ -219,5 +219,6 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
     };
     let json = serde_json::to_string_pretty(&summary)?;
     std::fs::write(plan.out.join("summary.json"), json + "\n").context("writing summary.json")?;
+    crate::plots::write(&plan.out);
     Ok(summary)
 }

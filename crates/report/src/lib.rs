@@ -1,9 +1,38 @@
 //! The flight log of a mission and what is computed from it: the JSON-line
 //! events that `worldsim` and `agent` print for the launcher ([`events`]),
-//! the output files of DESIGN §8 ([`files`]) and the metrics of chapters 4
-//! and 5 ([`metrics`]).
+//! the output files of DESIGN §8 ([`files`]), the metrics of chapters 4
+//! and 5 ([`metrics`]), the figures of chapter 4 as SVG ([`plots`], drawn
+//! with [`svg`]), the self-contained `report.html` ([`html`]) and the
+//! sensitivity analysis of chapter 5 ([`sweep`]).
 #![warn(missing_docs)]
 
 pub mod events;
 pub mod files;
+pub mod html;
 pub mod metrics;
+pub mod plots;
+pub mod svg;
+pub mod sweep;
+
+use std::path::PathBuf;
+
+/// Errors of reading a run directory and writing plots or reports.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A file's content is not what the run should have written.
+    #[error("{}: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}

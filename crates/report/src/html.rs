@@ -1,0 +1,243 @@
+//! `report.html`: one self-contained page (no script, no network, every
+//! figure inlined as SVG) with the summary table of a run and its plots.
+//!
+//! Numbers are printed from `summary.json` with fixed decimals: times in s
+//! and lengths in m with 2, clearance and separation with 3, milliseconds
+//! with 2, microseconds with 0, δ_t/δ_s/δ_r with 3.
+
+use crate::ReportError;
+use crate::metrics::{self, percentile_sorted};
+use crate::plots::{self, Plot, RunData};
+use crate::svg::esc;
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Formats JSON number `v` with `dec` decimals; `n/a` for null or missing.
+pub fn num(v: &Value, dec: usize) -> String {
+    match v.as_f64() {
+        Some(x) if x.is_finite() => format!("{x:.dec$}"),
+        _ => "n/a".to_string(),
+    }
+}
+
+/// `p50 / p90 / p99 / max` of `values` with `dec` decimals (`n/a` when empty).
+pub fn percentiles(values: &[f64], dec: usize) -> String {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return "n/a".into();
+    }
+    v.sort_by(f64::total_cmp);
+    [0.5, 0.9, 0.99, 1.0]
+        .iter()
+        .map(|q| format!("{:.dec$}", percentile_sorted(&v, *q)))
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
+fn straight_line(data: &RunData) -> f64 {
+    let (s, g) = (data.scenario.mission.start, data.scenario.mission.goal);
+    metrics::path_length(&[s, g])
+}
+
+const STYLE: &str = "body{font-family:sans-serif;margin:24px;max-width:1100px;color:#222}\
+table{border-collapse:collapse;margin:8px 0 20px}td,th{border:1px solid #ccc;padding:4px 10px;text-align:left}\
+th{background:#f2f2f2}td.n{text-align:right;font-variant-numeric:tabular-nums}\
+figure{margin:18px 0;border-top:1px solid #ddd;padding-top:8px}figcaption{font-weight:bold;margin-bottom:6px}\
+svg{max-width:100%;height:auto}.bad{color:#b00020;font-weight:bold}.good{color:#1b7a1b;font-weight:bold}";
+
+/// The report page of `data` with `plots` inlined.
+pub fn page(data: &RunData, plots: &[Plot]) -> String {
+    let s = &data.summary;
+    let mut h = String::new();
+    let title = format!(
+        "Mission {} ({}, {} UAVs)",
+        s["mission"].as_str().unwrap_or("?"),
+        data.scenario.mission.name,
+        data.scenario.mission.uavs
+    );
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title><style>{STYLE}</style></head><body>\n<h1>{}</h1>\n",
+        esc(&title),
+        esc(&title)
+    );
+    let outcome = s["outcome"].as_str().unwrap_or("unknown");
+    let ok = s["reached_goal"].as_bool().unwrap_or(false);
+    let straight = straight_line(data);
+    let paths: Vec<f64> = s["path_length_m"]
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_f64).collect())
+        .unwrap_or_default();
+    let pmin = paths.iter().copied().fold(f64::INFINITY, f64::min);
+    let pmax = paths.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let lost: Vec<String> = s["agents_lost"]
+        .as_array()
+        .map(|a| a.iter().map(|v| v.to_string()).collect())
+        .unwrap_or_default();
+    let planning: Vec<f64> = data.steps.iter().map(|r| r.planning_ms).collect();
+    let wall: Vec<f64> = data.steps.iter().map(|r| r.step_wall_ms).collect();
+    let rounds: Vec<f64> = data
+        .steps
+        .iter()
+        .flat_map(|r| r.round_us.iter().map(|&u| u as f64))
+        .collect();
+    let stats = |key: &str, dec: usize| -> String {
+        format!(
+            "{} / {} / {}",
+            num(&s[key]["mean"], dec),
+            num(&s[key]["p99"], dec),
+            num(&s[key]["max"], dec)
+        )
+    };
+    let rows: Vec<(&str, String)> = vec![
+        (
+            "Outcome",
+            format!(
+                "<span class=\"{}\">{}</span>",
+                if ok { "good" } else { "bad" },
+                esc(outcome)
+            ),
+        ),
+        ("Mission time (s)", num(&s["mission_time_s"], 2)),
+        ("Planning steps", num(&s["steps"], 0)),
+        ("Straight line start → goal (m)", format!("{straight:.2}")),
+        (
+            "Path length min – max (m)",
+            if paths.is_empty() {
+                "n/a".into()
+            } else {
+                format!(
+                    "{pmin:.2} – {pmax:.2} ({:.1} % – {:.1} % of the straight line)",
+                    100.0 * pmin / straight.max(1e-9),
+                    100.0 * pmax / straight.max(1e-9)
+                )
+            },
+        ),
+        ("Collisions", num(&s["collisions"], 0)),
+        (
+            "Min clearance UAV body – obstacle (m)",
+            num(&s["min_obstacle_clearance_m"], 3),
+        ),
+        (
+            "Min separation between UAV centres (m)",
+            num(&s["min_separation_m"], 3),
+        ),
+        (
+            "Splits / merges",
+            format!("{} / {}", num(&s["splits"], 0), num(&s["merges"], 0)),
+        ),
+        (
+            "Agents lost",
+            if lost.is_empty() {
+                "none".into()
+            } else {
+                lost.join(", ")
+            },
+        ),
+        ("Decision disagreements", num(&s["disagreements"], 0)),
+        (
+            "Planning time per agent-step mean / p99 / max (ms)",
+            stats("planning_ms", 2),
+        ),
+        (
+            "Step wall time mean / p99 / max (ms)",
+            stats("step_wall_ms", 2),
+        ),
+        (
+            "Consensus round mean / p99 / max (µs)",
+            stats("consensus_round_us", 0),
+        ),
+        (
+            "Planning time p50 / p90 / p99 / max (ms)",
+            percentiles(&planning, 2),
+        ),
+        (
+            "Step wall time p50 / p90 / p99 / max (ms)",
+            percentiles(&wall, 2),
+        ),
+        (
+            "Consensus round p50 / p90 / p99 / max (µs)",
+            percentiles(&rounds, 0),
+        ),
+        (
+            "δ_t (m) / δ_s (m) / δ_r (rad) (chapter 5)",
+            format!(
+                "{} / {} / {}",
+                num(&s["delta_t_m"], 3),
+                num(&s["delta_s_m"], 3),
+                num(&s["delta_r_rad"], 3)
+            ),
+        ),
+    ];
+    h.push_str("<h2>Summary</h2>\n<table id=\"summary\">\n");
+    for (k, v) in rows {
+        let _ = writeln!(h, "<tr><th>{}</th><td class=\"n\">{v}</td></tr>", esc(k));
+    }
+    h.push_str("</table>\n<h2>Path length per UAV</h2>\n<table id=\"paths\"><tr><th>UAV</th><th>path (m)</th><th>÷ straight line</th></tr>\n");
+    for (i, p) in paths.iter().enumerate() {
+        let _ = writeln!(
+            h,
+            "<tr><td>{i}</td><td class=\"n\">{p:.2}</td><td class=\"n\">{:.3}</td></tr>",
+            p / straight.max(1e-9)
+        );
+    }
+    h.push_str("</table>\n");
+    if let Some(rej) = s["rejected_messages"].as_object().filter(|m| !m.is_empty()) {
+        let list: Vec<String> = rej
+            .iter()
+            .map(|(k, v)| format!("{} {}", esc(k), v))
+            .collect();
+        let _ = writeln!(
+            h,
+            "<p>Swarm messages dropped by the receivers (summed over agents): {}.</p>",
+            list.join(", ")
+        );
+    }
+    h.push_str("<h2>Figures</h2>\n");
+    for p in plots {
+        let body = p
+            .svg
+            .strip_prefix("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n")
+            .unwrap_or(&p.svg);
+        let _ = write!(
+            h,
+            "<figure id=\"{}\"><figcaption>{} <small>(plots/{})</small></figcaption>\n{body}</figure>\n",
+            esc(p.file.trim_end_matches(".svg")),
+            plots::describe(p),
+            esc(&p.file)
+        );
+    }
+    let _ = writeln!(
+        h,
+        "<p><small>Generated from {} by the report crate; regenerate with <code>launcher plot DIR</code>.</small></p>\n</body></html>",
+        esc(&data.dir.display().to_string())
+    );
+    h
+}
+
+/// Loads run directory `dir`, writes `dir/plots/*.svg` and
+/// `dir/report.html`; returns the plots.
+pub fn write_run_report(dir: &Path) -> Result<Vec<Plot>, ReportError> {
+    let data = RunData::load(dir)?;
+    let plots = plots::write_all(&data, &dir.join("plots"))?;
+    let path = dir.join("report.html");
+    std::fs::write(&path, page(&data, &plots))
+        .map_err(|source| ReportError::Io { path, source })?;
+    Ok(plots)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn number_formatting() {
+        assert_eq!(num(&serde_json::json!(25.1119), 2), "25.11");
+        assert_eq!(num(&Value::Null, 2), "n/a");
+        assert_eq!(num(&serde_json::json!(3), 0), "3");
+        let v: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(percentiles(&v, 0), "50 / 90 / 99 / 100");
+        assert_eq!(percentiles(&[], 1), "n/a");
+    }
+}
