@@ -5,6 +5,7 @@
 //! `crates/formation`, every agreement from `crates/consensus`. One JSON
 //! line per step on stdout (`report::events::AgentEvent`), logs on stderr.
 
+mod bench;
 mod mission;
 mod params;
 mod scan;
@@ -36,6 +37,18 @@ pub struct Args {
 }
 
 fn main() -> ExitCode {
+    // `agent bench …` (launcher bench); every other command line is the
+    // mission's, unchanged.
+    if std::env::args_os().nth(1).is_some_and(|a| a == "bench") {
+        bus::signals::install();
+        return match bench::main(std::env::args_os().skip(1)) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("agent bench: {e:#}");
+                ExitCode::from(1)
+            }
+        };
+    }
     let args = Args::parse();
     bus::signals::install();
     match run(&args) {

@@ -19,6 +19,9 @@ pub enum Command {
     Run(RunArgs),
     /// Check a scenario file and print what it describes.
     Validate(ValidateArgs),
+    /// Benchmarks: consensus rounds (iceoryx2 vs sockets vs one hop) and
+    /// planning time per step (BENCHMARKS.md).
+    Bench(crate::bench::BenchArgs),
     /// Fly a scenario once per value of one parameter (thesis chapter 5).
     Sweep(crate::sweep::SweepArgs),
     /// Regenerate plots/ and report.html of finished run directories.

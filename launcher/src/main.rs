@@ -3,6 +3,7 @@
 //!
 //! Exit codes: 0 mission succeeded, 1 mission failed, 2 bad input.
 
+mod bench;
 mod children;
 mod cli;
 mod mission;
@@ -18,6 +19,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         cli::Command::Validate(args) => cli::validate(&args),
         cli::Command::Run(args) => mission::run(args),
+        cli::Command::Bench(args) => bench::run(args),
         cli::Command::Sweep(args) => sweep::run(&args),
         cli::Command::Plot(args) => plots::run(&args),
     };
