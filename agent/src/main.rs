@@ -8,6 +8,7 @@
 mod bench;
 mod mission;
 mod params;
+mod peers;
 mod scan;
 
 use anyhow::Result;

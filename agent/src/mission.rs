@@ -1,6 +1,23 @@
 //! The loop of DESIGN §3 for one UAV, in lockstep with worldsim.
+//!
+//! One planning step is a sequence of phases (one method each): sense and
+//! direction costs, cost consensus (Alg. 3.1), the merge test across groups
+//! (Alg. 3.3), region and hyperplane union (Alg. 3.4), optimization and
+//! assignment with the decision digest, the membership change, the command.
+//!
+//! Faults (issue 5): a member whose row is missing from the agreed cost
+//! matrix is left out of that step's formation (the shape is regenerated for
+//! the members present, so every survivor computes the same one) and its
+//! body counts as an obstacle; it is *dropped* once it is a suspect of some
+//! survivor ([`crate::peers`]: node dead, or silent for `peer_timeout_ms`)
+//! and the group has flooded the suspects ([`LossFlood`]), at the end of
+//! that step, with the reassign flag raised. A dropped agent is kept out:
+//! if it resumes (SIGCONT) it finds the simulator steps ahead of it, or
+//! itself in the agreed loss set, and exits; its UAV hovers (worldsim) and
+//! stays an obstacle.
 
 use crate::params;
+use crate::peers::PeerWatch;
 use crate::scan::obstacle_points;
 use anyhow::{Result, anyhow, bail};
 use bus::liveness::{NodeLiveness, Role as NodeRole, list_nodes};
@@ -11,14 +28,14 @@ use bus::world::{CommandMsg, CommandPublisher, SenseMsg, SenseSubscriber};
 use config::Scenario;
 use consensus::{
     CostRow, DigestFlood, Dissemination, Envelope, Fnv1a, GroupSummary, Header, HyperplaneUnion,
-    Inbox, Link, MaxMerge, Membership, PROTOCOL_VERSION, Payload, Phase, RoundCtx, SummaryFlood,
-    SystemClock, run_exchange,
+    Inbox, Link, LossFlood, MaxMerge, Membership, PROTOCOL_VERSION, Payload, Phase, RoundCtx,
+    SummaryFlood, SystemClock, run_exchange,
 };
 use formation::nalgebra::{Vector2, Vector3};
 use formation::region::{self, Polytope};
 use formation::shape::ShapeKind;
 use formation::split_merge::{self, GroupOutline, GroupState};
-use formation::step::{self, FormationState, Member, PlannerParams};
+use formation::step::{self, DirectionDecision, FormationDecision, FormationState, Member, PlannerParams};
 use report::events::{AgentEvent, AgentStep};
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
@@ -53,6 +70,9 @@ struct Swarm {
     positions: BTreeMap<u32, [f64; 3]>,
     /// Last target of every agent of the own group (as every member computed it).
     targets: BTreeMap<u32, [f64; 3]>,
+    /// Members of the own group whose rows were in the last agreed cost
+    /// matrix (the others' bodies are obstacles until they are back).
+    present: BTreeSet<u32>,
 }
 
 impl Swarm {
@@ -80,6 +100,44 @@ struct Agent<'a> {
     inbox: Inbox,
     clock: SystemClock,
     rejected: BTreeMap<String, u64>,
+    peers: PeerWatch,
+}
+
+/// What [`Agent::sense`] got.
+enum Sensed {
+    /// The sense message of the expected step.
+    Msg(SenseMsg),
+    /// SIGTERM / SIGINT.
+    Stopped,
+    /// The simulator is at a later step: this agent was left behind (it
+    /// hung) and the swarm went on without it.
+    Behind(u64),
+}
+
+/// Per-step scratch: who, where, and what the phases measured.
+struct StepCtx {
+    step: u64,
+    me: u32,
+    pos: [f64; 3],
+    group: BTreeSet<u32>,
+    gid: u32,
+    busy: Duration,
+    round_us: Vec<u64>,
+    events: Vec<String>,
+    stage_ms: [f64; 3],
+}
+
+impl StepCtx {
+    fn header(&self, mission: u64, phase: Phase, group: u32) -> Header {
+        Header {
+            mission,
+            step: self.step,
+            phase,
+            me: self.me,
+            group,
+            position: self.pos,
+        }
+    }
 }
 
 /// Runs the mission for agent `id` until worldsim stops or SIGTERM.
@@ -103,6 +161,7 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         inbox: Inbox::new(64 * n.max(8)),
         clock: SystemClock::new(),
         rejected: BTreeMap::new(),
+        peers: PeerWatch::new(0..n as u32, Duration::from_millis(s.comms.peer_timeout_ms)),
     };
     let reason = match a.run() {
         Ok(r) => r,
@@ -152,24 +211,29 @@ impl Agent<'_> {
             .unwrap_or(false)
     }
 
-    /// The sense message of `step`, or why there is none.
-    fn sense(&mut self, step: u64, budget: Duration) -> Result<Option<SenseMsg>> {
+    /// The sense message of `step`, or why there is none. Each `budget`
+    /// without one, the simulator's node is checked: not alive is an error
+    /// (the mission cannot go on), alive means keep waiting (lockstep
+    /// worldsim may be waiting for a late agent).
+    fn sense(&mut self, step: u64, budget: Duration) -> Result<Sensed> {
         let mut since = Instant::now();
         loop {
             if stop_requested() {
-                return Ok(None);
+                return Ok(Sensed::Stopped);
             }
             match self
                 .sense
-                .recv(Duration::from_millis(100))
+                .recv(Duration::from_millis(50).min(budget))
                 .map_err(|e| anyhow!("sense: {e}"))?
             {
-                Some(m) if m.step == step => return Ok(Some(m)),
+                Some(m) if m.step == step => return Ok(Sensed::Msg(m)),
+                Some(m) if m.step > step => return Ok(Sensed::Behind(m.step)),
                 Some(_) => {}
                 None if since.elapsed() >= budget => {
                     if !self.worldsim_alive() {
                         bail!(
-                            "the simulator is gone (no sense message for step {step} and no live worldsim node)"
+                            "the simulator is gone (no sense message for step {step} within {} ms and no live worldsim node)",
+                            budget.as_millis()
                         );
                     }
                     since = Instant::now();
@@ -254,36 +318,53 @@ impl Agent<'_> {
 
     fn run(&mut self) -> Result<String> {
         let first = match self.sense(0, STARTUP)? {
-            Some(m) => m,
-            None => return Ok("stopped before the first step".into()),
+            Sensed::Msg(m) => m,
+            Sensed::Stopped => return Ok("stopped before the first step".into()),
+            Sensed::Behind(k) => bail!("the simulator started at step {k}, not 0"),
         };
         let positions = self.barrier(first.position)?;
+        self.peers.heard(positions.keys().copied());
         emit(&AgentEvent::Ready { id: self.id });
         let mut swarm = Swarm {
             live: positions.keys().copied().collect(),
             groups: vec![positions.keys().copied().collect()],
             targets: positions.clone(),
+            present: positions.keys().copied().collect(),
             positions,
         };
         let mut formation: Option<FormationState> = None;
         let mut force_reassign = true;
         let mut msg = first;
         let mut step = 0u64;
+        let budget = Duration::from_millis(self.s.comms.peer_timeout_ms);
         loop {
             let (next_swarm, next_formation, reassign) =
                 self.step(step, &msg, &swarm, formation.as_ref(), force_reassign)?;
+            if !next_swarm.live.contains(&self.id) {
+                return Ok(format!(
+                    "kept out: the swarm dropped agent {} at step {step} (it was silent for {} ms)",
+                    self.id, self.s.comms.peer_timeout_ms
+                ));
+            }
             swarm = next_swarm;
             formation = next_formation;
             force_reassign = reassign;
             step += 1;
-            let budget = Duration::from_millis(self.s.comms.peer_timeout_ms) * 3;
             msg = match self.sense(step, budget)? {
-                Some(m) => m,
-                None => return Ok("stopped".into()),
+                Sensed::Msg(m) => m,
+                Sensed::Stopped => return Ok("stopped".into()),
+                Sensed::Behind(k) => {
+                    return Ok(format!(
+                        "kept out: resumed at step {step} but the simulator is at step {k}; the swarm has dropped agent {}",
+                        self.id
+                    ));
+                }
             };
         }
     }
 
+    /// Runs one exchange; the neighbours whose messages completed every
+    /// round count as heard.
     fn exchange<M: consensus::Protocol>(
         &mut self,
         header: Header,
@@ -301,8 +382,11 @@ impl Agent<'_> {
         .map_err(|e| anyhow!("{e}"))?;
         let report = run_exchange(&mut self.link, &ctx, machine, &mut self.inbox)
             .map_err(|e| anyhow!("{e}"))?;
+        let heard: Vec<u32> = ctx.neighbours.difference(&report.missing).copied().collect();
+        drop(ctx);
         round_us.extend(&report.round_us);
         self.count(&report);
+        self.peers.heard(heard);
         Ok(report)
     }
 
@@ -316,19 +400,80 @@ impl Agent<'_> {
         force_reassign: bool,
     ) -> Result<(Swarm, Option<FormationState>, bool)> {
         let wall = Instant::now();
-        let mut busy = Duration::ZERO;
-        let mut round_us = Vec::new();
-        let mut events = Vec::new();
-        let me = self.id;
-        let pos = msg.position;
-        let group = swarm.group_of(me);
-        let gid = *group.first().unwrap_or(&me);
-
-        // 1-2. Sense and direction costs (eq. 3-4).
+        let group = swarm.group_of(self.id);
+        let mut cx = StepCtx {
+            step,
+            me: self.id,
+            pos: msg.position,
+            gid: *group.first().unwrap_or(&self.id),
+            group,
+            busy: Duration::ZERO,
+            round_us: Vec::new(),
+            events: Vec::new(),
+            stage_ms: [0.0; 3],
+        };
+        let bins = self.direction_costs(&mut cx, msg, swarm);
+        let members = self.cost_consensus(&mut cx, swarm, bins)?;
+        let ids: Vec<u32> = members.iter().map(|m| m.id).collect();
+        let present = Membership::new(members.iter().map(|m| (m.id, m.position.into())));
         let t = Instant::now();
+        let dir = step::direction_step(&members, !swarm.split(), &self.p);
+        cx.busy += t.elapsed();
+        let (merge, others) = self.merge_test(&mut cx, swarm, &members, &dir, prev)?;
+        let merged = self.region(&mut cx, msg, &members, &others, &dir, &present)?;
+        let t = Instant::now();
+        let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
+        cx.busy += t.elapsed();
+        cx.stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
+        let disagree = self.decision(&mut cx, &fd, prev, &present)?;
+        let lost = self.membership_change(&mut cx, swarm, &present, &others)?;
+        let target = self.command(&cx, &fd)?;
+        let (next, reassign) = next_swarm(&mut cx, swarm, &members, &fd, &dir, merge, &others, &lost);
+
+        emit(&AgentEvent::Step(Box::new(AgentStep {
+            id: cx.me,
+            step,
+            t: msg.t,
+            group: cx.gid,
+            members: ids,
+            split: swarm.split(),
+            heading_deg: dir.heading.map(f64::to_degrees),
+            waypoint: dir.waypoint.into(),
+            size: fd.size,
+            rotation: fd.rotation,
+            shape: match fd.kind {
+                ShapeKind::Polygon => "polygon".into(),
+                ShapeKind::Lattice => "lattice".into(),
+            },
+            hyperplanes: merged.len(),
+            planning_ms: cx.busy.as_secs_f64() * 1e3,
+            stage_ms: cx.stage_ms,
+            step_wall_ms: wall.elapsed().as_secs_f64() * 1e3,
+            round_us: cx.round_us,
+            disagreements: u32::from(disagree),
+            events: cx.events,
+            target,
+            region: region::to_rows(&merged),
+        })));
+        let next_formation = if reassign { None } else { Some(fd.state) };
+        Ok((next, next_formation, reassign))
+    }
+
+    /// Steps 1-2: the own scan minus the bodies of the members present in
+    /// the last step, then the own row of direction costs (eq. 3-4) in
+    /// compact form (non-zero obstacle bins).
+    fn direction_costs(&self, cx: &mut StepCtx, msg: &SenseMsg, swarm: &Swarm) -> Vec<(u16, f64)> {
+        let t = Instant::now();
+        let (me, pos) = (cx.me, cx.pos);
         let mut bodies: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
         let mut unknown: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
-        for i in group.iter().filter(|&&i| i != me) {
+        let mates_ids: Vec<u32> = cx
+            .group
+            .iter()
+            .copied()
+            .filter(|i| *i != me && swarm.present.contains(i))
+            .collect();
+        for i in &mates_ids {
             if let Some(&p) = swarm.positions.get(i) {
                 match swarm.targets.get(i) {
                     Some(t) => bodies.push((v3(p), v3(*t))),
@@ -347,63 +492,55 @@ impl Agent<'_> {
                 .collect();
             points = obstacle_points(&u, &unknown, reach);
         }
-        let mates: Vec<Vector3<f64>> = group
+        let mut mates: Vec<Vector3<f64>> = mates_ids
             .iter()
-            .filter_map(|i| {
-                if *i == me {
-                    Some(v3(pos))
-                } else {
-                    swarm.positions.get(i).map(|p| v3(*p))
-                }
-            })
+            .filter_map(|i| swarm.positions.get(i).map(|p| v3(*p)))
             .collect();
+        mates.push(v3(pos));
         let obstacle = step::direction_costs(&points, &v3(pos), &mates, &self.p);
-        let bins: Vec<(u16, f64)> = obstacle
+        cx.busy += t.elapsed();
+        cx.stage_ms[0] = t.elapsed().as_secs_f64() * 1e3;
+        obstacle
             .iter()
             .enumerate()
             .filter(|(_, c)| **c != 0.0)
             .map(|(j, &c)| (j as u16, c))
-            .collect();
-        busy += t.elapsed();
-        let mut stage_ms = [t.elapsed().as_secs_f64() * 1e3, 0.0, 0.0];
+            .collect()
+    }
 
-        // 3. Cost consensus (Alg. 3.1) within the group.
-        let mut known: BTreeMap<u32, [f64; 3]> = group
+    /// Step 3: cost consensus (Alg. 3.1) within the group. The members are
+    /// those whose rows arrived (same set on every agent that got the same
+    /// rows), with the positions in their rows.
+    fn cost_consensus(
+        &mut self,
+        cx: &mut StepCtx,
+        swarm: &Swarm,
+        bins: Vec<(u16, f64)>,
+    ) -> Result<Vec<Member>> {
+        let mut known: BTreeMap<u32, [f64; 3]> = cx
+            .group
             .iter()
             .filter_map(|i| swarm.positions.get(i).map(|p| (*i, *p)))
             .collect();
-        known.insert(me, pos);
-        let membership = Membership::new(known.clone());
-        let mission = self.mission_hash;
-        let header = |phase, group| Header {
-            mission,
-            step,
-            phase,
-            me,
-            group,
-            position: pos,
-        };
+        known.insert(cx.me, cx.pos);
+        let membership = Membership::new(known);
         let own = CostRow {
-            robot: me,
-            position: pos,
+            robot: cx.me,
+            position: cx.pos,
             bins,
         };
         let mut mm = MaxMerge::new(
             own,
             self.p.headings.len(),
-            group.iter().copied(),
+            cx.group.iter().copied(),
             Dissemination::Delta,
         )
         .map_err(|e| anyhow!("{e}"))?;
-        self.exchange(
-            header(Phase::Costs, gid),
-            &membership,
-            &mut mm,
-            &mut round_us,
-        )?;
+        let header = cx.header(self.mission_hash, Phase::Costs, cx.gid);
+        self.exchange(header, &membership, &mut mm, &mut cx.round_us)?;
         let t = Instant::now();
         let m = self.p.headings.len();
-        let members: Vec<Member> = mm
+        let members = mm
             .rows()
             .values()
             .map(|r| {
@@ -420,87 +557,105 @@ impl Agent<'_> {
                 }
             })
             .collect();
-        let ids: Vec<u32> = members.iter().map(|m| m.id).collect();
+        cx.busy += t.elapsed();
+        Ok(members)
+    }
 
-        // 4. Direction and split (eq. 3-5 … 3-8, Alg. 3.2).
-        let dir = step::direction_step(&members, !swarm.split(), &self.p);
-        busy += t.elapsed();
-
-        // Merge test (Alg. 3.3): both groups' summaries over the whole swarm.
-        let mut merge = false;
-        let mut other_positions: BTreeMap<u32, [f64; 3]> = BTreeMap::new();
-        if swarm.split() {
-            let own = GroupSummary {
-                group: gid,
-                members: ids.clone(),
-                center: dir.center.into(),
-                heading: dir.heading,
-                positions: members.iter().map(|m| m.position.into()).collect(),
-            };
-            let all: BTreeMap<u32, [f64; 3]> = swarm
-                .positions
-                .iter()
-                .filter(|(i, _)| swarm.live.contains(i))
-                .map(|(i, p)| (*i, if *i == me { pos } else { *p }))
-                .collect();
-            let mut flood = SummaryFlood::new(own, all.keys().copied().collect());
-            self.exchange(
-                header(Phase::Groups, SWARM),
-                &Membership::new(all),
-                &mut flood,
-                &mut round_us,
-            )?;
-            let t = Instant::now();
-            let known = flood.known();
-            for g in known.values().filter(|g| g.group != gid) {
-                for (id, p) in g.members.iter().zip(&g.positions) {
-                    other_positions.insert(*id, *p);
-                }
-            }
-            if known.len() == 2 {
-                let g: Vec<&GroupSummary> = known.values().collect();
-                let outline = |s: &GroupSummary| GroupOutline {
-                    kind: prev.map(|f| f.kind).unwrap_or(self.p.preferred),
-                    members: s.members.len(),
-                    size: self.p.s_pref,
-                };
-                let state = |s: &GroupSummary| GroupState {
-                    center: Vector2::new(s.center[0], s.center[1]),
-                    heading: s.heading,
-                };
-                let total: f64 = g.iter().map(|s| s.members.len() as f64).sum();
-                let overall = g.iter().fold(Vector2::zeros(), |c, s| {
-                    c + Vector2::new(s.center[0], s.center[1]) * (s.members.len() as f64 / total)
-                });
-                let d = split_merge::merge_distance(self.p.s_pref, &outline(g[0]), &outline(g[1]));
-                merge = split_merge::merge_decision(
-                    &[state(g[0]), state(g[1])],
-                    &overall,
-                    &self.p.goal.xy(),
-                    d,
-                );
-            }
-            busy += t.elapsed();
+    /// Merge test (Alg. 3.3): both groups' summaries over the whole swarm.
+    /// Returns the decision and the other group's members with positions.
+    fn merge_test(
+        &mut self,
+        cx: &mut StepCtx,
+        swarm: &Swarm,
+        members: &[Member],
+        dir: &DirectionDecision,
+        prev: Option<&FormationState>,
+    ) -> Result<(bool, BTreeMap<u32, [f64; 3]>)> {
+        let mut others: BTreeMap<u32, [f64; 3]> = BTreeMap::new();
+        if !swarm.split() {
+            return Ok((false, others));
         }
-
-        // 5. Own region (Alg. 3.4 line 2) and hyperplane union.
+        let own = GroupSummary {
+            group: cx.gid,
+            members: members.iter().map(|m| m.id).collect(),
+            center: dir.center.into(),
+            heading: dir.heading,
+            positions: members.iter().map(|m| m.position.into()).collect(),
+        };
+        let all: BTreeMap<u32, [f64; 3]> = swarm
+            .positions
+            .iter()
+            .filter(|(i, _)| swarm.live.contains(i))
+            .map(|(i, p)| (*i, if *i == cx.me { cx.pos } else { *p }))
+            .collect();
+        let mut flood = SummaryFlood::new(own, all.keys().copied().collect());
+        let header = cx.header(self.mission_hash, Phase::Groups, SWARM);
+        self.exchange(header, &Membership::new(all), &mut flood, &mut cx.round_us)?;
         let t = Instant::now();
+        let known = flood.known();
+        for g in known.values().filter(|g| g.group != cx.gid) {
+            for (id, p) in g.members.iter().zip(&g.positions) {
+                others.insert(*id, *p);
+            }
+        }
+        let mut merge = false;
+        if known.len() == 2 {
+            let g: Vec<&GroupSummary> = known.values().collect();
+            let outline = |s: &GroupSummary| GroupOutline {
+                kind: prev.map(|f| f.kind).unwrap_or(self.p.preferred),
+                members: s.members.len(),
+                size: self.p.s_pref,
+            };
+            let state = |s: &GroupSummary| GroupState {
+                center: Vector2::new(s.center[0], s.center[1]),
+                heading: s.heading,
+            };
+            let total: f64 = g.iter().map(|s| s.members.len() as f64).sum();
+            let overall = g.iter().fold(Vector2::zeros(), |c, s| {
+                c + Vector2::new(s.center[0], s.center[1]) * (s.members.len() as f64 / total)
+            });
+            let d = split_merge::merge_distance(self.p.s_pref, &outline(g[0]), &outline(g[1]));
+            merge = split_merge::merge_decision(
+                &[state(g[0]), state(g[1])],
+                &overall,
+                &self.p.goal.xy(),
+                d,
+            );
+        }
+        cx.busy += t.elapsed();
+        Ok((merge, others))
+    }
+
+    /// Step 5: own region (Alg. 3.4 line 2) and the hyperplane union over
+    /// the members present.
+    fn region(
+        &mut self,
+        cx: &mut StepCtx,
+        msg: &SenseMsg,
+        members: &[Member],
+        others: &BTreeMap<u32, [f64; 3]>,
+        dir: &DirectionDecision,
+        present: &Membership,
+    ) -> Result<Polytope<3>> {
+        let t = Instant::now();
+        let pos = cx.pos;
+        let clearance = self.s.vehicle.radius + 0.25;
         let now: Vec<(Vector3<f64>, Vector3<f64>)> =
             members.iter().map(|m| (m.position, m.position)).collect();
         let iris_points = obstacle_points(&msg.scan, &now, clearance);
-        let keep_out: Vec<Vector3<f64>> = other_positions.values().map(|&p| v3(p)).collect();
+        let keep_out: Vec<Vector3<f64>> = others.values().map(|&p| v3(p)).collect();
         let keep_out_radius = (self.p.s_lower - self.p.shrink).max(self.s.vehicle.radius);
         let own_rows = match step::own_region(
             &iris_points,
             &keep_out,
             keep_out_radius,
             &v3(pos),
-            &step::iris_seed(&dir, &self.p),
+            &dir.waypoint,
             &self.p,
         ) {
             Ok(poly) => region::to_rows(&poly),
             Err(e) => {
-                events.push(format!("region: {e}"));
+                cx.events.push(format!("region: {e}"));
                 let r = Vector3::repeat(self.p.direction.r_det);
                 let b = Polytope::from_box(
                     &(v3(pos) - r).sup(&self.p.world_min),
@@ -509,39 +664,41 @@ impl Agent<'_> {
                 region::to_rows(&b)
             }
         };
-        busy += t.elapsed();
-        stage_ms[1] = t.elapsed().as_secs_f64() * 1e3;
+        cx.busy += t.elapsed();
+        cx.stage_ms[1] = t.elapsed().as_secs_f64() * 1e3;
         let mut hu = HyperplaneUnion::new(
             &own_rows,
             Dissemination::Delta,
             1e-9,
-            MAX_ROWS_PER_AGENT * group.len().max(1),
+            MAX_ROWS_PER_AGENT * present.len().max(1),
         )
         .map_err(|e| anyhow!("{e}"))?;
-        self.exchange(
-            header(Phase::Region, gid),
-            &membership,
-            &mut hu,
-            &mut round_us,
-        )?;
+        let header = cx.header(self.mission_hash, Phase::Region, cx.gid);
+        self.exchange(header, present, &mut hu, &mut cx.round_us)?;
         let t = Instant::now();
         let merged = region::remove_redundant(&region::from_rows(hu.rows()), 1e-9);
+        cx.busy += t.elapsed();
+        Ok(merged)
+    }
 
-        // 6-7. Optimization and assignment.
-        let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
-        busy += t.elapsed();
-        stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
+    /// Decision digest of steps 6-7, flooded over the members present;
+    /// true when the resolved digest is not the own one.
+    fn decision(
+        &mut self,
+        cx: &mut StepCtx,
+        fd: &FormationDecision,
+        prev: Option<&FormationState>,
+        present: &Membership,
+    ) -> Result<bool> {
         if fd.infeasible {
-            events.push("hold".into());
+            cx.events.push("hold".into());
         }
         if fd.reassigned {
-            events.push("reassign".into());
+            cx.events.push("reassign".into());
         }
         if prev.is_some_and(|f| f.kind != fd.kind) {
-            events.push("switch".into());
+            cx.events.push("switch".into());
         }
-
-        // Decision digest.
         let mut h = Fnv1a::new().u64(match fd.kind {
             ShapeKind::Polygon => 0,
             ShapeKind::Lattice => 1,
@@ -551,89 +708,133 @@ impl Agent<'_> {
             h = h.u64(u64::from(*id)).f64s(t.as_slice());
         }
         let digest = h.finish();
-        let mut df = DigestFlood::new(me, digest, group.iter().copied(), Dissemination::Delta)
+        let mut df = DigestFlood::new(cx.me, digest, present.ids(), Dissemination::Delta)
             .map_err(|e| anyhow!("{e}"))?;
-        self.exchange(
-            header(Phase::Decision, gid),
-            &membership,
-            &mut df,
-            &mut round_us,
-        )?;
-        let disagree = df.tally().is_some_and(|t| t.resolved != digest);
+        let header = cx.header(self.mission_hash, Phase::Decision, cx.gid);
+        self.exchange(header, present, &mut df, &mut cx.round_us)?;
+        Ok(df.tally().is_some_and(|t| t.resolved != digest))
+    }
 
-        // 8. Command.
-        let target = fd.targets.iter().find(|(i, _)| *i == me).map(|(_, t)| *t);
+    /// Membership change: the live agents this agent expected but did not
+    /// hear this step (own group: no row; other group: no summary) are
+    /// checked ([`PeerWatch::suspects`]); the suspects of every member
+    /// present are flooded with union ([`LossFlood`]), and the union is
+    /// dropped from the next step on, the same on every survivor.
+    fn membership_change(
+        &mut self,
+        cx: &mut StepCtx,
+        swarm: &Swarm,
+        present: &Membership,
+        others: &BTreeMap<u32, [f64; 3]>,
+    ) -> Result<BTreeSet<u32>> {
+        let mut absent: BTreeSet<u32> = cx
+            .group
+            .iter()
+            .copied()
+            .filter(|i| !present.contains(*i))
+            .collect();
+        if swarm.split() {
+            absent.extend(
+                swarm
+                    .live
+                    .iter()
+                    .copied()
+                    .filter(|i| !cx.group.contains(i) && !others.contains_key(i)),
+            );
+        }
+        if !absent.is_empty() {
+            cx.events.push(format!("missing {absent:?}"));
+        }
+        let suspects = self.peers.suspects(&self.mission, &absent);
+        let mut lf = LossFlood::new(suspects, swarm.live.iter().copied(), Dissemination::Delta);
+        let header = cx.header(self.mission_hash, Phase::Membership, cx.gid);
+        self.exchange(header, present, &mut lf, &mut cx.round_us)?;
+        let lost = lf.lost().clone();
+        if !lost.is_empty() {
+            cx.events.push(format!("lost {lost:?}"));
+        }
+        Ok(lost)
+    }
+
+    /// Step 8: the own target to worldsim (hold when there is none).
+    fn command(&mut self, cx: &StepCtx, fd: &FormationDecision) -> Result<[f64; 3]> {
+        let target = fd.targets.iter().find(|(i, _)| *i == cx.me).map(|(_, t)| *t);
         let cmd = CommandMsg {
-            step,
-            id: me,
-            target: target.map(Into::into).unwrap_or(pos),
+            step: cx.step,
+            id: cx.me,
+            target: target.map(Into::into).unwrap_or(cx.pos),
             hold: target.is_none(),
         };
-        self.cmd.send(&cmd).map_err(|e| anyhow!("cmd/{me}: {e}"))?;
-
-        // Next step's swarm: split / merge apply from the next step on.
-        let mut next = swarm.clone();
-        for m in &members {
-            next.positions.insert(m.id, m.position.into());
-        }
-        for (id, t) in &fd.targets {
-            next.targets.insert(*id, (*t).into());
-        }
-        for (id, p) in &other_positions {
-            // The other group's targets are not known here: assume each
-            // body may have moved up to one step length towards anywhere.
-            next.positions.insert(*id, *p);
-            next.targets.remove(id);
-        }
-        let mut reassign = false;
-        if let Some((left, right)) = &dir.split {
-            let (l, r): (BTreeSet<u32>, BTreeSet<u32>) = (
-                left.iter().copied().collect(),
-                right.iter().copied().collect(),
-            );
-            next.groups.retain(|g| *g != group);
-            next.groups.push(l);
-            next.groups.push(r);
-            next.groups.sort();
-            events.push("split".into());
-            reassign = true;
-        } else if merge {
-            let all: BTreeSet<u32> = next.groups.iter().flatten().copied().collect();
-            next.groups = vec![all];
-            events.push("merge".into());
-            reassign = true;
-        }
-        let missing: Vec<u32> = group.iter().copied().filter(|i| !ids.contains(i)).collect();
-        if !missing.is_empty() {
-            events.push(format!("missing {missing:?}"));
-        }
-
-        emit(&AgentEvent::Step(Box::new(AgentStep {
-            id: me,
-            step,
-            t: msg.t,
-            group: gid,
-            members: ids,
-            split: swarm.split(),
-            heading_deg: dir.heading.map(f64::to_degrees),
-            waypoint: dir.waypoint.into(),
-            size: fd.size,
-            rotation: fd.rotation,
-            shape: match fd.kind {
-                ShapeKind::Polygon => "polygon".into(),
-                ShapeKind::Lattice => "lattice".into(),
-            },
-            hyperplanes: merged.len(),
-            planning_ms: busy.as_secs_f64() * 1e3,
-            stage_ms,
-            step_wall_ms: wall.elapsed().as_secs_f64() * 1e3,
-            round_us,
-            disagreements: u32::from(disagree),
-            events,
-            target: cmd.target,
-            region: region::to_rows(&merged),
-        })));
-        let next_formation = if reassign { None } else { Some(fd.state) };
-        Ok((next, next_formation, reassign))
+        self.cmd
+            .send(&cmd)
+            .map_err(|e| anyhow!("cmd/{}: {e}", cx.me))?;
+        Ok(cmd.target)
     }
+}
+
+/// The next step's swarm: positions and targets of this step; split,
+/// merge and membership change apply from the next step on. Returns it
+/// with the reassign flag (split, merge or member lost).
+#[allow(clippy::too_many_arguments)]
+fn next_swarm(
+    cx: &mut StepCtx,
+    swarm: &Swarm,
+    members: &[Member],
+    fd: &FormationDecision,
+    dir: &DirectionDecision,
+    merge: bool,
+    others: &BTreeMap<u32, [f64; 3]>,
+    lost: &BTreeSet<u32>,
+) -> (Swarm, bool) {
+    let mut next = swarm.clone();
+    for m in members {
+        next.positions.insert(m.id, m.position.into());
+    }
+    for (id, t) in &fd.targets {
+        next.targets.insert(*id, (*t).into());
+    }
+    for (id, p) in others {
+        // The other group's targets are not known here: assume each
+        // body may have moved up to one step length towards anywhere.
+        next.positions.insert(*id, *p);
+        next.targets.remove(id);
+    }
+    // After a merge the other group's bodies are members' bodies too.
+    next.present = members
+        .iter()
+        .map(|m| m.id)
+        .chain(others.keys().copied())
+        .collect();
+    let mut reassign = false;
+    if let Some((left, right)) = &dir.split {
+        let (l, r): (BTreeSet<u32>, BTreeSet<u32>) = (
+            left.iter().copied().collect(),
+            right.iter().copied().collect(),
+        );
+        next.groups.retain(|g| *g != cx.group);
+        next.groups.push(l);
+        next.groups.push(r);
+        next.groups.sort();
+        cx.events.push("split".into());
+        reassign = true;
+    } else if merge {
+        let all: BTreeSet<u32> = next.groups.iter().flatten().copied().collect();
+        next.groups = vec![all];
+        cx.events.push("merge".into());
+        reassign = true;
+    }
+    if !lost.is_empty() {
+        for g in &mut next.groups {
+            g.retain(|i| !lost.contains(i));
+        }
+        next.groups.retain(|g| !g.is_empty());
+        next.live.retain(|i| !lost.contains(i));
+        next.present.retain(|i| !lost.contains(i));
+        for i in lost {
+            next.positions.remove(i);
+            next.targets.remove(i);
+        }
+        reassign = true;
+    }
+    (next, reassign)
 }

@@ -94,6 +94,20 @@ impl Children {
         gone
     }
 
+    /// Sends `signal` to the child `role` if it is running; false when it
+    /// is not (already exited or never started).
+    pub fn signal(&self, role: Role, signal: i32) -> bool {
+        for (r, child) in &self.procs {
+            if *r == role
+                && let Some(pid) = child.id()
+            {
+                // SAFETY: kill(2) with a pid we spawned and have not reaped yet.
+                return unsafe { libc::kill(pid as i32, signal) } == 0;
+            }
+        }
+        false
+    }
+
     /// Terminates every child matching `which` (SIGTERM, then SIGKILL after
     /// `grace`) and reaps them.
     pub async fn stop(&mut self, which: impl Fn(Role) -> bool, grace: Duration) {
@@ -101,8 +115,11 @@ impl Children {
             if which(*role)
                 && let Some(pid) = child.id()
             {
-                // SAFETY: kill(2) with a pid we spawned and have not reaped yet.
+                // SAFETY: kill(2) with a pid we spawned and have not reaped
+                // yet. SIGCONT first: a stopped child (fault injection)
+                // would hold SIGTERM pending until the grace period ends.
                 unsafe {
+                    libc::kill(pid as i32, libc::SIGCONT);
                     libc::kill(pid as i32, libc::SIGTERM);
                 }
             }
@@ -121,6 +138,22 @@ impl Children {
             }
         }
         self.procs.retain(|(role, _)| !which(*role));
+    }
+
+    /// Waits until every child matching `which` has exited on its own, at
+    /// most `limit`; true when they all did.
+    pub async fn wait_exit(&mut self, which: impl Fn(Role) -> bool, limit: Duration) -> bool {
+        let deadline = tokio::time::Instant::now() + limit;
+        for (role, child) in self.procs.iter_mut() {
+            if which(*role)
+                && tokio::time::timeout_at(deadline, child.wait())
+                    .await
+                    .is_err()
+            {
+                return false;
+            }
+        }
+        true
     }
 
     /// Stops everything: agents first, then the simulator (so that it can

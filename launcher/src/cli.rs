@@ -51,6 +51,21 @@ pub struct RunArgs {
     /// Print progress even when stderr is not a terminal.
     #[arg(long)]
     pub progress: bool,
+    /// SIGKILL a process: `ID@step:K` once worldsim has simulated step K,
+    /// `ID@t:SECONDS` at simulated time t; ID is an agent id or
+    /// `worldsim`. Repeatable.
+    #[arg(long = "kill", value_name = "ID@step:K|ID@t:SECONDS")]
+    pub kill: Vec<String>,
+    /// SIGSTOP a process at `ID@step:K` (or `ID@t:SECONDS`), and SIGCONT
+    /// it after `:for=SECONDS` of wall time when given. Repeatable.
+    #[arg(long = "stop", value_name = "ID@step:K[:for=SECONDS]")]
+    pub stop: Vec<String>,
+    /// Fault injection: publish this many hostile messages per second on
+    /// the swarm bus from a foreign node (garbage, truncated, oversized,
+    /// wrong version / mission, forged senders, NaN positions, huge
+    /// claims) while the mission flies.
+    #[arg(long, value_name = "PER_SECOND")]
+    pub flood: Option<u32>,
 }
 
 #[derive(Args, Clone, Debug)]

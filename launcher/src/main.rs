@@ -6,6 +6,7 @@
 mod bench;
 mod children;
 mod cli;
+mod faults;
 mod mission;
 mod output;
 mod plots;

@@ -2,10 +2,13 @@
 
 use crate::children::{ChildMsg, Children, Role};
 use crate::cli::RunArgs;
+use crate::faults::{Action, Fault, Flood, Target};
 use crate::output::{self, Flight};
 use anyhow::{Context, Result, bail};
 use report::events::{AgentEvent, WorldEvent};
-use report::files::Outcome;
+use report::files::{FaultRecord, Outcome};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -30,6 +33,10 @@ pub struct Plan {
     pub config_path: PathBuf,
     pub bin_dir: PathBuf,
     pub progress: bool,
+    /// `--kill` / `--stop`, in command-line order.
+    pub faults: Vec<Fault>,
+    /// `--flood` rate (samples per second).
+    pub flood: Option<u32>,
 }
 
 /// Loads, validates and prepares; bad input is exit 2 before anything starts.
@@ -45,7 +52,10 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         .worker_threads(2)
         .enable_all()
         .build()?;
-    let (outcome, flight) = rt.block_on(fly(&plan))?;
+    let (outcome, flight) = match rt.block_on(fly(&plan))? {
+        Some(r) => r,
+        None => return Ok(ExitCode::from(2)),
+    };
     let summary = output::write_all(&plan, outcome, &flight)?;
     eprintln!(
         "{}: {:?} after {:.2} s ({} steps), {} collisions, paths {:.2}–{:.2} m, results in {}",
@@ -96,6 +106,7 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         .clone()
         .unwrap_or_else(|| scenario.mission.name.clone());
     bus::mission::MissionId::new(&mission_id).map_err(|e| anyhow::anyhow!("--mission-id: {e}"))?;
+    let faults = crate::faults::parse_all(&args.kill, &args.stop, scenario.mission.uavs)?;
     let out = match &args.out {
         Some(o) => o.clone(),
         None => PathBuf::from("runs").join(format!("{mission_id}-{}", timestamp())),
@@ -131,7 +142,29 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         config_path,
         bin_dir,
         progress,
+        faults,
+        flood: args.flood,
     })
+}
+
+/// The live nodes of `mission` not of process `except` (role and pid).
+fn alive_nodes(mission: &str, except: Option<i32>) -> Vec<String> {
+    bus::liveness::list_nodes(mission)
+        .map(|nodes| {
+            nodes
+                .into_iter()
+                .filter(|n| n.state == bus::NodeLiveness::Alive)
+                .filter(|n| except.is_none() || n.pid != except)
+                .map(|n| {
+                    let role = n.role.map(|r| r.node_name()).unwrap_or_else(|| "?".into());
+                    match n.pid {
+                        Some(p) => format!("{role} (pid {p})"),
+                        None => role,
+                    }
+                })
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 fn timestamp() -> String {
@@ -151,18 +184,51 @@ fn common_args(plan: &Plan) -> Vec<String> {
     ]
 }
 
-/// Spawns and supervises; returns the outcome and what was recorded.
-async fn fly(plan: &Plan) -> Result<(Outcome, Flight)> {
+/// Spawns and supervises; returns the outcome and what was recorded, or
+/// `None` when the mission id is in use by a live mission (exit 2).
+async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
     let n = plan.scenario.mission.uavs;
     let (tx, mut rx) = mpsc::unbounded_channel();
     let mut children = Children::new(tx);
     let mut flight = Flight::new(n);
+    // Missions are isolated by id: refuse while another one of this id is
+    // alive, clean its files when it is dead.
+    let running = alive_nodes(&plan.mission_id, None);
+    if !running.is_empty() {
+        eprintln!(
+            "launcher: mission id '{}' is in use by a running mission: {}",
+            plan.mission_id,
+            running.join(", ")
+        );
+        return Ok(None);
+    }
     if let Err(e) = bus::liveness::cleanup_stale(&plan.mission_id) {
         eprintln!(
             "launcher: cleaning stale resources of {}: {e}",
             plan.mission_id
         );
     }
+    // The launcher's own node marks the id as taken from now on.
+    let own = bus::port::MissionNode::open(
+        &plan.mission_id,
+        bus::Role::Launcher,
+        bus::port::ServiceSettings::for_agents(n),
+    )?;
+    // Two launchers started at once: both see the other's node now.
+    let others = alive_nodes(&plan.mission_id, Some(std::process::id() as i32));
+    if !others.is_empty() {
+        eprintln!(
+            "launcher: mission id '{}' is in use by a running mission: {}",
+            plan.mission_id,
+            others.join(", ")
+        );
+        drop(own);
+        return Ok(None);
+    }
+    let world_step = Arc::new(AtomicU64::new(0));
+    let flood = plan
+        .flood
+        .map(|rate| Flood::start(&plan.mission_id, n, rate, world_step.clone()));
     let mut world_args = common_args(plan);
     world_args.extend(["--out".to_string(), plan.out.display().to_string()]);
     children.spawn(
@@ -181,8 +247,23 @@ async fn fly(plan: &Plan) -> Result<(Outcome, Flight)> {
             &plan.out.join(format!("logs/agent-{id}.log")),
         )?;
     }
-    let outcome = supervise(plan, &mut children, &mut rx, &mut flight).await;
+    let outcome = supervise(plan, &mut children, &mut rx, &mut flight, &world_step).await;
+    if matches!(outcome, Ok(Outcome::SimulatorLost)) {
+        // Every agent must notice on its own (within peer_timeout_ms).
+        let limit = Duration::from_millis(3 * plan.scenario.comms.peer_timeout_ms)
+            + Duration::from_secs(2);
+        if !children.wait_exit(|r| matches!(r, Role::Agent(_)), limit).await {
+            eprintln!(
+                "launcher: agents still running {} s after the simulator was lost",
+                limit.as_secs()
+            );
+        }
+    }
     children.stop_all(GRACE).await;
+    if let Some(f) = flood {
+        flight.injected = f.stop();
+    }
+    drop(own);
     // Drain what the children printed while stopping (worldsim's `done`).
     while let Ok(msg) = rx.try_recv() {
         if let ChildMsg::Line(role, line) = msg {
@@ -198,7 +279,55 @@ async fn fly(plan: &Plan) -> Result<(Outcome, Flight)> {
     if plan.progress {
         eprintln!();
     }
-    Ok((outcome?, flight))
+    Ok(Some((outcome?, flight)))
+}
+
+/// Applies the faults due after world step `step` (simulated time `t`);
+/// returns the stopped children to continue, with their wall deadline.
+fn inject(
+    plan: &Plan,
+    applied: &mut [bool],
+    step: u64,
+    t: f64,
+    children: &Children,
+    flight: &mut Flight,
+    resume: &mut Vec<(Role, Instant)>,
+) {
+    for (fault, done) in plan.faults.iter().zip(applied.iter_mut()) {
+        if *done || !fault.due(step, t) {
+            continue;
+        }
+        *done = true;
+        let role = match fault.target {
+            Target::Agent(i) => Role::Agent(i),
+            Target::Worldsim => Role::World,
+        };
+        let (sig, action) = match fault.action {
+            Action::Kill => (libc::SIGKILL, "kill"),
+            Action::Stop(_) => (libc::SIGSTOP, "stop"),
+        };
+        if !children.signal(role, sig) {
+            eprintln!("\nlauncher: fault {}: {role} is not running", fault.spec);
+            continue;
+        }
+        eprintln!("\nlauncher: fault {}: {action} {role} after step {step} (t = {t:.2} s)", fault.spec);
+        if let Action::Stop(Some(d)) = fault.action {
+            resume.push((role, Instant::now() + d));
+        }
+        let agent = match fault.target {
+            Target::Agent(i) => Some(i),
+            Target::Worldsim => None,
+        };
+        flight.fault(
+            FaultRecord {
+                spec: fault.spec.clone(),
+                action: action.into(),
+                step,
+                t,
+            },
+            agent,
+        );
+    }
 }
 
 fn absorb(role: Role, line: &str, flight: &mut Flight) {
@@ -219,21 +348,33 @@ async fn supervise(
     children: &mut Children,
     rx: &mut mpsc::UnboundedReceiver<ChildMsg>,
     flight: &mut Flight,
+    world_step: &AtomicU64,
 ) -> Result<Outcome> {
     let s = &plan.scenario;
+    let mut applied = vec![false; plan.faults.len()];
+    let mut resume: Vec<(Role, Instant)> = Vec::new();
     let goal = s.mission.goal;
     let started = Instant::now();
     let timeout = Duration::from_secs_f64(s.run.timeout_s);
     let mut best = f64::INFINITY;
     let mut best_step = 0u64;
     let mut last_heard = Instant::now();
-    let mut tick = tokio::time::interval(Duration::from_millis(200));
+    let mut tick = tokio::time::interval(Duration::from_millis(50));
     let ctrl_c = tokio::signal::ctrl_c();
     tokio::pin!(ctrl_c);
     loop {
         tokio::select! {
             _ = &mut ctrl_c => return Ok(Outcome::Interrupted),
             _ = tick.tick() => {
+                resume.retain(|(role, at)| {
+                    if Instant::now() < *at {
+                        return true;
+                    }
+                    if children.signal(*role, libc::SIGCONT) {
+                        eprintln!("\nlauncher: fault: continue {role}");
+                    }
+                    false
+                });
                 for (role, status) in children.reap_exited() {
                     match role {
                         Role::World => {
@@ -243,7 +384,9 @@ async fn supervise(
                         Role::Agent(id) => {
                             eprintln!("launcher: agent {id} exited ({status})");
                             flight.lost(id);
-                            if flight.lost_count() == s.mission.uavs {
+                            if flight.lost_count() == s.mission.uavs
+                                || flight.gone_count() == s.mission.uavs
+                            {
                                 return Ok(Outcome::AllAgentsLost);
                             }
                         }
@@ -267,6 +410,9 @@ async fn supervise(
                 if role != Role::World {
                     continue;
                 }
+                let Some((step, t, _)) = flight.last_world_step() else { continue };
+                world_step.store(step, Ordering::Relaxed);
+                inject(plan, &mut applied, step, t, children, flight, &mut resume);
                 let Some((step, _t, positions)) = flight.last_world_step() else { continue };
                 last_heard = Instant::now();
                 if flight.collisions() > 0 {

@@ -4,7 +4,7 @@
 use crate::mission::Plan;
 use anyhow::{Context, Result};
 use report::events::{AgentEvent, AgentStep, WorldEvent};
-use report::files::{self, Outcome, Summary};
+use report::files::{self, AgentLoss, FaultRecord, Outcome, Summary};
 use report::metrics::{self, Stats};
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -17,6 +17,13 @@ pub struct Flight {
     done: Option<(f64, usize, f64, f64)>,
     lost: BTreeMap<u32, u64>,
     rejected: BTreeMap<String, u64>,
+    /// Agents the survivors agreed to drop: first step reported, and when
+    /// the launcher read it.
+    dropped: BTreeMap<u32, (u64, std::time::Instant)>,
+    /// Injected faults: record, agent hit (if an agent), wall time.
+    faults: Vec<(FaultRecord, Option<u32>, std::time::Instant)>,
+    /// Hostile samples sent by `--flood`, per kind.
+    pub injected: BTreeMap<String, u64>,
 }
 
 impl Flight {
@@ -29,6 +36,9 @@ impl Flight {
             done: None,
             lost: BTreeMap::new(),
             rejected: BTreeMap::new(),
+            dropped: BTreeMap::new(),
+            faults: Vec::new(),
+            injected: BTreeMap::new(),
         }
     }
 
@@ -77,6 +87,13 @@ impl Flight {
         match e {
             AgentEvent::Ready { .. } => {}
             AgentEvent::Step(s) => {
+                for e in &s.events {
+                    for id in lost_ids(e) {
+                        self.dropped
+                            .entry(id)
+                            .or_insert((s.step, std::time::Instant::now()));
+                    }
+                }
                 self.agent_steps.insert((s.step, s.id), *s);
             }
             AgentEvent::Exit { rejected, .. } => {
@@ -96,6 +113,48 @@ impl Flight {
         self.lost.len()
     }
 
+    /// Agents whose process is gone or that the swarm dropped.
+    pub fn gone_count(&self) -> usize {
+        self.lost
+            .keys()
+            .chain(self.dropped.keys())
+            .collect::<BTreeSet<_>>()
+            .len()
+    }
+
+    /// Records an injected fault (`agent`: the agent it hit).
+    pub fn fault(&mut self, record: FaultRecord, agent: Option<u32>) {
+        self.faults
+            .push((record, agent, std::time::Instant::now()));
+    }
+
+    /// `agents_lost_at` of the summary.
+    fn losses(&self) -> Vec<AgentLoss> {
+        let ids: BTreeSet<u32> = self
+            .lost
+            .keys()
+            .chain(self.dropped.keys())
+            .copied()
+            .collect();
+        ids.into_iter()
+            .map(|id| {
+                let fault = self.faults.iter().find(|f| f.1 == Some(id));
+                let dropped = self.dropped.get(&id);
+                AgentLoss {
+                    id,
+                    exited_step: self.lost.get(&id).copied(),
+                    dropped_step: dropped.map(|d| d.0),
+                    fault: fault.map(|f| f.0.spec.clone()),
+                    fault_step: fault.map(|f| f.0.step),
+                    fault_to_drop_ms: fault.zip(dropped).and_then(|(f, d)| {
+                        d.1.checked_duration_since(f.2)
+                            .map(|x| x.as_secs_f64() * 1e3)
+                    }),
+                }
+            })
+            .collect()
+    }
+
     pub fn collisions(&self) -> usize {
         self.collisions
     }
@@ -111,7 +170,10 @@ impl Flight {
         let live: Vec<&[f64; 3]> = positions
             .iter()
             .enumerate()
-            .filter(|(i, _)| !self.lost.contains_key(&(*i as u32)))
+            .filter(|(i, _)| {
+                let i = *i as u32;
+                !self.lost.contains_key(&i) && !self.dropped.contains_key(&i)
+            })
             .map(|(_, p)| p)
             .collect();
         let n = live.len().max(1) as f64;
@@ -144,6 +206,19 @@ impl Flight {
             .filter(|s| seen.insert((s.step, s.group)))
             .collect()
     }
+}
+
+/// The ids of an agent event `lost {1, 3}` (the agreed membership change).
+fn lost_ids(event: &str) -> Vec<u32> {
+    event
+        .strip_prefix("lost ")
+        .map(|r| {
+            r.trim_matches(|c| c == '{' || c == '}')
+                .split(',')
+                .filter_map(|x| x.trim().parse().ok())
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// Writes steps.csv and summary.json; returns the summary.
@@ -207,7 +282,7 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
         path_length_m,
         splits: count("split"),
         merges: count("merge"),
-        agents_lost: flight.lost.keys().copied().collect(),
+        agents_lost: flight.losses().iter().map(|l| l.id).collect(),
         disagreements: all.iter().map(|r| u64::from(r.disagreements)).sum(),
         planning_ms: Stats::of(&planning),
         step_wall_ms: Stats::of(&wall),
@@ -216,6 +291,9 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
         delta_s_m: ds,
         delta_r_rad: dr,
         rejected_messages: flight.rejected.clone(),
+        agents_lost_at: flight.losses(),
+        faults: flight.faults.iter().map(|f| f.0.clone()).collect(),
+        injected_messages: flight.injected.clone(),
     };
     let json = serde_json::to_string_pretty(&summary)?;
     std::fs::write(plan.out.join("summary.json"), json + "\n").context("writing summary.json")?;

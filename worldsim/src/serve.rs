@@ -6,9 +6,11 @@
 //! (the time the formation needs to advance one step at the preferred
 //! speed) and moves to k + 1. The wait is bounded: an agent that has not
 //! answered within `comms.peer_timeout_ms` keeps its last target (hover)
-//! and is not waited for again until it answers; an agent whose iceoryx2
-//! node is dead is never waited for again (its UAV hovers and stays in the
-//! world as an obstacle). Sense messages are re-sent every
+//! and is not waited for again until it answers the current step (an
+//! answer for an old step is a resumed agent that is still behind: it is
+//! not waited for); an agent whose iceoryx2 node is dead (checked every
+//! [`RESEND`] once a step has waited [`DEAD_CHECK_AFTER`]) is never waited
+//! for again (its UAV hovers and stays in the world as an obstacle). Sense messages are re-sent every
 //! [`RESEND`] to agents that have not answered, so agents that connect
 //! late (pub/sub has no history) still get their first scan.
 //!
@@ -32,6 +34,8 @@ use std::time::{Duration, Instant};
 
 /// Re-send period of sense messages to agents that have not answered.
 const RESEND: Duration = Duration::from_millis(100);
+/// How long a step waits before it starts checking for dead agents.
+const DEAD_CHECK_AFTER: Duration = Duration::from_millis(150);
 /// How long step 0 waits for agents to start (process start-up included).
 const STARTUP: Duration = Duration::from_secs(60);
 
@@ -195,6 +199,7 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
         let started = Instant::now();
         let budget = if step == 0 { STARTUP } else { peer_timeout };
         let mut last_send = Instant::now();
+        let mut last_dead_check = Instant::now();
         let mut late = Vec::new();
         loop {
             if stop_requested() {
@@ -241,11 +246,21 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
                     pending.remove(&(c.id as usize));
                     silent.remove(&(c.id as usize));
                 }
-                Some(c) if (c.id as usize) < n => {
-                    // An answer for an old step: the agent is back, wait for it again.
-                    silent.remove(&(c.id as usize));
-                }
+                // An answer for an old step: a resumed agent that is still
+                // behind (the swarm may have dropped it); not waited for.
                 _ => {}
+            }
+            if step > 0
+                && started.elapsed() >= DEAD_CHECK_AFTER
+                && last_dead_check.elapsed() >= RESEND
+            {
+                for i in dead_agents(mission) {
+                    if pending.remove(&i) {
+                        dead.insert(i);
+                        late.push(i as u32);
+                    }
+                }
+                last_dead_check = Instant::now();
             }
             if last_send.elapsed() >= RESEND {
                 io.publish(

@@ -114,6 +114,13 @@ impl SwarmLink {
         self.outbox.send(&bytes)
     }
 
+    /// Broadcasts raw `bytes` as one sample (no encoding, no checks
+    /// beyond the slice limit): fault injection and hostile-input tests
+    /// only — every receiver must drop and count what does not decode.
+    pub fn send_raw(&self, bytes: &[u8]) -> Result<(), SendError> {
+        self.outbox.send(bytes)
+    }
+
     /// The next valid envelope from another agent, or `None` after
     /// `timeout`; invalid samples are dropped and counted on the way.
     pub fn recv_envelope(&mut self, timeout: Duration) -> Result<Option<Envelope>, RecvError> {

@@ -73,6 +73,48 @@ pub struct Summary {
     pub delta_r_rad: f64,
     /// Rejected swarm messages per reason, summed over agents.
     pub rejected_messages: BTreeMap<String, u64>,
+    /// Every agent lost (process gone or dropped by the swarm), with the
+    /// steps (issue 5).
+    #[serde(default)]
+    pub agents_lost_at: Vec<AgentLoss>,
+    /// Faults the launcher injected (`--kill`, `--stop`).
+    #[serde(default)]
+    pub faults: Vec<FaultRecord>,
+    /// Hostile samples the launcher's `--flood` published, per kind.
+    #[serde(default)]
+    pub injected_messages: BTreeMap<String, u64>,
+}
+
+/// One lost agent (summary.json `agents_lost_at`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AgentLoss {
+    /// Agent id.
+    pub id: u32,
+    /// World step at which its process was seen gone (`None`: still
+    /// running at the end, e.g. stopped and kept out).
+    pub exited_step: Option<u64>,
+    /// Step at which the survivors agreed to drop it (`None`: never).
+    pub dropped_step: Option<u64>,
+    /// The injected fault that hit it, if any (`--kill 2@step:5`).
+    pub fault: Option<String>,
+    /// World step after which that fault was applied.
+    pub fault_step: Option<u64>,
+    /// Wall time from the fault's signal to the first survivor reporting
+    /// the agreed drop (ms).
+    pub fault_to_drop_ms: Option<f64>,
+}
+
+/// One injected fault (summary.json `faults`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FaultRecord {
+    /// The argument as given (`2@step:5`, `worldsim@t:3`, `1@step:4:for=2`).
+    pub spec: String,
+    /// `kill` or `stop`.
+    pub action: String,
+    /// World step after which it was applied.
+    pub step: u64,
+    /// Simulated time then (s).
+    pub t: f64,
 }
 
 /// The header of `steps.csv` (DESIGN §8).
