@@ -312,13 +312,16 @@ fn barrier<L: Link>(
     }
 }
 
-/// CPU time of this process so far (user + system, µs).
+/// CPU time of the calling thread so far (user + system, µs;
+/// `CLOCK_THREAD_CPUTIME_ID`, the scheduler's exact accounting).
 pub fn cpu_us() -> u64 {
-    // SAFETY: getrusage writes into the zeroed struct we pass.
-    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
-    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
-    let us = |t: libc::timeval| t.tv_sec as u64 * 1_000_000 + t.tv_usec as u64;
-    us(u.ru_utime) + us(u.ru_stime)
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we pass.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    t.tv_sec as u64 * 1_000_000 + t.tv_nsec as u64 / 1000
 }
 
 /// Peak resident set of this process (KiB, `VmHWM` of /proc/self/status).
@@ -344,6 +347,8 @@ fn digest_rows(h: Fnv1a, rows: &BTreeMap<u32, CostRow>) -> Fnv1a {
 /// What one run (transport × dissemination) measured on this agent.
 struct RunStats {
     round_us: Vec<u64>,
+    costs_round_us: Vec<u64>,
+    region_round_us: Vec<u64>,
     step_us: Vec<u64>,
     bytes: Vec<u64>,
     lost_steps: u64,
@@ -353,13 +358,15 @@ struct RunStats {
     rounds_per_step: u32,
 }
 
-/// Runs `WARMUP + steps` consensus steps (costs, then region) on `link`.
+/// Runs `WARMUP + steps` consensus steps (costs, then region unless
+/// `costs_only`) on `link`.
 fn run_steps<L: Link>(
     link: &mut L,
     a: &ConsensusArgs,
     mode: Dissemination,
     base_step: u64,
     mission: u64,
+    costs_only: bool,
 ) -> Result<RunStats> {
     let n = a.agents;
     let me = a.id;
@@ -370,6 +377,8 @@ fn run_steps<L: Link>(
     barrier(link, me, n, mission, base_step, &mut inbox)?;
     let mut st = RunStats {
         round_us: Vec::new(),
+        costs_round_us: Vec::new(),
+        region_round_us: Vec::new(),
         step_us: Vec::new(),
         bytes: Vec::new(),
         lost_steps: 0,
@@ -381,13 +390,9 @@ fn run_steps<L: Link>(
     let mut digest = Fnv1a::new();
     let timeout = Duration::from_millis(a.round_timeout_ms);
     let max_rows = (a.planes_max + WORLD_ROWS) * n as usize;
-    let mut cpu0 = cpu_us();
     for s in 1..=WARMUP + a.steps {
         if stop_requested() {
             bail!("stopped");
-        }
-        if s == WARMUP + 1 {
-            cpu0 = cpu_us();
         }
         let step = base_step + s;
         let header = |phase| Header {
@@ -398,15 +403,25 @@ fn run_steps<L: Link>(
             group: 0,
             position: pos,
         };
-        let t0 = Instant::now();
+        let (row, own) = (
+            cost_row(me, s, pos, a.bins),
+            region_rows(me, s, pos, a.planes_min, a.planes_max),
+        );
+        // CPU and wall time of the two exchanges only (not of making the
+        // synthetic inputs or digesting the results).
+        let (t0, cpu0) = (Instant::now(), cpu_us());
         let ctx = RoundCtx::new(header(Phase::Costs), &membership, a.r_com, timeout, &clock)?;
-        let mut mm = MaxMerge::new(cost_row(me, s, pos, a.bins), HEADINGS, 0..n, mode)?;
+        let mut mm = MaxMerge::new(row, HEADINGS, 0..n, mode)?;
         let rc = run_exchange(link, &ctx, &mut mm, &mut inbox)?;
-        let ctx = RoundCtx::new(header(Phase::Region), &membership, a.r_com, timeout, &clock)?;
-        let own = region_rows(me, s, pos, a.planes_min, a.planes_max);
-        let mut hu = HyperplaneUnion::new(&own, mode, 1e-9, max_rows)?;
-        let rr = run_exchange(link, &ctx, &mut hu, &mut inbox)?;
-        let elapsed = t0.elapsed();
+        let own = if costs_only { &own[own.len() - 1..] } else { &own[..] };
+        let mut hu = HyperplaneUnion::new(own, mode, 1e-9, max_rows)?;
+        let rr = if costs_only {
+            ExchangeReport::default()
+        } else {
+            let ctx = RoundCtx::new(header(Phase::Region), &membership, a.r_com, timeout, &clock)?;
+            run_exchange(link, &ctx, &mut hu, &mut inbox)?
+        };
+        let (elapsed, cpu) = (t0.elapsed(), cpu_us() - cpu0);
         let lost = !mm.missing().is_empty() || !rc.missing.is_empty() || !rr.missing.is_empty();
         digest = digest_rows(digest.u64(s), mm.rows());
         for r in hu.rows() {
@@ -415,24 +430,29 @@ fn run_steps<L: Link>(
         if s > WARMUP {
             let both = |f: fn(&ExchangeReport) -> u64| f(&rc) + f(&rr);
             st.round_us.extend(rc.round_us.iter().chain(&rr.round_us));
+            st.costs_round_us.extend(&rc.round_us);
+            st.region_round_us.extend(&rr.round_us);
             st.step_us.push(elapsed.as_micros() as u64);
             st.bytes.push(both(|r| r.bytes_sent));
             st.rejected += rc.rejected_total() + rr.rejected_total();
             st.lost_steps += u64::from(lost);
+            st.cpu_us += cpu;
             st.rounds_per_step = rc.rounds + rr.rounds;
         }
     }
-    st.cpu_us = cpu_us() - cpu0;
     st.digest = digest.finish();
     Ok(st)
 }
 
-fn stats_json(transport: &str, mode: Dissemination, st: &RunStats) -> Value {
+fn stats_json(transport: &str, mode: Dissemination, st: &RunStats, costs_only: bool) -> Value {
     json!({
         "transport": transport,
+        "exchanges": if costs_only { "alg_3_1" } else { "alg_3_1+alg_3_4" },
         "mode": format!("{mode:?}").to_lowercase(),
         "rounds_per_step": st.rounds_per_step,
         "round_us": st.round_us,
+        "costs_round_us": st.costs_round_us,
+        "region_round_us": st.region_round_us,
         "step_us": st.step_us,
         "bytes": st.bytes,
         "lost_steps": st.lost_steps,
@@ -492,14 +512,20 @@ fn consensus_bench(a: &ConsensusArgs) -> Result<()> {
         .map_err(|e| anyhow!("opening the swarm bus: {e}"))?;
     let mut sock = SocketLink::open(&a.mission_id, a.id, a.agents, settings.swarm_slice_len)
         .context("opening the socket link")?;
+    // Runs 0-2: full steps (Alg. 3.1 + 3.4); 3-4: Alg. 3.1 only, which
+    // isolates the transport from the union's CPU cost.
     let mut runs = Vec::new();
-    let st = run_steps(&mut iox, a, Dissemination::Delta, 1_000_000, mission)?;
+    let st = run_steps(&mut iox, a, Dissemination::Delta, 1_000_000, mission, false)?;
     let rss_iox = peak_rss_kib();
-    runs.push(stats_json("iceoryx2", Dissemination::Delta, &st));
-    let st = run_steps(&mut sock, a, Dissemination::Delta, 2_000_000, mission)?;
-    runs.push(stats_json("socket", Dissemination::Delta, &st));
-    let st = run_steps(&mut sock, a, Dissemination::Full, 3_000_000, mission)?;
-    runs.push(stats_json("socket", Dissemination::Full, &st));
+    runs.push(stats_json("iceoryx2", Dissemination::Delta, &st, false));
+    let st = run_steps(&mut sock, a, Dissemination::Delta, 2_000_000, mission, false)?;
+    runs.push(stats_json("socket", Dissemination::Delta, &st, false));
+    let st = run_steps(&mut sock, a, Dissemination::Full, 3_000_000, mission, false)?;
+    runs.push(stats_json("socket", Dissemination::Full, &st, false));
+    let st = run_steps(&mut iox, a, Dissemination::Delta, 4_000_000, mission, true)?;
+    runs.push(stats_json("iceoryx2", Dissemination::Delta, &st, true));
+    let st = run_steps(&mut sock, a, Dissemination::Delta, 5_000_000, mission, true)?;
+    runs.push(stats_json("socket", Dissemination::Delta, &st, true));
     let line = json!({
         "id": a.id,
         "agents": a.agents,

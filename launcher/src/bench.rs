@@ -446,8 +446,8 @@ fn summarize(
             .map(|a| a["runs"][run][k].as_f64().unwrap_or(f64::NAN))
             .collect()
     };
-    let cpu = |run| mean(&run_num(run, "cpu_us")) / steps.max(1) as f64;
-    let lost: f64 = (0..3).map(|r| run_num(r, "lost_steps").iter().sum::<f64>()).sum();
+    let cpu = |run: usize| mean(&run_num(run, "cpu_us")) / steps.max(1) as f64;
+    let lost: f64 = (0..5).map(|r| run_num(r, "lost_steps").iter().sum::<f64>()).sum();
     let digests: std::collections::BTreeSet<String> = agents
         .iter()
         .flat_map(|a| {
@@ -480,6 +480,14 @@ fn summarize(
         "socket_over_iceoryx2_round": med(&sround) / med(&round),
         "round_over_hop": med(&round) / hop,
         "full_round_us": fround,
+        "costs_round_us": quantiles(&gather(agents, iox, "costs_round_us")),
+        "region_round_us": quantiles(&gather(agents, iox, "region_round_us")),
+        "socket_costs_round_us": quantiles(&gather(agents, sock, "costs_round_us")),
+        "alg31_only_round_us": quantiles(&gather(agents, 3, "round_us")),
+        "alg31_only_socket_round_us": quantiles(&gather(agents, 4, "round_us")),
+        "alg31_only_step_us": quantiles(&gather(agents, 3, "step_us")),
+        "alg31_only_socket_step_us": quantiles(&gather(agents, 4, "step_us")),
+        "alg31_only_cpu_us_per_agent_step": cpu(3),
         "full_step_us": fstep,
         "bytes_per_agent_step_full": bytes_full,
         "cpu_us_per_agent_step": cpu(iox),
@@ -519,12 +527,12 @@ fn print_table(rs: &[Value], payload: u64, hop: f64, hop_sock: &Value) {
         hop_sock["median"].as_f64().unwrap_or(f64::NAN)
     );
     println!(
-        "| N | d | rounds/step | round µs median / p99 / max (iceoryx2) | socket round µs median | socket ÷ iceoryx2 | round ÷ hop | step µs median / p99 (iceoryx2) | socket step µs median | B/agent/step delta | full | CPU µs/agent/step | shm MiB (alloc) | peak RSS MiB | lost |"
+        "| N | d | rounds/step | round µs median / p99 / max (iceoryx2) | socket round µs median | socket ÷ iceoryx2 | round ÷ hop | Alg. 3.1 round µs median iceoryx2 / socket | Alg. 3.4 round µs median | step µs median / p99 (iceoryx2) | socket step µs median | B/agent/step delta | full | CPU µs/agent/step | shm MiB (alloc) | peak RSS MiB | lost |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rs {
         println!(
-            "| {} | {} | {} | {:.0} / {:.0} / {:.0} | {:.0} | {:.2} | {:.1} | {:.0} / {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.1} ({:.1}) | {:.1} | {} |",
+            "| {} | {} | {} | {:.0} / {:.0} / {:.0} | {:.0} | {:.2} | {:.1} | {:.0} / {:.0} | {:.0} | {:.0} / {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.1} ({:.1}) | {:.1} | {} |",
             r["agents"],
             r["diameter"],
             r["rounds_per_step"],
@@ -534,6 +542,9 @@ fn print_table(rs: &[Value], payload: u64, hop: f64, hop_sock: &Value) {
             q(r, "socket_round_us", "median"),
             num(r, "socket_over_iceoryx2_round"),
             num(r, "round_over_hop"),
+            q(r, "costs_round_us", "median"),
+            q(r, "socket_costs_round_us", "median"),
+            q(r, "region_round_us", "median"),
             q(r, "step_us", "median"),
             q(r, "step_us", "p99"),
             q(r, "socket_step_us", "median"),
@@ -544,6 +555,34 @@ fn print_table(rs: &[Value], payload: u64, hop: f64, hop_sock: &Value) {
             num(r, "shm_allocated_bytes") / 1048576.0,
             num(r, "rss_kib_max") / 1024.0,
             r["lost_steps"],
+        );
+    }
+    println!();
+    println!(
+        "Alg. 3.1 only (max-merge of n × 360 costs, no union): the transport's share"
+    );
+    println!(
+        "| N | d | round µs median / p99 / max iceoryx2 | socket | socket ÷ iceoryx2 | round ÷ hop | step µs median iceoryx2 / socket | CPU µs/agent/step |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for r in rs {
+        let iox = q(r, "alg31_only_round_us", "median");
+        let sock = q(r, "alg31_only_socket_round_us", "median");
+        println!(
+            "| {} | {} | {:.0} / {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {:.2} | {:.1} | {:.0} / {:.0} | {:.0} |",
+            r["agents"],
+            r["diameter"],
+            iox,
+            q(r, "alg31_only_round_us", "p99"),
+            q(r, "alg31_only_round_us", "max"),
+            sock,
+            q(r, "alg31_only_socket_round_us", "p99"),
+            q(r, "alg31_only_socket_round_us", "max"),
+            sock / iox,
+            iox / hop,
+            q(r, "alg31_only_step_us", "median"),
+            q(r, "alg31_only_socket_step_us", "median"),
+            num(r, "alg31_only_cpu_us_per_agent_step"),
         );
     }
 }
