@@ -377,15 +377,22 @@ fn draw_obstacles(svg: &mut Svg, ax: &Axes, world: &WorldSpec, z: f64) {
     }
 }
 
-fn marker(svg: &mut Svg, p: (f64, f64), kind: &str) {
+/// A start/goal/split/merge marker; `in_legend` leaves out the class
+/// attribute so that only markers in the plot carry one.
+fn marker(svg: &mut Svg, p: (f64, f64), kind: &str, in_legend: bool) {
+    let class = if in_legend {
+        String::new()
+    } else {
+        format!(r#" class="{kind}""#)
+    };
     match kind {
         "start" => svg.raw(&format!(
-            r##"<rect x="{:.1}" y="{:.1}" width="10" height="10" fill="#2ca02c" stroke="#000000" class="start"/>"##,
+            r##"<rect x="{:.1}" y="{:.1}" width="10" height="10" fill="#2ca02c" stroke="#000000"{class}/>"##,
             p.0 - 5.0,
             p.1 - 5.0
         )),
         "goal" => svg.raw(&format!(
-            r##"<polygon points="{:.1},{:.1} {:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="#d62728" stroke="#000000" class="goal"/>"##,
+            r##"<polygon points="{:.1},{:.1} {:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="#d62728" stroke="#000000"{class}/>"##,
             p.0,
             p.1 - 7.0,
             p.0 + 7.0,
@@ -396,7 +403,7 @@ fn marker(svg: &mut Svg, p: (f64, f64), kind: &str) {
             p.1
         )),
         "split" => svg.raw(&format!(
-            r##"<polygon points="{:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="#ffbf00" stroke="#000000" class="split"/>"##,
+            r##"<polygon points="{:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="#ffbf00" stroke="#000000"{class}/>"##,
             p.0,
             p.1 - 7.0,
             p.0 + 6.5,
@@ -405,7 +412,7 @@ fn marker(svg: &mut Svg, p: (f64, f64), kind: &str) {
             p.1 + 5.0
         )),
         _ => svg.raw(&format!(
-            r##"<polygon points="{:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="#9467bd" stroke="#000000" class="merge"/>"##,
+            r##"<polygon points="{:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="#9467bd" stroke="#000000"{class}/>"##,
             p.0,
             p.1 + 7.0,
             p.0 + 6.5,
@@ -499,12 +506,12 @@ pub fn top_view(data: &RunData) -> String {
         }
     }
     s.raw("</g>");
-    marker(&mut s, ax.px(st[0], st[1]), "start");
-    marker(&mut s, ax.px(gl[0], gl[1]), "goal");
+    marker(&mut s, ax.px(st[0], st[1]), "start", false);
+    marker(&mut s, ax.px(gl[0], gl[1]), "goal", false);
     for ev in ["split", "merge"] {
         for (k, p) in event_points(data, ev) {
             let q = ax.px(p[0], p[1]);
-            marker(&mut s, q, ev);
+            marker(&mut s, q, ev, false);
             s.text(
                 (q.0 + 9.0, q.1 + 4.0),
                 10.0,
@@ -543,7 +550,7 @@ pub fn top_view(data: &RunData) -> String {
         ("split", "split"),
         ("merge", "merge"),
     ] {
-        marker(&mut s, (lx + 9.0, ly + 6.0), kind);
+        marker(&mut s, (lx + 9.0, ly + 6.0), kind, true);
         s.text((lx + 24.0, ly + 10.0), 11.0, "start", label, "");
         ly += 18.0;
     }
@@ -660,6 +667,7 @@ pub fn regions(data: &RunData) -> String {
             y0,
             y1,
         };
+        s.raw(&format!(r#"<g class="panel" data-step="{k}">"#));
         let mut tag = String::new();
         if split_steps.contains(&k) {
             tag.push_str(" · split");
@@ -735,6 +743,7 @@ pub fn regions(data: &RunData) -> String {
                 "",
             );
         }
+        s.raw("</g>");
         s.raw("</g>");
     }
     s.finish()
