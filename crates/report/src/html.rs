@@ -240,4 +240,32 @@ mod tests {
         assert_eq!(percentiles(&v, 0), "50 / 90 / 99 / 100");
         assert_eq!(percentiles(&[], 1), "n/a");
     }
+
+    #[test]
+    fn report_of_a_synthetic_run_holds_its_summary() {
+        let dir = crate::plots::tests::synthetic_run("html");
+        let plots = write_run_report(&dir).unwrap();
+        let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+        assert_eq!(html.matches("<svg ").count(), plots.len());
+        for needle in [
+            "reached_goal",
+            "<td class=\"n\">9.00</td>",
+            "0.250",
+            "16.25",
+            "16.50",
+            "1 / 1",
+            "1.50 / 2.25 / 3.00",
+            "0.125 / 0.063 / 0.031",
+            // Straight line (5, 2) → (5, 18): 16 m; 16.5 / 16 = 1.031.
+            "<td class=\"n\">16.00</td>",
+            "1.031",
+            // Planning 1.0 and 2.0 ms, ten each: p50 1.00, p90/p99/max 2.00.
+            "1.00 / 2.00 / 2.00 / 2.00",
+        ] {
+            assert!(html.contains(needle), "report.html lacks {needle}");
+        }
+        // Separation is null in summary.json (one-UAV style): n/a, no panic.
+        assert!(html.contains("n/a"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

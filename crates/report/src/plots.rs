@@ -940,8 +940,9 @@ pub fn describe(p: &Plot) -> String {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+    use std::fmt::Write as _;
 
     #[test]
     fn cut_of_a_box_polytope() {
@@ -1017,6 +1018,149 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert_eq!(section(&bx, 0.0, 2.5), None);
+    }
+
+    /// A synthetic 2-UAV run directory: 10 steps, split at step 4 (each
+    /// UAV its own group), merge at step 7; region = the 2 m box around
+    /// each group's waypoint, z ∈ [0, 4]; targets 0.5 m left/right of it.
+    pub(crate) fn synthetic_run(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("report-unit-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let toml = "[mission]\nname = \"unit\"\nuavs = 2\nstart = [5.0, 2.0, 1.5]\ngoal = [5.0, 18.0, 1.5]\n\
+                    [world]\nmin = [0.0, 0.0, 0.0]\nmax = [10.0, 20.0, 4.0]\n\
+                    [[world.obstacles]]\ntype = \"cylinder\"\ncenter = [5.0, 10.0]\nradius = 1.0\nheight = 4.0\n\
+                    [[world.obstacles]]\ntype = \"sphere\"\ncenter = [2.0, 15.0, 3.5]\nradius = 0.5\n";
+        std::fs::write(dir.join("scenario.toml"), toml).unwrap();
+        let sc = config::parse(toml, "unit").unwrap();
+        std::fs::write(dir.join("world.json"), sc.world().unwrap().to_json()).unwrap();
+        std::fs::write(
+            dir.join("summary.json"),
+            r#"{"mission": "unit", "uavs": 2, "outcome": "reached_goal", "reached_goal": true,
+               "mission_time_s": 9.0, "steps": 10, "collisions": 0,
+               "min_obstacle_clearance_m": 0.25, "min_separation_m": null,
+               "path_length_m": [16.25, 16.5], "splits": 1, "merges": 1, "agents_lost": [],
+               "disagreements": 0, "planning_ms": {"mean": 1.5, "p99": 2.25, "max": 3.0},
+               "step_wall_ms": {"mean": 4.0, "p99": 5.0, "max": 6.0},
+               "consensus_round_us": {"mean": 100.0, "p99": 200.0, "max": 300.0},
+               "delta_t_m": 0.125, "delta_s_m": 0.0626, "delta_r_rad": 0.03125}"#,
+        )
+        .unwrap();
+        let mut traj = String::from("t,uav,x,y,z,vx,vy,vz\n");
+        for k in 0..=90 {
+            let t = k as f64 * 0.1;
+            for id in 0..2 {
+                let x = 4.5 + id as f64;
+                let _ = writeln!(
+                    traj,
+                    "{t:.2},{id},{x},{:.3},1.5,0,1,0",
+                    2.0 + 16.0 * t / 9.0
+                );
+            }
+        }
+        std::fs::write(dir.join("trajectory.csv"), traj).unwrap();
+        let mut jsonl = String::new();
+        for step in 0..10u64 {
+            let split = (4..7).contains(&step);
+            for id in 0..2u32 {
+                let (group, members) = if split {
+                    (id, vec![id])
+                } else {
+                    (0, vec![0, 1])
+                };
+                let mut events = Vec::new();
+                if step == 4 {
+                    events.push("split".to_string());
+                }
+                if step == 7 {
+                    events.push("merge".to_string());
+                }
+                let wy = 2.0 + 1.6 * step as f64;
+                let wx = if split { 4.5 + id as f64 } else { 5.0 };
+                let region = vec![
+                    [1.0, 0.0, 0.0, wx + 1.0],
+                    [-1.0, 0.0, 0.0, -(wx - 1.0)],
+                    [0.0, 1.0, 0.0, wy + 1.0],
+                    [0.0, -1.0, 0.0, -(wy - 1.0)],
+                    [0.0, 0.0, 1.0, 4.0],
+                    [0.0, 0.0, -1.0, 0.0],
+                ];
+                let tx = if split { wx } else { wx - 0.5 + id as f64 };
+                let rec = AgentStep {
+                    id,
+                    step,
+                    t: 0.9 * step as f64,
+                    group,
+                    members,
+                    split,
+                    heading_deg: Some(90.0),
+                    waypoint: [wx, wy, 1.5],
+                    size: if split { 1.0 } else { 1.4 - 0.05 * step as f64 },
+                    rotation: 0.01 * step as f64,
+                    shape: "polygon".into(),
+                    hyperplanes: 6,
+                    planning_ms: 1.0 + f64::from(id),
+                    stage_ms: [0.1, 0.4, 0.5],
+                    step_wall_ms: 4.0,
+                    round_us: vec![100, 200],
+                    disagreements: 0,
+                    events,
+                    target: [tx, wy, 1.5],
+                    region,
+                };
+                jsonl.push_str(&serde_json::to_string(&rec).unwrap());
+                jsonl.push('\n');
+            }
+        }
+        std::fs::write(dir.join("agent_steps.jsonl"), jsonl).unwrap();
+        dir
+    }
+
+    fn count(svg: &str, pat: &str) -> usize {
+        svg.matches(pat).count()
+    }
+
+    #[test]
+    fn plots_of_a_synthetic_run() {
+        let dir = synthetic_run("plots");
+        let data = RunData::load(&dir).unwrap();
+        assert_eq!(data.steps.len(), 20);
+        assert_eq!(data.group_rows().len(), 10 + 3);
+        assert_eq!(data.event_steps("split"), vec![4]);
+        assert_eq!(data.event_steps("merge"), vec![7]);
+        // 5 evenly spread of steps 0..=9: round(i·9/4) = 0, 2, 5, 7, 9;
+        // plus split 4 and merge 7.
+        assert_eq!(snapshot_steps(&data), vec![0, 2, 4, 5, 7, 9]);
+        let plots = write_all(&data, &dir.join("plots")).unwrap();
+        assert_eq!(plots.len(), 9);
+        for p in &plots {
+            let text = std::fs::read_to_string(dir.join("plots").join(&p.file)).unwrap();
+            assert_eq!(text, p.svg);
+            roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{}: {e}", p.file));
+        }
+        let top = &plots[0].svg;
+        assert_eq!(count(top, r#"class="uav-path""#), 2);
+        // The cylinder is cut at z = 1.5; the sphere (z 3.0–4.0) is not.
+        assert_eq!(count(top, r#"class="obstacle""#), 1);
+        assert_eq!(count(top, r#"class="footprint""#), 1);
+        assert_eq!(count(top, r#"class="split""#), 1);
+        assert_eq!(count(top, r#"class="merge""#), 1);
+        // Regions: 6 panels; two groups at steps 4 and 5, so 8 regions;
+        // one target per agent per panel.
+        let reg = &plots[1].svg;
+        assert_eq!(count(reg, r#"class="panel""#), 6);
+        assert_eq!(count(reg, r#"class="region""#), 8);
+        assert_eq!(count(reg, r#"class="target""#), 12);
+        // Size/rotation: groups 0 and 1; s_pref and s_lower references.
+        // Group 0 exists at every step (it is {0} while split), group 1 at
+        // steps 4–6: two lines.
+        assert_eq!(count(&plots[6].svg, r#"class="group-line""#), 2);
+        assert_eq!(count(&plots[6].svg, r#"data-group="1""#), 1);
+        assert!(plots[6].svg.contains("s_lower"));
+        for p in &plots[2..5] {
+            assert_eq!(count(&p.svg, r#"class="uav-line""#), 2, "{}", p.file);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
