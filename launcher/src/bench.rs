@@ -67,6 +67,11 @@ pub struct ConsensusArgs {
     /// Round trips of the ping-pong.
     #[arg(long, default_value_t = 2000)]
     pub pings: usize,
+    /// Round timeout of the agents (ms): a round waits for the slowest
+    /// neighbour, which at large N may still be merging the previous
+    /// exchange.
+    #[arg(long, default_value_t = 10_000)]
+    pub round_timeout_ms: u64,
     /// Directory holding the `agent` binary (default: the launcher's).
     #[arg(long, env = "FORMATION_BIN_DIR")]
     pub bin_dir: Option<PathBuf>,
@@ -373,42 +378,29 @@ fn consensus(a: &ConsensusArgs) -> Result<ExitCode> {
         hop_sock_q["median"].as_f64().unwrap_or(f64::NAN)
     );
     let mut results = Vec::new();
+    let mut failed = None;
     for &n in &a.agents {
-        let mission = mission_id("cons", n);
-        eprintln!("N = {n}: {} agents, mission {mission}…", n);
-        let mut g = Group::new(&mission)?;
-        for id in 0..n {
-            let args: Vec<String> = vec![
-                "bench".into(),
-                "consensus".into(),
-                "--id".into(),
-                id.to_string(),
-                "--agents".into(),
-                n.to_string(),
-                "--mission-id".into(),
-                mission.clone(),
-                "--steps".into(),
-                a.rounds.to_string(),
-                "--r-com".into(),
-                a.r_com.to_string(),
-                "--bins".into(),
-                a.bins.to_string(),
-            ];
-            g.spawn(id, &agent, &args)?;
+        match consensus_n(&agent, a, n, hop, &hop_sock_q) {
+            Ok(r) => {
+                print_row(&r);
+                results.push(r);
+                if let Some(path) = &a.json {
+                    std::fs::write(path, serde_json::to_string_pretty(&results)?)
+                        .with_context(|| format!("writing {}", path.display()))?;
+                }
+            }
+            Err(e) => {
+                failed = Some(e.context(format!("N = {n}")));
+                break;
+            }
         }
-        let agents = g.collect(n as usize, Duration::from_secs(1800))?;
-        let (shm, shm_alloc) = shm_size(&mission);
-        g.finish(Duration::from_secs(10));
-        drop(g);
-        let r = summarize(n, &agents, hop, &hop_sock_q, shm, shm_alloc, a.rounds);
-        print_row(&r);
-        results.push(r);
     }
     print_table(&results, payload, hop, &hop_sock_q);
     if let Some(path) = &a.json {
-        std::fs::write(path, serde_json::to_string_pretty(&results)?)
-            .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("wrote {}", path.display());
+    }
+    if let Some(e) = failed {
+        return Err(e);
     }
     let ok = results
         .iter()
@@ -419,6 +411,40 @@ fn consensus(a: &ConsensusArgs) -> Result<ExitCode> {
         eprintln!("some runs lost rounds or disagreed (see lost_steps / agree)");
         ExitCode::from(1)
     })
+}
+
+/// One N: spawns the agents, collects their lines, measures the shared
+/// memory while they are alive, lets them exit and cleans up.
+fn consensus_n(agent: &Path, a: &ConsensusArgs, n: u32, hop: f64, hop_sock: &Value) -> Result<Value> {
+    let mission = mission_id("cons", n);
+    eprintln!("N = {n}: {n} agents, mission {mission}…");
+    let mut g = Group::new(&mission)?;
+    for id in 0..n {
+        let args: Vec<String> = vec![
+            "bench".into(),
+            "consensus".into(),
+            "--id".into(),
+            id.to_string(),
+            "--agents".into(),
+            n.to_string(),
+            "--mission-id".into(),
+            mission.clone(),
+            "--steps".into(),
+            a.rounds.to_string(),
+            "--r-com".into(),
+            a.r_com.to_string(),
+            "--bins".into(),
+            a.bins.to_string(),
+            "--round-timeout-ms".into(),
+            a.round_timeout_ms.to_string(),
+        ];
+        g.spawn(id, agent, &args)?;
+    }
+    let agents = g.collect(n as usize, Duration::from_secs(7200))?;
+    let (shm, shm_alloc) = shm_size(&mission);
+    g.finish(Duration::from_secs(10));
+    drop(g);
+    Ok(summarize(n, &agents, hop, hop_sock, shm, shm_alloc, a.rounds))
 }
 
 /// One JSON object per N (the fields the issue names first).
