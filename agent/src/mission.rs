@@ -645,11 +645,12 @@ impl Agent<'_> {
         let iris_points = obstacle_points(&msg.scan, &now, clearance);
         let keep_out: Vec<Vector3<f64>> = others.values().map(|&p| v3(p)).collect();
         let keep_out_radius = (self.p.s_lower - self.p.shrink).max(self.s.vehicle.radius);
-        let own_rows = match step::own_region(
+        let group_now: Vec<Vector3<f64>> = members.iter().map(|m| m.position).collect();
+        let own_rows = match step::own_region_within(
             &iris_points,
             &keep_out,
             keep_out_radius,
-            &v3(pos),
+            &step::group_bounds(&group_now, &self.p),
             &dir.waypoint,
             &self.p,
         ) {

@@ -272,9 +272,9 @@ pub fn iris_seed(dir: &DirectionDecision, p: &PlannerParams) -> Vector3<f64> {
     }
 }
 
-/// The agent's own region (Alg. 3.4 line 2): IRIS around the waypoint from
-/// the agent's own obstacle points, bounded by the world and by the agent's
-/// sensing box (unknown space is not free space).
+/// The agent's own region (Alg. 3.4 line 2): IRIS around `seed` from the
+/// agent's own obstacle points, bounded by the world and by the agent's
+/// sensing box `position ± R_det` (unknown space is not free space).
 ///
 /// `keep_out` are the positions of the other group's UAVs after a split:
 /// each becomes a cube obstacle of half-size `keep_out_radius`, so the
@@ -286,13 +286,53 @@ pub fn own_region(
     keep_out: &[Vector3<f64>],
     keep_out_radius: f64,
     position: &Vector3<f64>,
-    waypoint: &Vector3<f64>,
+    seed: &Vector3<f64>,
     p: &PlannerParams,
 ) -> Result<Polytope<3>, region::RegionError> {
     let r = Vector3::repeat(p.direction.r_det);
-    let lo = (position - r).sup(&p.world_min);
-    let hi = (position + r).inf(&p.world_max);
-    let bounds = Polytope::from_box(&lo, &hi);
+    let bounds = Polytope::from_box(
+        &(position - r).sup(&p.world_min),
+        &(position + r).inf(&p.world_max),
+    );
+    own_region_within(points_world, keep_out, keep_out_radius, &bounds, seed, p)
+}
+
+/// The bounds every member of a group gives its IRIS (Alg. 3.4 line 2):
+/// the box around the members' positions widened by `R_det/√2`
+/// horizontally (the largest square inside a member's sensing disk) and by
+/// `R_det` vertically, within the world.
+///
+/// Deviation from a per-agent sensing box: the union of Alg. 3.4 is an
+/// intersection of half-spaces, so per-agent boxes would shrink the merged
+/// region to the intersection of all boxes, which for a wide formation
+/// (12 UAVs at 4 m of R_det) is narrower than the formation itself and the
+/// team deadlocks in open space. Every member computes the same box from
+/// the positions the cost consensus gave it, so its rows coincide in the
+/// union; each point of the box is within about `R_det` of some member,
+/// whose own points then bound the region there.
+pub fn group_bounds(group: &[Vector3<f64>], p: &PlannerParams) -> Polytope<3> {
+    let finite = group.iter().filter(|q| q.iter().all(|v| v.is_finite()));
+    let (lo, hi) = finite.fold(
+        (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY)),
+        |(lo, hi), q| (lo.inf(q), hi.sup(q)),
+    );
+    if !(lo.iter().all(|v| v.is_finite()) && hi.iter().all(|v| v.is_finite())) {
+        return Polytope::from_box(&p.world_min, &p.world_max);
+    }
+    let h = p.direction.r_det;
+    let w = Vector3::new(h / 2f64.sqrt(), h / 2f64.sqrt(), h);
+    Polytope::from_box(&(lo - w).sup(&p.world_min), &(hi + w).inf(&p.world_max))
+}
+
+/// IRIS around `seed` within `bounds` (see [`own_region`] for `keep_out`).
+pub fn own_region_within(
+    points_world: &[Vector3<f64>],
+    keep_out: &[Vector3<f64>],
+    keep_out_radius: f64,
+    bounds: &Polytope<3>,
+    seed: &Vector3<f64>,
+    p: &PlannerParams,
+) -> Result<Polytope<3>, region::RegionError> {
     let cube = |c: &Vector3<f64>| -> Vec<Vector3<f64>> {
         (0..8)
             .map(|k| {
@@ -307,13 +347,14 @@ pub fn own_region(
             })
             .collect()
     };
-    let near = |c: &&Vector3<f64>| (*c - position).norm() <= p.direction.r_det + keep_out_radius;
+    let reach = p.direction.r_det * 2.0 + keep_out_radius;
+    let near = |c: &&Vector3<f64>| (*c - seed).norm() <= reach;
     let polytopes = keep_out.iter().filter(near).map(cube).collect();
     let obstacles = Obstacles {
         points: points_world.to_vec(),
         polytopes,
     };
-    region::iris(waypoint, &obstacles, &bounds, &p.iris).map(|r| r.polytope)
+    region::iris(seed, &obstacles, bounds, &p.iris).map(|r| r.polytope)
 }
 
 /// The formation an agent holds between steps.
