@@ -11,8 +11,10 @@
 //!
 //! A trend is judged by Spearman's rank correlation ρ between the parameter
 //! and the metric over the runs that reached the goal: it **holds** when ρ
-//! has the sign the thesis reports and |ρ| ≥ [`RHO_MIN`]; it is also
-//! reported whether the metric is strictly monotonic.
+//! has the sign the thesis reports and |ρ| ≥ [`RHO_MIN`], and it is
+//! **undetermined** when fewer than [`MIN_RUNS`] runs reached the goal (two
+//! points always have ρ = ±1); it is also reported whether the metric is
+//! strictly monotonic.
 
 use crate::svg::{self, Series, esc};
 use serde_json::Value;
@@ -21,6 +23,31 @@ use std::path::PathBuf;
 
 /// Smallest |ρ| that counts as a trend.
 pub const RHO_MIN: f64 = 0.5;
+
+/// Fewest runs that reached the goal for a trend verdict.
+pub const MIN_RUNS: usize = 3;
+
+/// The verdict on one trend.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// ρ has the thesis's sign and |ρ| ≥ [`RHO_MIN`].
+    Holds,
+    /// It does not.
+    DoesNotHold,
+    /// Fewer than [`MIN_RUNS`] runs reached the goal.
+    TooFewRuns,
+}
+
+impl Verdict {
+    /// The verdict in words.
+    pub fn words(self) -> &'static str {
+        match self {
+            Verdict::Holds => "holds",
+            Verdict::DoesNotHold => "does NOT hold",
+            Verdict::TooFewRuns => "undetermined (fewer than 3 runs reached the goal)",
+        }
+    }
+}
 
 /// One run of a sweep.
 #[derive(Clone, Debug, PartialEq)]
@@ -267,8 +294,8 @@ pub struct Trend {
     pub rho: f64,
     /// Strictly monotonic in the expected direction.
     pub monotonic: bool,
-    /// ρ has the expected sign and |ρ| ≥ [`RHO_MIN`].
-    pub holds: bool,
+    /// Whether the thesis's trend holds.
+    pub verdict: Verdict,
     /// Runs used (those that reached the goal with finite numbers).
     pub runs: usize,
 }
@@ -297,7 +324,13 @@ pub fn trends(key: &str, rows: &[SweepRow]) -> Option<Vec<Trend>> {
                     expected: e.directions[k],
                     rho,
                     monotonic,
-                    holds: rho * sign >= RHO_MIN,
+                    verdict: if used.len() < MIN_RUNS {
+                        Verdict::TooFewRuns
+                    } else if rho * sign >= RHO_MIN {
+                        Verdict::Holds
+                    } else {
+                        Verdict::DoesNotHold
+                    },
                     runs: used.len(),
                 }
             })
@@ -329,7 +362,7 @@ pub fn markdown(key: &str, config: &str, rows: &[SweepRow]) -> String {
         (Some(e), Some(t)) => {
             let _ = writeln!(
                 s,
-                "\n## Trends against the thesis's {}\n\nJudged by Spearman's ρ over the {} run(s) that reached the goal: a trend holds when ρ has the thesis's sign and |ρ| ≥ {RHO_MIN}.\n",
+                "\n## Trends against the thesis's {}\n\nJudged by Spearman's ρ over the {} run(s) that reached the goal: a trend holds when ρ has the thesis's sign and |ρ| ≥ {RHO_MIN}; at least {MIN_RUNS} runs are needed for a verdict.\n",
                 e.table,
                 t.first().map(|t| t.runs).unwrap_or(0)
             );
@@ -339,7 +372,7 @@ pub fn markdown(key: &str, config: &str, rows: &[SweepRow]) -> String {
                     "- {} {} as `{key}` grows (thesis): **{}** (ρ = {:+.2}{})",
                     t.metric,
                     t.expected.word(),
-                    if t.holds { "holds" } else { "does NOT hold" },
+                    t.verdict.words(),
                     t.rho,
                     if t.monotonic {
                         ", strictly monotonic"
@@ -400,7 +433,7 @@ pub fn text(key: &str, rows: &[SweepRow]) -> String {
                 "  {} {}: {} (ρ = {:+.2}{})",
                 t.metric,
                 t.expected.word(),
-                if t.holds { "holds" } else { "does NOT hold" },
+                t.verdict.words(),
                 t.rho,
                 if t.monotonic { ", monotonic" } else { "" }
             );
@@ -496,7 +529,11 @@ mod tests {
         for e in EXPECTATIONS {
             let rows: Vec<SweepRow> = e.thesis.iter().map(|t| row(t.0, [t.1, t.2, t.3])).collect();
             let t = trends(e.key, &rows).unwrap();
-            assert!(t.iter().all(|t| t.holds && t.monotonic), "{}: {t:?}", e.key);
+            assert!(
+                t.iter().all(|t| t.verdict == Verdict::Holds && t.monotonic),
+                "{}: {t:?}",
+                e.key
+            );
         }
     }
 
@@ -508,7 +545,11 @@ mod tests {
             row(1.5, [0.7, 0.0, 0.03]),
         ];
         let t = trends("weights.w_t", &rows).unwrap();
-        assert!(!t[0].holds && !t[1].holds && t[2].holds);
+        let v: Vec<Verdict> = t.iter().map(|t| t.verdict).collect();
+        assert_eq!(
+            v,
+            [Verdict::DoesNotHold, Verdict::DoesNotHold, Verdict::Holds]
+        );
         let md = markdown("weights.w_t", "c.toml", &rows);
         assert_eq!(md.matches("does NOT hold").count(), 2, "{md}");
         assert!(trends("planner.step_length", &rows).is_none());
@@ -527,8 +568,15 @@ mod tests {
         rows.push(SweepRow::new("1.5", PathBuf::from("x"), None));
         assert_eq!(rows[2].outcome, "error");
         assert!(rows[2].delta_t_m.is_nan());
+        rows.push(row(2.0, [0.3, 0.3, 0.03]));
+        let t = trends("weights.w_t", &rows).unwrap();
+        assert_eq!(t[0].runs, 3);
+        assert!(t.iter().all(|t| t.verdict == Verdict::Holds));
+        // Two runs that reached the goal: ρ = ±1 says nothing.
+        rows.truncate(3);
         let t = trends("weights.w_t", &rows).unwrap();
         assert_eq!(t[0].runs, 2);
-        assert!(t.iter().all(|t| t.holds));
+        assert!(t.iter().all(|t| t.verdict == Verdict::TooFewRuns));
+        assert!(text("weights.w_t", &rows).contains("undetermined"));
     }
 }
