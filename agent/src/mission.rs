@@ -522,7 +522,11 @@ impl Agent<'_> {
             .iter()
             .filter_map(|i| swarm.positions.get(i).map(|p| (*i, *p)))
             .collect();
-        known.insert(cx.me, cx.pos);
+        // The graph of the round (neighbours, diameter) must be the same on
+        // every member: it comes from the positions agreed at the previous
+        // step only (the own fresh position would differ from what the
+        // others hold and split the graph near r_com).
+        known.entry(cx.me).or_insert(cx.pos);
         let membership = Membership::new(known);
         let own = CostRow {
             robot: cx.me,
@@ -586,7 +590,7 @@ impl Agent<'_> {
             .positions
             .iter()
             .filter(|(i, _)| swarm.live.contains(i))
-            .map(|(i, p)| (*i, if *i == cx.me { cx.pos } else { *p }))
+            .map(|(i, p)| (*i, *p))
             .collect();
         let mut flood = SummaryFlood::new(own, all.keys().copied().collect());
         let header = cx.header(self.mission_hash, Phase::Groups, SWARM);
