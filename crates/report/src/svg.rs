@@ -299,6 +299,8 @@ pub struct Series {
     pub points: Vec<Option<(f64, f64)>>,
     /// Draw as a staircase (value held until the next point).
     pub steps: bool,
+    /// Mark every data point with a dot.
+    pub markers: bool,
     /// Extra attributes of every polyline of the series (e.g. `class=".."`).
     pub attrs: String,
 }
@@ -311,6 +313,7 @@ impl Series {
             colour: colour.into(),
             points: Vec::new(),
             steps: false,
+            markers: false,
             attrs: String::new(),
         }
     }
@@ -382,6 +385,11 @@ pub fn line_chart(
                 svg.circle(pts[0], 2.0, &s.colour, "none", &s.attrs);
             }
             svg.polyline(&pts, &s.colour, 1.6, &s.attrs);
+            if s.markers {
+                for p in run.iter().flatten() {
+                    svg.circle(ax.px(p.0, p.1), 3.0, &s.colour, "none", "");
+                }
+            }
         }
     }
     if series.len() > 1 {

@@ -461,6 +461,7 @@ pub fn svg(key: &str, rows: &[SweepRow]) -> String {
             })
             .collect();
         ours.attrs = format!(r#"class="sweep-line" data-metric="{name}""#);
+        ours.markers = true;
         let mut series = vec![ours];
         if let Some(e) = e {
             let mut th = Series::new(
