@@ -97,12 +97,11 @@ fn urban_reaches_the_goal_with_a_split_and_a_merge() {
     assert!(f(&run, "merges") >= 1.0, "{}", run.summary);
 }
 
-/// 12 UAVs deadlock today: every agent bounds its IRIS region by its own
-/// sensing box (±r_det), and the intersection of those boxes is smaller than
-/// a 12-UAV polygon, so every step is infeasible (hold). Open issue.
+/// The thesis flew only 6 UAVs; the method is for any n. 24 UAVs are 25
+/// processes on this 2-core machine, so this is also a load test.
 #[test]
-fn open_field_3_and_6_uavs() {
-    for n in ["3", "6"] {
+fn open_field_3_6_12_and_24_uavs() {
+    for n in ["3", "6", "12", "24"] {
         let run = launch(
             &format!("open_{n}"),
             "configs/open-field.toml",
@@ -113,6 +112,21 @@ fn open_field_3_and_6_uavs() {
         assert_eq!(run.summary["uavs"].as_u64(), Some(n.parse().unwrap()));
         assert_eq!(f(&run, "splits"), 0.0, "nothing to split around");
     }
+}
+
+/// A 2.0 m gap that the hexagon passes only rotated (configs/README.md:
+/// θ ≥ 0.80 rad at s = 1.0): |rotation| > 0.1 rad somewhere in steps.csv.
+#[test]
+fn corridor_forces_rotation() {
+    let run = launch("rotate", "configs/corridor-rotate.toml", &[]);
+    assert_safe_arrival(&run);
+    let max_rot = run
+        .steps()
+        .iter()
+        .map(|r| r["rotation"].parse::<f64>().unwrap().abs())
+        .fold(0.0, f64::max);
+    assert!(max_rot > 0.1, "never rotated: max |rotation| {max_rot}");
+    assert!(max_rot >= 0.75, "a 2.0 m gap needs θ ≥ 0.80 rad: {max_rot}");
 }
 
 #[test]

@@ -5,6 +5,8 @@ use std::f64::consts::FRAC_PI_2;
 
 use crate::schema::{Obstacle, Scenario, Shape};
 use crate::world::WorldSpec;
+use formation::nalgebra::Vector3;
+use formation::shape::{self, Frame, ShapeKind};
 
 /// A broken rule: (dotted key, message).
 pub(crate) type Violation = (String, String);
@@ -267,61 +269,29 @@ fn check_world(s: &Scenario) -> Check {
     Ok(())
 }
 
-/// Unit offsets of the start formation, as `formation::shape::offsets`
-/// (eq. 3-1 … 3-3 for the polygon; the ladder of squares for the lattice),
-/// duplicated here so that the config crate does not pull in the solver.
-fn unit_offsets(shape: Shape, n: usize) -> Vec<[f64; 2]> {
-    match (shape, n) {
-        (_, 0) => Vec::new(),
-        (_, 1) => vec![[0.0, 0.0]],
-        (Shape::Polygon, _) => {
-            let step = std::f64::consts::PI / n as f64;
-            let rc = 1.0 / (2.0 * step.sin());
-            (0..n)
-                .map(|i| {
-                    let phi = step * (1 + 2 * i) as f64;
-                    [rc * phi.sin(), rc * phi.cos()]
-                })
-                .collect()
-        }
-        (Shape::Lattice, _) => {
-            let mut v: Vec<[f64; 2]> = (0..n / 2)
-                .flat_map(|k| [[0.5, k as f64], [-0.5, k as f64]])
-                .collect();
-            if n % 2 == 1 {
-                v.push([0.0, (n / 2) as f64 - 1.0 + 3f64.sqrt() / 2.0]);
-            }
-            let mean = v.iter().map(|p| p[1]).sum::<f64>() / n as f64;
-            v.iter().map(|p| [p[0], p[1] - mean]).collect()
-        }
-    }
-}
-
 /// UAV positions of the initial formation: preferred shape, size s_pref,
 /// rotation theta_pref, forward axis from start towards goal (+y when they
-/// coincide horizontally): `xᵢ = c + s (aᵢ r(θ) + bᵢ f)`, `r(θ) = cos θ r − sin θ ẑ`.
+/// coincide horizontally), from `formation::shape` (eq. 3-1 … 3-3):
+/// `xᵢ = c + s (aᵢ r(θ) + bᵢ f)`.
 pub(crate) fn start_formation(s: &Scenario) -> Vec<[f64; 3]> {
-    let (c, g) = (s.mission.start, s.mission.goal);
-    let (dx, dy) = (g[0] - c[0], g[1] - c[1]);
-    let norm = (dx * dx + dy * dy).sqrt();
-    let f = if norm > 1e-9 {
-        [dx / norm, dy / norm]
-    } else {
-        [0.0, 1.0]
+    let c = Vector3::from(s.mission.start);
+    let frame = Frame::towards(&c, &Vector3::from(s.mission.goal))
+        .unwrap_or_else(|| Frame::from_heading(FRAC_PI_2));
+    let kind = match s.formation.shape {
+        Shape::Polygon => ShapeKind::Polygon,
+        Shape::Lattice => ShapeKind::Lattice,
     };
-    let right = [f[1], -f[0]];
-    let (sin, cos) = s.formation.theta_pref.sin_cos();
-    let sp = s.formation.s_pref;
-    unit_offsets(s.formation.shape, s.mission.uavs)
-        .iter()
-        .map(|[a, b]| {
-            [
-                c[0] + sp * (a * cos * right[0] + b * f[0]),
-                c[1] + sp * (a * cos * right[1] + b * f[1]),
-                c[2] - sp * a * sin,
-            ]
-        })
-        .collect()
+    shape::vertices(
+        kind,
+        s.mission.uavs,
+        &c,
+        s.formation.s_pref,
+        s.formation.theta_pref,
+        &frame,
+    )
+    .into_iter()
+    .map(Into::into)
+    .collect()
 }
 
 /// Name of obstacle `i` of the generated world for messages.
@@ -417,17 +387,5 @@ mod tests {
                 "{p:?} missing from {v:?}"
             );
         }
-    }
-
-    #[test]
-    fn lattice_offsets_have_unit_spacing() {
-        let v = unit_offsets(Shape::Lattice, 5);
-        assert_eq!(v.len(), 5);
-        let d = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-        assert!((d(v[0], v[1]) - 1.0).abs() < 1e-12);
-        assert!((d(v[0], v[2]) - 1.0).abs() < 1e-12);
-        assert!((d(v[4], v[2]) - 1.0).abs() < 1e-12);
-        assert!((d(v[4], v[3]) - 1.0).abs() < 1e-12);
-        assert!(v.iter().map(|p| p[1]).sum::<f64>().abs() < 1e-12);
     }
 }
