@@ -667,7 +667,15 @@ pub fn regions(data: &RunData) -> String {
             y0,
             y1,
         };
-        s.raw(&format!(r#"<g class="panel" data-step="{k}">"#));
+        // Holding or infeasible steps keep the previous targets, which
+        // need not lie in this step's region.
+        let held = recs
+            .iter()
+            .any(|r| r.events.iter().any(|e| e == "hold" || e == "infeasible"));
+        s.raw(&format!(
+            r#"<g class="panel" data-step="{k}" data-held="{}">"#,
+            u8::from(held)
+        ));
         let mut tag = String::new();
         if split_steps.contains(&k) {
             tag.push_str(" · split");
