@@ -188,6 +188,7 @@ impl Agent<'_> {
                 *rejected.entry(k.to_string()).or_default() += v;
             }
         }
+        eprintln!("agent {}: exit: {reason}", self.id);
         emit(&AgentEvent::Exit {
             id: self.id,
             reason: reason.to_string(),
@@ -372,14 +373,23 @@ impl Agent<'_> {
         machine: &mut M,
         round_us: &mut Vec<u64>,
     ) -> Result<consensus::ExchangeReport> {
+        // A silent neighbour whose process runs is slow, not gone: wait for
+        // it up to peer_timeout_ms in all (rows must not go missing because
+        // a busy core delayed one member); a dead one costs round_timeout.
+        let round_timeout = Duration::from_millis(self.s.comms.round_timeout_ms);
+        let patience =
+            Duration::from_millis(self.s.comms.peer_timeout_ms).saturating_sub(round_timeout);
+        let mission = self.mission.clone();
+        let probe = move |silent: &BTreeSet<u32>| crate::peers::alive_agents(&mission, silent);
         let ctx = RoundCtx::new(
             header,
             membership,
             self.s.comms.r_com,
-            Duration::from_millis(self.s.comms.round_timeout_ms),
+            round_timeout,
             &self.clock,
         )
-        .map_err(|e| anyhow!("{e}"))?;
+        .map_err(|e| anyhow!("{e}"))?
+        .with_patience(patience, &probe);
         let report = run_exchange(&mut self.link, &ctx, machine, &mut self.inbox)
             .map_err(|e| anyhow!("{e}"))?;
         let heard: Vec<u32> = ctx.neighbours.difference(&report.missing).copied().collect();
@@ -579,8 +589,12 @@ impl Agent<'_> {
         if !swarm.split() {
             return Ok((false, others));
         }
+        // The summary names the group after its smallest *present* member
+        // (the flood checks that), which is the group id unless that member
+        // is missing this step.
+        let own_id = members.first().map(|m| m.id).unwrap_or(cx.me);
         let own = GroupSummary {
-            group: cx.gid,
+            group: own_id,
             members: members.iter().map(|m| m.id).collect(),
             center: dir.center.into(),
             heading: dir.heading,
@@ -597,7 +611,7 @@ impl Agent<'_> {
         self.exchange(header, &Membership::new(all), &mut flood, &mut cx.round_us)?;
         let t = Instant::now();
         let known = flood.known();
-        for g in known.values().filter(|g| g.group != cx.gid) {
+        for g in known.values().filter(|g| g.group != own_id) {
             for (id, p) in g.members.iter().zip(&g.positions) {
                 others.insert(*id, *p);
             }
@@ -757,6 +771,12 @@ impl Agent<'_> {
         let lost = lf.lost().clone();
         if !lost.is_empty() {
             cx.events.push(format!("lost {lost:?}"));
+            // When the drop was agreed, for the kill → membership figure.
+            let unix = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_secs_f64() * 1e3)
+                .unwrap_or(0.0);
+            cx.events.push(format!("lost_unix_ms {unix:.3}"));
         }
         Ok(lost)
     }

@@ -12,6 +12,28 @@ use bus::liveness::{NodeLiveness, Role, list_nodes};
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
 
+/// The agents of `ids` whose node in `mission` is alive (all of them
+/// when the nodes cannot be listed: never give up on a peer for that).
+pub fn alive_agents(mission: &str, ids: &BTreeSet<u32>) -> BTreeSet<u32> {
+    match alive(mission) {
+        Some(a) => ids.intersection(&a).copied().collect(),
+        None => ids.clone(),
+    }
+}
+
+fn alive(mission: &str) -> Option<BTreeSet<u32>> {
+    list_nodes(mission).ok().map(|nodes| {
+        nodes
+            .into_iter()
+            .filter(|n| n.state == NodeLiveness::Alive)
+            .filter_map(|n| match n.role {
+                Some(Role::Agent(i)) => Some(i),
+                _ => None,
+            })
+            .collect()
+    })
+}
+
 /// Last time each peer completed a round with this agent.
 #[derive(Debug)]
 pub struct PeerWatch {
@@ -45,16 +67,7 @@ impl PeerWatch {
         if absent.is_empty() {
             return BTreeSet::new();
         }
-        let alive: Option<BTreeSet<u32>> = list_nodes(mission).ok().map(|nodes| {
-            nodes
-                .into_iter()
-                .filter(|n| n.state == NodeLiveness::Alive)
-                .filter_map(|n| match n.role {
-                    Some(Role::Agent(i)) => Some(i),
-                    _ => None,
-                })
-                .collect()
-        });
+        let alive = alive(mission);
         absent
             .iter()
             .copied()

@@ -42,6 +42,7 @@ pub enum ChildMsg {
 pub struct Children {
     procs: Vec<(Role, Child)>,
     tx: mpsc::UnboundedSender<ChildMsg>,
+    world_tx: Option<mpsc::UnboundedSender<ChildMsg>>,
 }
 
 impl Children {
@@ -50,7 +51,15 @@ impl Children {
         Self {
             procs: Vec::new(),
             tx,
+            world_tx: None,
         }
+    }
+
+    /// The simulator's lines go to `tx` instead (a channel of their own,
+    /// so the supervisor reads them ahead of a backlog of agent lines and
+    /// injects step-timed faults on time).
+    pub fn world_channel(&mut self, tx: mpsc::UnboundedSender<ChildMsg>) {
+        self.world_tx = Some(tx);
     }
 
     /// Spawns `program args…` as `role`, stderr to `log`.
@@ -66,7 +75,10 @@ impl Children {
             .spawn()
             .with_context(|| format!("starting {role} ({})", program.display()))?;
         let stdout = child.stdout.take().context("child stdout")?;
-        let tx = self.tx.clone();
+        let tx = match (&self.world_tx, role) {
+            (Some(w), Role::World) => w.clone(),
+            _ => self.tx.clone(),
+        };
         tokio::spawn(async move {
             let mut lines = BufReader::new(stdout).lines();
             while let Ok(Some(line)) = lines.next_line().await {

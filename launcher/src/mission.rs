@@ -190,6 +190,8 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
     let n = plan.scenario.mission.uavs;
     let (tx, mut rx) = mpsc::unbounded_channel();
     let mut children = Children::new(tx);
+    let (world_tx, mut world_rx) = mpsc::unbounded_channel();
+    children.world_channel(world_tx);
     let mut flight = Flight::new(n);
     // Missions are isolated by id: refuse while another one of this id is
     // alive, clean its files when it is dead.
@@ -247,7 +249,15 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
             &plan.out.join(format!("logs/agent-{id}.log")),
         )?;
     }
-    let outcome = supervise(plan, &mut children, &mut rx, &mut flight, &world_step).await;
+    let outcome = supervise(
+        plan,
+        &mut children,
+        (&mut world_rx, &mut rx),
+        &mut flight,
+        &world_step,
+    )
+    .await;
+    flight.end();
     if matches!(outcome, Ok(Outcome::SimulatorLost)) {
         // Every agent must notice on its own (within peer_timeout_ms).
         let limit = Duration::from_millis(3 * plan.scenario.comms.peer_timeout_ms)
@@ -265,7 +275,7 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
     }
     drop(own);
     // Drain what the children printed while stopping (worldsim's `done`).
-    while let Ok(msg) = rx.try_recv() {
+    while let Ok(msg) = world_rx.try_recv().or_else(|_| rx.try_recv()) {
         if let ChildMsg::Line(role, line) = msg {
             absorb(role, &line, &mut flight);
         }
@@ -346,7 +356,10 @@ fn absorb(role: Role, line: &str, flight: &mut Flight) {
 async fn supervise(
     plan: &Plan,
     children: &mut Children,
-    rx: &mut mpsc::UnboundedReceiver<ChildMsg>,
+    (world_rx, rx): (
+        &mut mpsc::UnboundedReceiver<ChildMsg>,
+        &mut mpsc::UnboundedReceiver<ChildMsg>,
+    ),
     flight: &mut Flight,
     world_step: &AtomicU64,
 ) -> Result<Outcome> {
@@ -363,9 +376,17 @@ async fn supervise(
     let ctrl_c = tokio::signal::ctrl_c();
     tokio::pin!(ctrl_c);
     loop {
-        tokio::select! {
+        // Simulator lines first (step-timed faults must not wait behind a
+        // backlog of agent lines), then the tick (reaping), then agents.
+        let event = tokio::select! {
+            biased;
             _ = &mut ctrl_c => return Ok(Outcome::Interrupted),
-            _ = tick.tick() => {
+            m = world_rx.recv() => Some(m),
+            _ = tick.tick() => None,
+            m = rx.recv() => Some(m),
+        };
+        match event {
+            None => {
                 resume.retain(|(role, at)| {
                     if Instant::now() < *at {
                         return true;
@@ -400,7 +421,7 @@ async fn supervise(
                     return Ok(Outcome::Deadlock);
                 }
             }
-            msg = rx.recv() => {
+            Some(msg) => {
                 let (role, line) = match msg {
                     None | Some(ChildMsg::Closed(Role::World)) => return Ok(Outcome::SimulatorLost),
                     Some(ChildMsg::Closed(_)) => continue,

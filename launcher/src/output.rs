@@ -19,11 +19,15 @@ pub struct Flight {
     rejected: BTreeMap<String, u64>,
     /// Agents the survivors agreed to drop: first step reported, and when
     /// the launcher read it.
-    dropped: BTreeMap<u32, (u64, std::time::Instant)>,
-    /// Injected faults: record, agent hit (if an agent), wall time.
-    faults: Vec<(FaultRecord, Option<u32>, std::time::Instant)>,
+    /// the earliest agreement time a survivor reported (UNIX ms).
+    dropped: BTreeMap<u32, (u64, f64)>,
+    /// Injected faults: record, agent hit (if an agent), UNIX ms.
+    faults: Vec<(FaultRecord, Option<u32>, f64)>,
     /// Hostile samples sent by `--flood`, per kind.
     pub injected: BTreeMap<String, u64>,
+    /// The outcome is decided: drops reported while the processes are
+    /// being stopped are the shutdown, not a fault.
+    ended: bool,
 }
 
 impl Flight {
@@ -39,6 +43,7 @@ impl Flight {
             dropped: BTreeMap::new(),
             faults: Vec::new(),
             injected: BTreeMap::new(),
+            ended: false,
         }
     }
 
@@ -87,16 +92,30 @@ impl Flight {
         match e {
             AgentEvent::Ready { .. } => {}
             AgentEvent::Step(s) => {
-                for e in &s.events {
+                let at = s
+                    .events
+                    .iter()
+                    .find_map(|e| e.strip_prefix("lost_unix_ms "))
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .unwrap_or_else(unix_ms);
+                for e in s.events.iter().filter(|_| !self.ended) {
                     for id in lost_ids(e) {
-                        self.dropped
-                            .entry(id)
-                            .or_insert((s.step, std::time::Instant::now()));
+                        let d = self.dropped.entry(id).or_insert((s.step, at));
+                        if s.step == d.0 {
+                            d.1 = d.1.min(at);
+                        }
                     }
                 }
                 self.agent_steps.insert((s.step, s.id), *s);
             }
-            AgentEvent::Exit { rejected, .. } => {
+            AgentEvent::Exit {
+                id,
+                reason,
+                rejected,
+            } => {
+                if reason.starts_with("kept out") || reason.starts_with("error") {
+                    eprintln!("\nagent {id}: {reason}");
+                }
                 for (k, v) in rejected {
                     *self.rejected.entry(k).or_default() += v;
                 }
@@ -122,10 +141,14 @@ impl Flight {
             .len()
     }
 
+    /// The outcome is decided (see `ended`).
+    pub fn end(&mut self) {
+        self.ended = true;
+    }
+
     /// Records an injected fault (`agent`: the agent it hit).
     pub fn fault(&mut self, record: FaultRecord, agent: Option<u32>) {
-        self.faults
-            .push((record, agent, std::time::Instant::now()));
+        self.faults.push((record, agent, unix_ms()));
     }
 
     /// `agents_lost_at` of the summary.
@@ -146,10 +169,7 @@ impl Flight {
                     dropped_step: dropped.map(|d| d.0),
                     fault: fault.map(|f| f.0.spec.clone()),
                     fault_step: fault.map(|f| f.0.step),
-                    fault_to_drop_ms: fault.zip(dropped).and_then(|(f, d)| {
-                        d.1.checked_duration_since(f.2)
-                            .map(|x| x.as_secs_f64() * 1e3)
-                    }),
+                    fault_to_drop_ms: fault.zip(dropped).map(|(f, d)| d.1 - f.2),
                 }
             })
             .collect()
@@ -206,6 +226,14 @@ impl Flight {
             .filter(|s| seen.insert((s.step, s.group)))
             .collect()
     }
+}
+
+/// Wall clock, ms since the UNIX epoch (agents report in the same unit).
+fn unix_ms() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64() * 1e3)
+        .unwrap_or(0.0)
 }
 
 /// The ids of an agent event `lost {1, 3}` (the agreed membership change).
@@ -283,7 +311,12 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
         splits: count("split"),
         merges: count("merge"),
         agents_lost: flight.losses().iter().map(|l| l.id).collect(),
-        disagreements: all.iter().map(|r| u64::from(r.disagreements)).sum(),
+        // A dropped agent that resumes decides alone: not the swarm's.
+        disagreements: all
+            .iter()
+            .filter(|r| flight.dropped.get(&r.id).is_none_or(|d| r.step < d.0))
+            .map(|r| u64::from(r.disagreements))
+            .sum(),
         planning_ms: Stats::of(&planning),
         step_wall_ms: Stats::of(&wall),
         consensus_round_us: Stats::of(&rounds),

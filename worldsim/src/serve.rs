@@ -5,7 +5,9 @@
 //! live agent, then simulates one planning period `T = step_length / v_pref`
 //! (the time the formation needs to advance one step at the preferred
 //! speed) and moves to k + 1. The wait is bounded: an agent that has not
-//! answered within `comms.peer_timeout_ms` keeps its last target (hover)
+//! answered within `comms.peer_timeout_ms` of the latest answer of another
+//! agent (a laggard; when nobody has answered yet, the whole swarm is slow
+//! and is waited for) keeps its last target (hover)
 //! and is not waited for again until it answers the current step (an
 //! answer for an old step is a resumed agent that is still behind: it is
 //! not waited for); an agent whose iceoryx2 node is dead (checked every
@@ -200,6 +202,7 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
         let budget = if step == 0 { STARTUP } else { peer_timeout };
         let mut last_send = Instant::now();
         let mut last_dead_check = Instant::now();
+        let mut last_answer: Option<Instant> = None;
         let mut late = Vec::new();
         loop {
             if stop_requested() {
@@ -212,7 +215,13 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
                 .collect();
             let deadline = match mode {
                 Mode::Lockstep if waiting.is_empty() => break,
-                Mode::Lockstep => started + budget,
+                Mode::Lockstep if step == 0 => started + budget,
+                // Laggards are judged from the latest answer, not from the
+                // step's start: a slow step of the whole swarm is waited for.
+                Mode::Lockstep => match last_answer {
+                    Some(t) => t + budget,
+                    None => Instant::now() + RESEND,
+                },
                 Mode::Realtime(f) => {
                     let d = next_tick + Duration::from_secs_f64(period / f);
                     if Instant::now() >= d {
@@ -243,6 +252,7 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
             {
                 Some(c) if c.step == step && pending.contains(&(c.id as usize)) => {
                     apply(&mut sim, &c);
+                    last_answer = Some(Instant::now());
                     pending.remove(&(c.id as usize));
                     silent.remove(&(c.id as usize));
                 }

@@ -5,7 +5,10 @@
 //! A round ends when the whole round-`k` message of every neighbour has
 //! arrived, or when `round_timeout` passes (the round then completes with
 //! what arrived, and the silent neighbours are recorded in
-//! [`ExchangeReport::missing`]); nothing blocks longer than that. A
+//! [`ExchangeReport::missing`]); nothing blocks longer than that, unless
+//! the context has a liveness probe ([`RoundCtx::with_patience`]): then
+//! silent neighbours that are still alive are waited for up to
+//! `round_timeout + patience`, dead ones are not. A
 //! neighbour is at most one round ahead of a waiting agent (it cannot finish
 //! round `k + 1` without the agent's round-`k + 1` message), so its early
 //! messages are kept in the [`Inbox`] until their round starts.
@@ -80,6 +83,13 @@ pub struct RoundCtx<'a> {
     pub round_timeout: Duration,
     /// Clock for deadlines and round times.
     pub clock: &'a dyn Clock,
+    /// Extra wait beyond `round_timeout` for silent neighbours that
+    /// `probe` reports alive (slow, not dead); zero by default.
+    pub patience: Duration,
+    /// Which of the given silent neighbours are still alive (e.g. their
+    /// process is running); `None`: nobody is waited for beyond
+    /// `round_timeout`.
+    pub probe: Option<&'a dyn Fn(&BTreeSet<u32>) -> BTreeSet<u32>>,
 }
 
 impl<'a> RoundCtx<'a> {
@@ -104,7 +114,23 @@ impl<'a> RoundCtx<'a> {
             rounds,
             round_timeout,
             clock,
+            patience: Duration::ZERO,
+            probe: None,
         })
+    }
+
+    /// Waits up to `patience` more for silent neighbours that `probe`
+    /// reports alive (asked once per `round_timeout` of extra waiting), so
+    /// that a slow member does not fall out of a round while a dead one
+    /// costs only `round_timeout`.
+    pub fn with_patience(
+        mut self,
+        patience: Duration,
+        probe: &'a dyn Fn(&BTreeSet<u32>) -> BTreeSet<u32>,
+    ) -> Self {
+        self.patience = patience;
+        self.probe = Some(probe);
+        self
     }
 }
 
@@ -302,6 +328,7 @@ pub fn run_exchange<L: Link, M: Protocol>(
     };
     inbox.begin(h.step, &mut report);
     let timeout_us = u64::try_from(ctx.round_timeout.as_micros()).unwrap_or(u64::MAX);
+    let patience_us = u64::try_from(ctx.patience.as_micros()).unwrap_or(u64::MAX);
 
     for round in 1..=ctx.rounds {
         let t0 = ctx.clock.now_us();
@@ -320,16 +347,37 @@ pub fn run_exchange<L: Link, M: Protocol>(
         for env in inbox.take(h.step, h.phase, round) {
             handle(env, ctx, round, machine, &mut parts, inbox, &mut report);
         }
-        let deadline = t0.saturating_add(timeout_us);
-        while !complete(&parts) {
-            let now = ctx.clock.now_us();
-            if now >= deadline {
+        let mut deadline = t0.saturating_add(timeout_us);
+        let hard = deadline.saturating_add(patience_us);
+        loop {
+            while !complete(&parts) {
+                let now = ctx.clock.now_us();
+                if now >= deadline {
+                    break;
+                }
+                match link.recv(Duration::from_micros(deadline - now))? {
+                    None => break,
+                    Some(env) => handle(env, ctx, round, machine, &mut parts, inbox, &mut report),
+                }
+            }
+            let Some(probe) = ctx.probe else { break };
+            if complete(&parts) {
                 break;
             }
-            match link.recv(Duration::from_micros(deadline - now))? {
-                None => break,
-                Some(env) => handle(env, ctx, round, machine, &mut parts, inbox, &mut report),
+            let now = ctx.clock.now_us();
+            if now >= hard {
+                break;
             }
+            let silent: BTreeSet<u32> = ctx
+                .neighbours
+                .iter()
+                .copied()
+                .filter(|j| !done(&parts, j))
+                .collect();
+            if probe(&silent).is_empty() {
+                break;
+            }
+            deadline = now.saturating_add(timeout_us).min(hard);
         }
         let silent = ctx.neighbours.iter().filter(|j| !done(&parts, j));
         report.missing.extend(silent);

@@ -838,3 +838,58 @@ fn dropped_member_that_resumes_is_ignored() {
     assert_eq!(r.rejected.get(&Reject::NotMember), Some(&1));
     assert!(r.missing.is_empty());
 }
+
+/// With a liveness probe, a silent neighbour reported alive is waited for
+/// beyond `round_timeout` (its late message is merged), a dead one is not.
+#[test]
+fn patience_waits_for_slow_alive_neighbours_only() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let members: Vec<_> = (0..2).map(|i| (i, [i as f64, 0.0, 0.0])).collect();
+    let group = Membership::new(members.clone());
+    for alive in [true, false] {
+        let mut links = Hub::endpoints(&ids(&members), usize::MAX);
+        let mut slow = links.pop().unwrap();
+        let mut fast = links.pop().unwrap();
+        let release = AtomicBool::new(false);
+        let (m, r) = std::thread::scope(|s| {
+            let release = &release;
+            s.spawn(move || {
+                // Speaks only after agent 0 has asked the probe once.
+                while !release.load(Ordering::SeqCst) {
+                    std::thread::yield_now();
+                }
+                let e = Envelope {
+                    sender: 1,
+                    position: [1.0, 0.0, 0.0],
+                    ..env(1, 1, Payload::Costs(vec![row_at(1)]))
+                };
+                slow.send(&e).unwrap();
+            });
+            let probe = |silent: &BTreeSet<u32>| {
+                release.store(true, Ordering::SeqCst);
+                if alive { silent.clone() } else { BTreeSet::new() }
+            };
+            let clock = crate::SystemClock::new();
+            let ctx = RoundCtx::new(
+                header(0, [0.0; 3], Phase::Costs),
+                &group,
+                100.0,
+                Duration::from_millis(20),
+                &clock,
+            )
+            .unwrap()
+            .with_patience(LONG, &probe);
+            let mut m = MaxMerge::new(row_at(0), M, group.ids(), Dissemination::Delta).unwrap();
+            let r = run_exchange(&mut fast, &ctx, &mut m, &mut Inbox::default()).unwrap();
+            (m, r)
+        });
+        let rows: Vec<u32> = m.rows().keys().copied().collect();
+        if alive {
+            assert_eq!(rows, vec![0, 1]);
+            assert!(r.missing.is_empty());
+        } else {
+            assert_eq!(rows, vec![0]);
+            assert_eq!(r.missing, BTreeSet::from([1]));
+        }
+    }
+}

@@ -1,0 +1,307 @@
+//! Faults end to end (issue 5): agents killed or stopped mid-flight, a
+//! dead simulator, hostile bytes on the swarm bus, concurrent missions and
+//! a duplicate mission id. Every test runs the real launcher; the harness
+//! checks that no process and no iceoryx2 file of the mission is left.
+//!
+//! Expected values: a killed agent must be dropped by every survivor at
+//! the same step (the agreed-membership rule), within
+//! `comms.peer_timeout_ms` (1000 ms, the default) of the kill; the
+//! survivors must reach the goal with no collision and agree on every
+//! decision after the loss (0 disagreements in the digest exchange).
+
+use serde_json::Value;
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use swarm_tests::{Run, assert_no_leftovers, bin_dir, launch, mission_id, root};
+
+/// Missions of this file fly one at a time (some spawn launchers
+/// themselves, outside the harness's own lock).
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn turn() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+const FOREST: &str = "configs/forest.toml";
+const THREE: &str = "tests/configs/faults-three.toml";
+/// `comms.peer_timeout_ms` of both scenarios (the default).
+const PEER_TIMEOUT_MS: f64 = 1000.0;
+
+/// Every agent step record (agent_steps.jsonl).
+fn agent_steps(run: &Run) -> Vec<Value> {
+    std::fs::read_to_string(run.out.join("agent_steps.jsonl"))
+        .expect("agent_steps.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json line"))
+        .collect()
+}
+
+/// The ids of an agent's `lost {1, 3}` event (the agreed drop).
+fn lost_ids(event: &str) -> Vec<u32> {
+    event
+        .strip_prefix("lost {")
+        .and_then(|r| r.strip_suffix('}'))
+        .map(|r| r.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+        .unwrap_or_default()
+}
+
+/// Goal reached, no collision, no disagreement, the `lost` agents (and
+/// only they) lost, each dropped within `drop_ms` of its fault by every
+/// survivor at one step, after which no survivor names it as a member.
+fn assert_survived(run: &Run, lost: &[u32], drop_ms: f64) {
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal", "{s}");
+    assert_eq!(s["collisions"], 0, "{s}");
+    assert_eq!(s["disagreements"], 0, "{s}");
+    let got: Vec<u32> = s["agents_lost"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap() as u32)
+        .collect();
+    assert_eq!(got, lost, "{s}");
+    let steps = agent_steps(run);
+    for loss in s["agents_lost_at"].as_array().unwrap() {
+        let id = loss["id"].as_u64().unwrap() as u32;
+        let dropped = loss["dropped_step"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("agent {id} never dropped: {s}"));
+        let ms = loss["fault_to_drop_ms"].as_f64().unwrap();
+        assert!(ms <= drop_ms, "agent {id} dropped {ms} ms after the fault: {s}");
+        assert!(dropped >= loss["fault_step"].as_u64().unwrap());
+        // Every survivor reports the drop at the same step …
+        let reporters: BTreeSet<u64> = steps
+            .iter()
+            .filter(|r| {
+                r["events"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|e| lost_ids(e.as_str().unwrap()).contains(&id))
+            })
+            .map(|r| r["step"].as_u64().unwrap())
+            .collect();
+        assert_eq!(reporters, BTreeSet::from([dropped]), "agent {id}");
+        // … and no one counts it as a member afterwards.
+        for r in steps.iter().filter(|r| r["step"].as_u64().unwrap() > dropped) {
+            let members = r["members"].as_array().unwrap();
+            assert!(
+                !members.iter().any(|m| m.as_u64() == Some(u64::from(id))),
+                "agent {id} still a member: {r}"
+            );
+            assert_ne!(r["id"].as_u64(), Some(u64::from(id)), "{r}");
+        }
+    }
+}
+
+#[test]
+fn forest_kill_one_at_step_5() {
+    let _t = turn();
+    let run = launch("kill1", FOREST, &["--kill", "1@step:5"]);
+    assert_survived(&run, &[1], PEER_TIMEOUT_MS);
+    assert_eq!(run.summary["faults"][0]["step"], 5);
+}
+
+#[test]
+fn forest_kill_two_at_steps_5_and_12() {
+    let _t = turn();
+    let run = launch("kill2", FOREST, &["--kill", "1@step:5", "--kill", "3@step:12"]);
+    assert_survived(&run, &[1, 3], PEER_TIMEOUT_MS);
+}
+
+/// Agent 1 dies at step 5; the five survivors split 2 + 3 before step 20
+/// (which three depends on when the kill lands in step 6; agent 3 is in
+/// the three either way); agent 3 dies during the split, so its group
+/// goes on as a pair.
+#[test]
+fn forest_kill_during_a_split() {
+    let _t = turn();
+    let run = launch(
+        "killsplit",
+        FOREST,
+        &["--kill", "1@step:5", "--kill", "3@step:20"],
+    );
+    assert_survived(&run, &[1, 3], PEER_TIMEOUT_MS);
+    let rows = run.steps();
+    let group_of_3 = rows
+        .iter()
+        .find(|r| r["step"] == "19" && r["members"].split(' ').any(|m| m == "3"))
+        .expect("agent 3 at step 19");
+    assert_eq!(group_of_3["split"], "1", "{group_of_3:?}");
+    let trio: Vec<&str> = group_of_3["members"].split(' ').collect();
+    assert_eq!(trio.len(), 3, "{group_of_3:?}");
+    let pair: String = trio
+        .iter()
+        .filter(|m| **m != "3")
+        .copied()
+        .collect::<Vec<_>>()
+        .join(" ");
+    assert!(
+        rows.iter().any(|r| r["members"] == pair && r["split"] == "1"),
+        "group {pair} never flew split"
+    );
+}
+
+#[test]
+fn three_uavs_down_to_one() {
+    let _t = turn();
+    let run = launch(
+        "downto1",
+        THREE,
+        &["--kill", "1@step:3", "--kill", "2@t:3.0"],
+    );
+    assert_survived(&run, &[1, 2], PEER_TIMEOUT_MS);
+    let last = agent_steps(&run).last().cloned().unwrap();
+    assert_eq!(last["members"], serde_json::json!([0]));
+}
+
+#[test]
+fn all_agents_lost_is_a_failed_mission_with_a_summary() {
+    let _t = turn();
+    let run = launch(
+        "killall",
+        THREE,
+        &[
+            "--kill", "0@step:3", "--kill", "1@step:3", "--kill", "2@step:3",
+        ],
+    );
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert_eq!(run.summary["outcome"], "all_agents_lost", "{}", run.summary);
+    assert_eq!(run.summary["agents_lost"], serde_json::json!([0, 1, 2]));
+}
+
+/// Documented behaviour: a peer silent for peer_timeout_ms is dropped;
+/// when it resumes it finds the simulator ahead and exits ("kept out"),
+/// its UAV hovering as an obstacle. The mission goes on and completes.
+#[test]
+fn sigstop_two_seconds_then_sigcont() {
+    let _t = turn();
+    let run = launch("stop2", FOREST, &["--stop", "2@step:4:for=2"]);
+    // Silent for peer_timeout, then one loss-flood exchange.
+    assert_survived(&run, &[2], PEER_TIMEOUT_MS + 250.0);
+    let loss = &run.summary["agents_lost_at"][0];
+    // Dropped after the heartbeat deadline, not before.
+    let ms = loss["fault_to_drop_ms"].as_f64().unwrap();
+    assert!(ms >= PEER_TIMEOUT_MS * 0.9, "dropped after {ms} ms");
+    let log = std::fs::read_to_string(run.out.join("logs/agent-2.log")).unwrap();
+    assert!(log.contains("kept out"), "{log}");
+    assert!(loss["exited_step"].as_u64().unwrap() >= loss["dropped_step"].as_u64().unwrap());
+    // Its envelopes for old steps were dropped by the others.
+    assert!(run.summary["rejected_messages"]["Stale"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn killed_simulator_is_reported_and_every_agent_notices() {
+    let _t = turn();
+    let run = launch("killworld", THREE, &["--kill", "worldsim@step:6"]);
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert_eq!(run.summary["outcome"], "simulator_lost", "{}", run.summary);
+    assert_eq!(run.summary["steps"], 7);
+    for id in 0..3 {
+        let log = std::fs::read_to_string(run.out.join(format!("logs/agent-{id}.log"))).unwrap();
+        assert!(log.contains("the simulator is gone"), "agent {id}: {log}");
+    }
+}
+
+/// A foreign node floods the swarm bus with every kind of hostile sample
+/// during the mission: the mission completes as without it, and the
+/// agents count what they dropped, per reason.
+#[test]
+fn garbage_flood_is_dropped_and_counted() {
+    let _t = turn();
+    let run = launch("flood", THREE, &["--flood", "2000"]);
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal");
+    assert_eq!(s["collisions"], 0);
+    assert_eq!(s["disagreements"], 0);
+    assert_eq!(s["agents_lost"], serde_json::json!([]));
+    let sent: BTreeMap<String, u64> = serde_json::from_value(s["injected_messages"].clone()).unwrap();
+    assert!(sent.values().sum::<u64>() > 200, "{sent:?}");
+    let rej = &s["rejected_messages"];
+    for reason in ["decode", "version", "mission", "NotMember"] {
+        assert!(rej[reason].as_u64().unwrap_or(0) > 0, "{reason}: {rej}");
+    }
+    // NaN positions and bad hyperplanes from members' ids (the flood
+    // guesses a step, so some are stale or wrong-group instead).
+    let judged: u64 = ["BadPosition", "BadPlane", "WrongGroup", "Stale"]
+        .iter()
+        .map(|r| rej[*r].as_u64().unwrap_or(0))
+        .sum();
+    assert!(judged > 0, "{rej}");
+}
+
+fn spawn(test: &str, config: &str, id: &str) -> (std::process::Child, std::path::PathBuf) {
+    let out = std::env::temp_dir().join(format!("formation-e2e-{id}"));
+    let _ = std::fs::remove_dir_all(&out);
+    let child = Command::new(bin_dir().join("launcher"))
+        .arg("run")
+        .arg(root().join(config))
+        .args(["--mission-id", id, "--progress", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{test}: launcher: {e}"));
+    (child, out)
+}
+
+fn summary(out: &std::path::Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn two_concurrent_missions_do_not_see_each_other() {
+    let _t = turn();
+    let (a_id, b_id) = (mission_id("concurrent-a"), mission_id("concurrent-b"));
+    let (mut a, a_out) = spawn("concurrent", THREE, &a_id);
+    let (mut b, b_out) = spawn("concurrent", THREE, &b_id);
+    let (ca, cb) = (a.wait().unwrap(), b.wait().unwrap());
+    assert_no_leftovers(&a_id);
+    assert_no_leftovers(&b_id);
+    for (c, out) in [(ca, &a_out), (cb, &b_out)] {
+        let s = summary(out);
+        assert!(c.success(), "{s}");
+        assert_eq!(s["outcome"], "reached_goal");
+        assert_eq!(s["disagreements"], 0);
+        // Nothing of the other mission reached the protocol.
+        assert_eq!(s["rejected_messages"].get("mission"), None, "{s}");
+    }
+}
+
+#[test]
+fn duplicate_mission_id_is_refused_while_the_first_flies() {
+    let _t = turn();
+    let id = mission_id("dup");
+    let (mut first, out) = spawn("dup", THREE, &id);
+    // Wait until the first mission flies (its progress line).
+    let mut err = BufReader::new(first.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    loop {
+        let mut chunk = Vec::new();
+        if err.read_until(b'\r', &mut chunk).unwrap() == 0 {
+            panic!("first mission ended early: {}", String::from_utf8_lossy(&seen));
+        }
+        seen.extend_from_slice(&chunk);
+        if String::from_utf8_lossy(&seen).contains("step ") {
+            break;
+        }
+    }
+    let second = Command::new(bin_dir().join("launcher"))
+        .arg("run")
+        .arg(root().join(THREE))
+        .args(["--mission-id", &id, "--out"])
+        .arg(std::env::temp_dir().join(format!("formation-e2e-{id}-second")))
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(2), "{msg}");
+    assert!(msg.contains("in use by a running mission"), "{msg}");
+    // Drain the first's stderr so it never blocks, then wait for it.
+    std::io::copy(&mut err, &mut std::io::sink()).unwrap();
+    assert!(first.wait().unwrap().success());
+    assert_eq!(summary(&out)["outcome"], "reached_goal");
+    assert_no_leftovers(&id);
+}
