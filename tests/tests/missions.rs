@@ -178,3 +178,75 @@ fn validate_rejects_bad_input_with_exit_2() {
     assert_eq!(ok.status.code(), Some(0));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Decision columns of steps.csv (everything but the timing).
+fn decisions(run: &Run) -> Vec<Vec<String>> {
+    const KEYS: [&str; 12] = [
+        "step",
+        "group",
+        "members",
+        "split",
+        "heading_deg",
+        "waypoint_x",
+        "waypoint_y",
+        "waypoint_z",
+        "size",
+        "rotation",
+        "shape",
+        "hyperplanes",
+    ];
+    run.steps()
+        .iter()
+        .map(|r| KEYS.iter().map(|k| r[*k].clone()).collect())
+        .collect()
+}
+
+/// Consensus rounds each agent ran per step, from agent_steps.jsonl.
+fn rounds(run: &Run) -> std::collections::BTreeMap<(u64, u64), usize> {
+    std::fs::read_to_string(run.out.join("agent_steps.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .map(|v| {
+            (
+                (v["step"].as_u64().unwrap(), v["id"].as_u64().unwrap()),
+                v["round_us"].as_array().unwrap().len(),
+            )
+        })
+        .collect()
+}
+
+/// Multi-hop: 12 UAVs (a polygon 5.4 m across) with r_com = 3 m, so the
+/// graph diameter is ≥ 2 and the costs and hyperplanes travel hop by hop.
+/// The mission must take exactly the decisions it takes with full
+/// connectivity, in at least twice the rounds.
+///
+/// (The forest cannot show this with 6 UAVs: its hexagon is 2.8 m across,
+/// while the two groups are up to 3.7 m apart around the split trunk, so
+/// any r_com giving d ≥ 2 partitions the swarm while split: see README.)
+#[test]
+fn multi_hop_takes_the_same_decisions_as_full_connectivity() {
+    let dir = std::env::temp_dir().join(format!("formation-e2e-hop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text =
+        std::fs::read_to_string(swarm_tests::root().join("configs/open-field.toml")).unwrap();
+    assert!(
+        !text.contains("[comms]"),
+        "open-field.toml sets [comms] itself"
+    );
+    let hop = dir.join("open-field-hop.toml");
+    std::fs::write(&hop, format!("{text}\n[comms]\nr_com = 3.0\n")).unwrap();
+    let full = launch("hop_full", "configs/open-field.toml", &["--uavs", "12"]);
+    let multi = launch("hop_multi", hop.to_str().unwrap(), &["--uavs", "12"]);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_safe_arrival(&full);
+    assert_safe_arrival(&multi);
+    let (a, b) = (decisions(&full), decisions(&multi));
+    assert!(!a.is_empty());
+    assert_eq!(a, b, "multi-hop decisions differ from full connectivity");
+    let (ra, rb) = (rounds(&full), rounds(&multi));
+    assert_eq!(ra.keys().collect::<Vec<_>>(), rb.keys().collect::<Vec<_>>());
+    for (k, n) in &ra {
+        assert!(rb[k] >= 2 * n, "step/agent {k:?}: {} rounds vs {n}", rb[k]);
+    }
+}
