@@ -37,7 +37,6 @@ use consensus::{
 };
 use serde_json::{Value, json};
 
-
 /// Headings m of the cost matrix (the thesis's 360 bins).
 pub const HEADINGS: usize = 360;
 /// Rows every agent adds to its region: the world bounds (exact duplicates
@@ -48,7 +47,10 @@ const WORLD_ROWS: usize = 6;
 const WARMUP: u64 = 2;
 
 #[derive(Parser, Debug)]
-#[command(name = "agent bench", about = "Benchmark modes of the agent (started by `launcher bench`)")]
+#[command(
+    name = "agent bench",
+    about = "Benchmark modes of the agent (started by `launcher bench`)"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -169,7 +171,7 @@ pub fn cost_row(i: u32, step: u64, pos: [f64; 3], bins: usize) -> CostRow {
     let mut b: Vec<(u16, f64)> = (0..bins.min(HEADINGS))
         .map(|k| {
             let bin = ((start + k * 6 + k / 60) % HEADINGS) as u16;
-            let c = if rng.next() % 10 == 0 {
+            let c = if rng.next().is_multiple_of(10) {
                 f64::INFINITY
             } else {
                 16.0 * (1.0 - rng.unit()).max(1e-3)
@@ -413,7 +415,11 @@ fn run_steps<L: Link>(
         let ctx = RoundCtx::new(header(Phase::Costs), &membership, a.r_com, timeout, &clock)?;
         let mut mm = MaxMerge::new(row, HEADINGS, 0..n, mode)?;
         let rc = run_exchange(link, &ctx, &mut mm, &mut inbox)?;
-        let own = if costs_only { &own[own.len() - 1..] } else { &own[..] };
+        let own = if costs_only {
+            &own[own.len() - 1..]
+        } else {
+            &own[..]
+        };
         let mut hu = HyperplaneUnion::new(own, mode, 1e-9, max_rows)?;
         let rr = if costs_only {
             ExchangeReport::default()
@@ -462,12 +468,16 @@ fn stats_json(transport: &str, mode: Dissemination, st: &RunStats, costs_only: b
     })
 }
 
-/// Blocks until stdin is closed (the launcher has measured) or SIGTERM.
-fn wait_for_stdin_eof() {
+/// Blocks until stdin is closed (the launcher has measured) or SIGTERM,
+/// draining `links` meanwhile (slower peers may still be sending).
+fn wait_for_stdin_eof(links: &mut [&mut dyn Link]) {
     let mut buf = [0u8; 64];
     loop {
         if stop_requested() {
             return;
+        }
+        for l in links.iter_mut() {
+            while let Ok(Some(_)) = l.recv(Duration::ZERO) {}
         }
         let mut fds = [libc::pollfd {
             fd: 0,
@@ -475,7 +485,7 @@ fn wait_for_stdin_eof() {
             revents: 0,
         }];
         // SAFETY: poll/read on fd 0 with valid buffers.
-        let r = unsafe { libc::poll(fds.as_mut_ptr(), 1, 100) };
+        let r = unsafe { libc::poll(fds.as_mut_ptr(), 1, 20) };
         if r > 0 {
             let k = unsafe { libc::read(0, buf.as_mut_ptr().cast(), buf.len()) };
             if k <= 0 {
@@ -512,20 +522,31 @@ fn consensus_bench(a: &ConsensusArgs) -> Result<()> {
         .map_err(|e| anyhow!("opening the swarm bus: {e}"))?;
     let mut sock = SocketLink::open(&a.mission_id, a.id, a.agents, settings.swarm_slice_len)
         .context("opening the socket link")?;
-    // Runs 0-2: full steps (Alg. 3.1 + 3.4); 3-4: Alg. 3.1 only, which
-    // isolates the transport from the union's CPU cost.
-    let mut runs = Vec::new();
-    let st = run_steps(&mut iox, a, Dissemination::Delta, 1_000_000, mission, false)?;
+    // JSON runs 0-2: full steps (Alg. 3.1 + 3.4); 3-4: Alg. 3.1 only,
+    // which isolates the transport from the union's CPU cost. Executed
+    // transport by transport: once an agent uses the sockets it reads them
+    // until it exits, so a slower peer's datagrams always drain (a socket
+    // send waits while the receiver's queue is full).
+    let iox_full = run_steps(&mut iox, a, Dissemination::Delta, 1_000_000, mission, false)?;
+    let iox_costs = run_steps(&mut iox, a, Dissemination::Delta, 4_000_000, mission, true)?;
     let rss_iox = peak_rss_kib();
-    runs.push(stats_json("iceoryx2", Dissemination::Delta, &st, false));
-    let st = run_steps(&mut sock, a, Dissemination::Delta, 2_000_000, mission, false)?;
-    runs.push(stats_json("socket", Dissemination::Delta, &st, false));
-    let st = run_steps(&mut sock, a, Dissemination::Full, 3_000_000, mission, false)?;
-    runs.push(stats_json("socket", Dissemination::Full, &st, false));
-    let st = run_steps(&mut iox, a, Dissemination::Delta, 4_000_000, mission, true)?;
-    runs.push(stats_json("iceoryx2", Dissemination::Delta, &st, true));
-    let st = run_steps(&mut sock, a, Dissemination::Delta, 5_000_000, mission, true)?;
-    runs.push(stats_json("socket", Dissemination::Delta, &st, true));
+    let sock_delta = run_steps(
+        &mut sock,
+        a,
+        Dissemination::Delta,
+        2_000_000,
+        mission,
+        false,
+    )?;
+    let sock_full = run_steps(&mut sock, a, Dissemination::Full, 3_000_000, mission, false)?;
+    let sock_costs = run_steps(&mut sock, a, Dissemination::Delta, 5_000_000, mission, true)?;
+    let runs = vec![
+        stats_json("iceoryx2", Dissemination::Delta, &iox_full, false),
+        stats_json("socket", Dissemination::Delta, &sock_delta, false),
+        stats_json("socket", Dissemination::Full, &sock_full, false),
+        stats_json("iceoryx2", Dissemination::Delta, &iox_costs, true),
+        stats_json("socket", Dissemination::Delta, &sock_costs, true),
+    ];
     let line = json!({
         "id": a.id,
         "agents": a.agents,
@@ -537,7 +558,7 @@ fn consensus_bench(a: &ConsensusArgs) -> Result<()> {
         "runs": runs,
     });
     println!("{line}");
-    wait_for_stdin_eof();
+    wait_for_stdin_eof(&mut [&mut iox, &mut sock]);
     Ok(())
 }
 
@@ -615,9 +636,10 @@ fn pingpong(a: &PingArgs) -> Result<()> {
     let iox_rtt = ping_on(&mut iox, a, mission, 1_000_000)?;
     let sock_rtt = ping_on(&mut sock, a, mission, 2_000_000)?;
     if a.id == 0 {
-        let payload = bus::wire::encode(&ping_env(mission, 0, 1, &cost_row(0, 0, [0.0; 3], a.bins)))
-            .map(|b| b.len())
-            .unwrap_or(0);
+        let payload =
+            bus::wire::encode(&ping_env(mission, 0, 1, &cost_row(0, 0, [0.0; 3], a.bins)))
+                .map(|b| b.len())
+                .unwrap_or(0);
         println!(
             "{}",
             json!({"payload_bytes": payload, "iceoryx2_rtt_ns": iox_rtt, "socket_rtt_ns": sock_rtt})
@@ -760,10 +782,8 @@ mod plan {
             // Sensing (not timed: the simulator's work).
             let scans: Vec<Vec<[f32; 3]>> = (0..n)
                 .map(|i| {
-                    let others: Vec<Vector3<f64>> = (0..n)
-                        .filter(|&j| j != i)
-                        .map(|j| pos[j])
-                        .collect();
+                    let others: Vec<Vector3<f64>> =
+                        (0..n).filter(|&j| j != i).map(|j| pos[j]).collect();
                     lidar
                         .scan_world(&w, &pos[i], &others, radius)
                         .iter()
@@ -907,7 +927,11 @@ mod tests {
         let r = cost_row(3, 7, [1.0, 2.0, 2.0], 60);
         assert_eq!(r.bins.len(), 60);
         assert!(r.bins.windows(2).all(|w| w[0].0 < w[1].0));
-        assert!(r.bins.iter().all(|&(b, c)| usize::from(b) < HEADINGS && c > 0.0));
+        assert!(
+            r.bins
+                .iter()
+                .all(|&(b, c)| usize::from(b) < HEADINGS && c > 0.0)
+        );
         let rows = region_rows(3, 7, [1.0, 2.0, 2.0], 20, 60);
         assert!((20 + WORLD_ROWS..=60 + WORLD_ROWS).contains(&rows.len()));
         for r in &rows {

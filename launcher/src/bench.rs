@@ -193,7 +193,10 @@ impl Group {
                 bail!("interrupted");
             }
             if Instant::now() > deadline {
-                bail!("no result within {limit:?} (logs in {})", self.logs.display());
+                bail!(
+                    "no result within {limit:?} (logs in {})",
+                    self.logs.display()
+                );
             }
             match self.rx.recv_timeout(Duration::from_millis(100)) {
                 Ok((id, line)) => {
@@ -365,7 +368,12 @@ fn consensus(a: &ConsensusArgs) -> Result<ExitCode> {
     let p = ping(&agent, a)?;
     let half = |k: &str| -> Vec<f64> {
         p[k].as_array()
-            .map(|v| v.iter().filter_map(|x| x.as_f64()).map(|x| x / 2000.0).collect())
+            .map(|v| {
+                v.iter()
+                    .filter_map(|x| x.as_f64())
+                    .map(|x| x / 2000.0)
+                    .collect()
+            })
             .unwrap_or_default()
     };
     let (hop_iox, hop_sock) = (half("iceoryx2_rtt_ns"), half("socket_rtt_ns"));
@@ -415,7 +423,13 @@ fn consensus(a: &ConsensusArgs) -> Result<ExitCode> {
 
 /// One N: spawns the agents, collects their lines, measures the shared
 /// memory while they are alive, lets them exit and cleans up.
-fn consensus_n(agent: &Path, a: &ConsensusArgs, n: u32, hop: f64, hop_sock: &Value) -> Result<Value> {
+fn consensus_n(
+    agent: &Path,
+    a: &ConsensusArgs,
+    n: u32,
+    hop: f64,
+    hop_sock: &Value,
+) -> Result<Value> {
     let mission = mission_id("cons", n);
     eprintln!("N = {n}: {n} agents, mission {mission}…");
     let mut g = Group::new(&mission)?;
@@ -444,7 +458,9 @@ fn consensus_n(agent: &Path, a: &ConsensusArgs, n: u32, hop: f64, hop_sock: &Val
     let (shm, shm_alloc) = shm_size(&mission);
     g.finish(Duration::from_secs(10));
     drop(g);
-    Ok(summarize(n, &agents, hop, hop_sock, shm, shm_alloc, a.rounds))
+    Ok(summarize(
+        n, &agents, hop, hop_sock, shm, shm_alloc, a.rounds,
+    ))
 }
 
 /// One JSON object per N (the fields the issue names first).
@@ -473,12 +489,12 @@ fn summarize(
             .collect()
     };
     let cpu = |run: usize| mean(&run_num(run, "cpu_us")) / steps.max(1) as f64;
-    let lost: f64 = (0..5).map(|r| run_num(r, "lost_steps").iter().sum::<f64>()).sum();
+    let lost: f64 = (0..5)
+        .map(|r| run_num(r, "lost_steps").iter().sum::<f64>())
+        .sum();
     let digests: std::collections::BTreeSet<String> = agents
         .iter()
-        .flat_map(|a| {
-            (0..3).map(|r| a["runs"][r]["digest"].as_str().unwrap_or("?").to_string())
-        })
+        .flat_map(|a| (0..3).map(|r| a["runs"][r]["digest"].as_str().unwrap_or("?").to_string()))
         .collect();
     let rss: Vec<f64> = agents.iter().map(|a| num(a, "rss_kib")).collect();
     let d = agents
@@ -584,9 +600,7 @@ fn print_table(rs: &[Value], payload: u64, hop: f64, hop_sock: &Value) {
         );
     }
     println!();
-    println!(
-        "Alg. 3.1 only (max-merge of n × 360 costs, no union): the transport's share"
-    );
+    println!("Alg. 3.1 only (max-merge of n × 360 costs, no union): the transport's share");
     println!(
         "| N | d | round µs median / p99 / max iceoryx2 | socket | socket ÷ iceoryx2 | round ÷ hop | step µs median iceoryx2 / socket | CPU µs/agent/step |"
     );
