@@ -58,6 +58,10 @@ pub enum Reject {
     BadPlane,
     /// Row (or digest) of a robot that is not a member of the group.
     ForeignRow,
+    /// For a step more than one ahead: no genuine peer can be there in
+    /// lockstep (kept out of the bounded [`Inbox`](crate::Inbox), so a
+    /// flood of such messages cannot push out genuine early ones).
+    FarFuture,
 }
 
 /// A consensus state machine driven round by round.

@@ -302,8 +302,8 @@ impl Parts {
 /// id, senders outside `ctx.members` or of another group, members that are
 /// not neighbours, past rounds/phases/steps, rounds outside `1 ..= d`,
 /// malformed parts, duplicate parts, non-finite sender positions, and
-/// payloads the machine rejects. Envelopes of a later round, phase or step
-/// go to `inbox`.
+/// payloads the machine rejects, and steps more than one ahead. Envelopes
+/// of a later round, phase or the next step go to `inbox`.
 pub fn run_exchange<L: Link, M: Protocol>(
     link: &mut L,
     ctx: &RoundCtx<'_>,
@@ -453,6 +453,9 @@ fn handle<M: Protocol>(
         || (env.step == h.step && env.phase != h.phase && inbox.done.contains(&env.phase))
     {
         return report.reject(Reject::Stale);
+    }
+    if env.step > h.step.saturating_add(1) {
+        return report.reject(Reject::FarFuture);
     }
     if key != (h.step, h.phase) {
         // Another exchange (possibly with another group): judged there.

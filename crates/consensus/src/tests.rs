@@ -893,3 +893,22 @@ fn patience_waits_for_slow_alive_neighbours_only() {
         }
     }
 }
+
+/// Envelopes more than one step ahead are dropped, not held: a flood of
+/// them cannot fill the inbox (no genuine peer is two steps ahead).
+#[test]
+fn far_future_steps_are_dropped_not_held() {
+    let mut script: Vec<Envelope> = (2..40)
+        .map(|k| Envelope {
+            step: STEP + k,
+            ..env(0, 1, Payload::Costs(vec![row_at(0)]))
+        })
+        .collect();
+    script.extend(genuine());
+    let mut inbox = Inbox::new(4);
+    let (m, r, _) = run_middle(script, &mut inbox);
+    assert_eq!(r.rejected.get(&Reject::FarFuture), Some(&38));
+    assert_eq!(r.rejected.get(&Reject::InboxFull), None);
+    assert_eq!(m.rows().len(), 3);
+    assert!(inbox.is_empty());
+}
