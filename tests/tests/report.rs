@@ -236,9 +236,9 @@ fn run_writes_valid_plots_and_a_report_with_the_summary_numbers() {
 /// the summary table, every inlined SVG and the numbers, and a screenshot
 /// must be a PNG of the requested size.
 fn render_in_chromium(page: &Path, expect: &[String]) {
-    let Some(chromium) = ["chromium", "chromium-browser"]
-        .iter()
-        .map(|c| Path::new("/usr/bin").join(c))
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    let Some(chromium) = std::env::split_paths(&path)
+        .flat_map(|d| ["chromium", "chromium-browser"].map(|c| d.join(c)))
         .find(|p| p.is_file())
     else {
         eprintln!(
