@@ -193,3 +193,60 @@ fn bench_plan_reports_every_stage_beside_the_thesis() {
         "the forest scans hit something"
     );
 }
+
+#[test]
+fn bench_interrupted_leaves_no_process_and_no_file() {
+    let bins = swarm_tests::bin_dir();
+    let mut child = Command::new(bins.join("launcher"))
+        .args(["bench", "consensus", "--agents", "4", "--rounds", "1000000"])
+        .args(["--pings", "20"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("launcher starts");
+    let pid = child.id();
+    // Wait (polling /proc, bounded) until the four consensus agents run.
+    let needle = format!("--mission-id bench-cons-4-{pid}-");
+    let t0 = std::time::Instant::now();
+    loop {
+        let running = std::fs::read_dir("/proc")
+            .expect("/proc")
+            .flatten()
+            .filter(|p| {
+                std::fs::read(p.path().join("cmdline"))
+                    .map(|c| {
+                        String::from_utf8_lossy(&c)
+                            .replace('\0', " ")
+                            .contains(&needle)
+                    })
+                    .unwrap_or(false)
+            })
+            .count();
+        if running == 4 {
+            break;
+        }
+        assert!(
+            t0.elapsed() < std::time::Duration::from_secs(60),
+            "agents did not start ({running} of 4)"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    // Ctrl-C to the launcher only: it must stop and reap its agents itself.
+    let status = Command::new("kill")
+        .args(["-INT", &pid.to_string()])
+        .status()
+        .expect("kill");
+    assert!(status.success());
+    let out = child.wait_with_output().expect("launcher exits");
+    assert_ne!(
+        out.status.code(),
+        Some(0),
+        "an interrupted bench is not a success"
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("interrupted"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_clean(pid);
+}
