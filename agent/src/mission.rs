@@ -35,7 +35,9 @@ use formation::nalgebra::{Vector2, Vector3};
 use formation::region::{self, Polytope};
 use formation::shape::ShapeKind;
 use formation::split_merge::{self, GroupOutline, GroupState};
-use formation::step::{self, DirectionDecision, FormationDecision, FormationState, Member, PlannerParams};
+use formation::step::{
+    self, DirectionDecision, FormationDecision, FormationState, Member, PlannerParams,
+};
 use report::events::{AgentEvent, AgentStep};
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
@@ -392,7 +394,11 @@ impl Agent<'_> {
         .with_patience(patience, &probe);
         let report = run_exchange(&mut self.link, &ctx, machine, &mut self.inbox)
             .map_err(|e| anyhow!("{e}"))?;
-        let heard: Vec<u32> = ctx.neighbours.difference(&report.missing).copied().collect();
+        let heard: Vec<u32> = ctx
+            .neighbours
+            .difference(&report.missing)
+            .copied()
+            .collect();
         drop(ctx);
         round_us.extend(&report.round_us);
         self.count(&report);
@@ -438,7 +444,8 @@ impl Agent<'_> {
         let disagree = self.decision(&mut cx, &fd, prev, &present)?;
         let lost = self.membership_change(&mut cx, swarm, &present, &others)?;
         let target = self.command(&cx, &fd)?;
-        let (next, reassign) = next_swarm(&mut cx, swarm, &members, &fd, &dir, merge, &others, &lost);
+        let (next, reassign) =
+            next_swarm(&mut cx, swarm, &members, &fd, &dir, merge, &others, &lost);
 
         emit(&AgentEvent::Step(Box::new(AgentStep {
             id: cx.me,
@@ -783,7 +790,11 @@ impl Agent<'_> {
 
     /// Step 8: the own target to worldsim (hold when there is none).
     fn command(&mut self, cx: &StepCtx, fd: &FormationDecision) -> Result<[f64; 3]> {
-        let target = fd.targets.iter().find(|(i, _)| *i == cx.me).map(|(_, t)| *t);
+        let target = fd
+            .targets
+            .iter()
+            .find(|(i, _)| *i == cx.me)
+            .map(|(_, t)| *t);
         let cmd = CommandMsg {
             step: cx.step,
             id: cx.me,

@@ -77,18 +77,17 @@ impl Fault {
         let mut parts = when.split(':');
         let kind = parts.next().unwrap_or_default();
         let value = parts.next().unwrap_or_default();
-        let at = match kind {
-            "step" => At::Step(
-                value
-                    .parse()
-                    .map_err(|_| anyhow::anyhow!("{flag} {spec}: step '{value}' is not a number"))?,
-            ),
-            "t" => match value.parse::<f64>() {
-                Ok(t) if t.is_finite() && t >= 0.0 => At::Time(t),
-                _ => bail!("{flag} {spec}: time '{value}' is not a non-negative number"),
-            },
-            _ => bail!("{flag} {spec}: expected step:K or t:SECONDS after '@'"),
-        };
+        let at =
+            match kind {
+                "step" => At::Step(value.parse().map_err(|_| {
+                    anyhow::anyhow!("{flag} {spec}: step '{value}' is not a number")
+                })?),
+                "t" => match value.parse::<f64>() {
+                    Ok(t) if t.is_finite() && t >= 0.0 => At::Time(t),
+                    _ => bail!("{flag} {spec}: time '{value}' is not a non-negative number"),
+                },
+                _ => bail!("{flag} {spec}: expected step:K or t:SECONDS after '@'"),
+            };
         let resume = match parts.next() {
             None => None,
             Some(f) if stop => match f.strip_prefix("for=").map(str::parse::<f64>) {
@@ -252,7 +251,11 @@ fn hostile(kind: &str, mission: u64, world_step: u64, rng: &mut u64) -> Vec<u8> 
             (0..len).map(|_| xorshift(rng) as u8).collect()
         }
         "truncated" => {
-            let mut b = enc(&env(FORGED, [1.0; 3], Payload::Costs(vec![row(0, [1.0; 3])])));
+            let mut b = enc(&env(
+                FORGED,
+                [1.0; 3],
+                Payload::Costs(vec![row(0, [1.0; 3])]),
+            ));
             let keep = 1 + (xorshift(rng) as usize) % (b.len() - 1).max(1);
             b.truncate(keep);
             b

@@ -7,11 +7,11 @@ use crate::output::{self, Flight};
 use anyhow::{Context, Result, bail};
 use report::events::{AgentEvent, WorldEvent};
 use report::files::{FaultRecord, Outcome};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
@@ -260,9 +260,12 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
     flight.end();
     if matches!(outcome, Ok(Outcome::SimulatorLost)) {
         // Every agent must notice on its own (within peer_timeout_ms).
-        let limit = Duration::from_millis(3 * plan.scenario.comms.peer_timeout_ms)
-            + Duration::from_secs(2);
-        if !children.wait_exit(|r| matches!(r, Role::Agent(_)), limit).await {
+        let limit =
+            Duration::from_millis(3 * plan.scenario.comms.peer_timeout_ms) + Duration::from_secs(2);
+        if !children
+            .wait_exit(|r| matches!(r, Role::Agent(_)), limit)
+            .await
+        {
             eprintln!(
                 "launcher: agents still running {} s after the simulator was lost",
                 limit.as_secs()
@@ -320,7 +323,10 @@ fn inject(
             eprintln!("\nlauncher: fault {}: {role} is not running", fault.spec);
             continue;
         }
-        eprintln!("\nlauncher: fault {}: {action} {role} after step {step} (t = {t:.2} s)", fault.spec);
+        eprintln!(
+            "\nlauncher: fault {}: {action} {role} after step {step} (t = {t:.2} s)",
+            fault.spec
+        );
         if let Action::Stop(Some(d)) = fault.action {
             resume.push((role, Instant::now() + d));
         }
@@ -423,7 +429,9 @@ async fn supervise(
             }
             Some(msg) => {
                 let (role, line) = match msg {
-                    None | Some(ChildMsg::Closed(Role::World)) => return Ok(Outcome::SimulatorLost),
+                    None | Some(ChildMsg::Closed(Role::World)) => {
+                        return Ok(Outcome::SimulatorLost);
+                    }
                     Some(ChildMsg::Closed(_)) => continue,
                     Some(ChildMsg::Line(role, line)) => (role, line),
                 };
@@ -431,18 +439,29 @@ async fn supervise(
                 if role != Role::World {
                     continue;
                 }
-                let Some((step, t, _)) = flight.last_world_step() else { continue };
+                let Some((step, t, _)) = flight.last_world_step() else {
+                    continue;
+                };
                 world_step.store(step, Ordering::Relaxed);
                 inject(plan, &mut applied, step, t, children, flight, &mut resume);
-                let Some((step, _t, positions)) = flight.last_world_step() else { continue };
+                let Some((step, _t, positions)) = flight.last_world_step() else {
+                    continue;
+                };
                 last_heard = Instant::now();
                 if flight.collisions() > 0 {
                     return Ok(Outcome::Collision);
                 }
                 let centre = flight.live_centre(positions);
-                let dist = ((centre[0] - goal[0]).powi(2) + (centre[1] - goal[1]).powi(2) + (centre[2] - goal[2]).powi(2)).sqrt();
+                let dist = ((centre[0] - goal[0]).powi(2)
+                    + (centre[1] - goal[1]).powi(2)
+                    + (centre[2] - goal[2]).powi(2))
+                .sqrt();
                 if plan.progress {
-                    eprint!("\rstep {step:4} | distance to goal {dist:6.2} m | groups {} | lost {}   ", flight.groups_now(), flight.lost_count());
+                    eprint!(
+                        "\rstep {step:4} | distance to goal {dist:6.2} m | groups {} | lost {}   ",
+                        flight.groups_now(),
+                        flight.lost_count()
+                    );
                 }
                 if dist <= s.mission.goal_tolerance {
                     return Ok(Outcome::ReachedGoal);

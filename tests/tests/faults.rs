@@ -69,7 +69,10 @@ fn assert_survived(run: &Run, lost: &[u32], drop_ms: f64) {
             .as_u64()
             .unwrap_or_else(|| panic!("agent {id} never dropped: {s}"));
         let ms = loss["fault_to_drop_ms"].as_f64().unwrap();
-        assert!(ms <= drop_ms, "agent {id} dropped {ms} ms after the fault: {s}");
+        assert!(
+            ms <= drop_ms,
+            "agent {id} dropped {ms} ms after the fault: {s}"
+        );
         assert!(dropped >= loss["fault_step"].as_u64().unwrap());
         // Every survivor reports the drop at the same step …
         let reporters: BTreeSet<u64> = steps
@@ -85,7 +88,10 @@ fn assert_survived(run: &Run, lost: &[u32], drop_ms: f64) {
             .collect();
         assert_eq!(reporters, BTreeSet::from([dropped]), "agent {id}");
         // … and no one counts it as a member afterwards.
-        for r in steps.iter().filter(|r| r["step"].as_u64().unwrap() > dropped) {
+        for r in steps
+            .iter()
+            .filter(|r| r["step"].as_u64().unwrap() > dropped)
+        {
             let members = r["members"].as_array().unwrap();
             assert!(
                 !members.iter().any(|m| m.as_u64() == Some(u64::from(id))),
@@ -107,7 +113,11 @@ fn forest_kill_one_at_step_5() {
 #[test]
 fn forest_kill_two_at_steps_5_and_12() {
     let _t = turn();
-    let run = launch("kill2", FOREST, &["--kill", "1@step:5", "--kill", "3@step:12"]);
+    let run = launch(
+        "kill2",
+        FOREST,
+        &["--kill", "1@step:5", "--kill", "3@step:12"],
+    );
     assert_survived(&run, &[1, 3], PEER_TIMEOUT_MS);
 }
 
@@ -139,7 +149,8 @@ fn forest_kill_during_a_split() {
         .collect::<Vec<_>>()
         .join(" ");
     assert!(
-        rows.iter().any(|r| r["members"] == pair && r["split"] == "1"),
+        rows.iter()
+            .any(|r| r["members"] == pair && r["split"] == "1"),
         "group {pair} never flew split"
     );
 }
@@ -218,7 +229,8 @@ fn garbage_flood_is_dropped_and_counted() {
     assert_eq!(s["collisions"], 0);
     assert_eq!(s["disagreements"], 0);
     assert_eq!(s["agents_lost"], serde_json::json!([]));
-    let sent: BTreeMap<String, u64> = serde_json::from_value(s["injected_messages"].clone()).unwrap();
+    let sent: BTreeMap<String, u64> =
+        serde_json::from_value(s["injected_messages"].clone()).unwrap();
     assert!(sent.values().sum::<u64>() > 200, "{sent:?}");
     let rej = &s["rejected_messages"];
     for reason in ["decode", "version", "mission", "NotMember"] {
@@ -282,7 +294,10 @@ fn duplicate_mission_id_is_refused_while_the_first_flies() {
     loop {
         let mut chunk = Vec::new();
         if err.read_until(b'\r', &mut chunk).unwrap() == 0 {
-            panic!("first mission ended early: {}", String::from_utf8_lossy(&seen));
+            panic!(
+                "first mission ended early: {}",
+                String::from_utf8_lossy(&seen)
+            );
         }
         seen.extend_from_slice(&chunk);
         if String::from_utf8_lossy(&seen).contains("step ") {

@@ -12,7 +12,9 @@ use proptest::prelude::*;
 
 fn sample(k: u8) -> Envelope {
     let payload = match k % 8 {
-        0 => Payload::Hello { heard: vec![0, 1, 2] },
+        0 => Payload::Hello {
+            heard: vec![0, 1, 2],
+        },
         1 => Payload::Heartbeat,
         2 => Payload::Costs(vec![CostRow {
             robot: 1,

@@ -69,6 +69,10 @@ pub struct Header {
     pub position: [f64; 3],
 }
 
+/// Of the given silent neighbours, those still alive (see
+/// [`RoundCtx::with_patience`]).
+pub type LivenessProbe<'a> = dyn Fn(&BTreeSet<u32>) -> BTreeSet<u32> + 'a;
+
 /// Everything [`run_exchange`] needs besides the link and the machine.
 pub struct RoundCtx<'a> {
     /// Header of the envelopes sent.
@@ -89,7 +93,7 @@ pub struct RoundCtx<'a> {
     /// Which of the given silent neighbours are still alive (e.g. their
     /// process is running); `None`: nobody is waited for beyond
     /// `round_timeout`.
-    pub probe: Option<&'a dyn Fn(&BTreeSet<u32>) -> BTreeSet<u32>>,
+    pub probe: Option<&'a LivenessProbe<'a>>,
 }
 
 impl<'a> RoundCtx<'a> {
@@ -126,7 +130,7 @@ impl<'a> RoundCtx<'a> {
     pub fn with_patience(
         mut self,
         patience: Duration,
-        probe: &'a dyn Fn(&BTreeSet<u32>) -> BTreeSet<u32>,
+        probe: &'a LivenessProbe<'a>,
     ) -> Self {
         self.patience = patience;
         self.probe = Some(probe);

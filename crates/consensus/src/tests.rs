@@ -761,15 +761,11 @@ fn membership_change_is_agreed_at_one_step_boundary() {
                     };
                     let mut inbox = Inbox::default();
                     // Step k: costs over the old group.
-                    let ctx = RoundCtx::new(hdr(Phase::Costs, STEP), before, 100.0, t, &clock)
-                        .unwrap();
-                    let mut m = MaxMerge::new(
-                        own_row(id, pos),
-                        M,
-                        before.ids(),
-                        Dissemination::Delta,
-                    )
-                    .unwrap();
+                    let ctx =
+                        RoundCtx::new(hdr(Phase::Costs, STEP), before, 100.0, t, &clock).unwrap();
+                    let mut m =
+                        MaxMerge::new(own_row(id, pos), M, before.ids(), Dissemination::Delta)
+                            .unwrap();
                     let r = run_exchange(&mut link, &ctx, &mut m, &mut inbox).unwrap();
                     let missing = r.missing.clone();
                     // Loss flood over the members whose rows arrived.
@@ -867,7 +863,11 @@ fn patience_waits_for_slow_alive_neighbours_only() {
             });
             let probe = |silent: &BTreeSet<u32>| {
                 release.store(true, Ordering::SeqCst);
-                if alive { silent.clone() } else { BTreeSet::new() }
+                if alive {
+                    silent.clone()
+                } else {
+                    BTreeSet::new()
+                }
             };
             let clock = crate::SystemClock::new();
             let ctx = RoundCtx::new(
