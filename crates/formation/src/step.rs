@@ -313,7 +313,10 @@ pub fn own_region(
 pub fn group_bounds(group: &[Vector3<f64>], p: &PlannerParams) -> Polytope<3> {
     let finite = group.iter().filter(|q| q.iter().all(|v| v.is_finite()));
     let (lo, hi) = finite.fold(
-        (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY)),
+        (
+            Vector3::repeat(f64::INFINITY),
+            Vector3::repeat(f64::NEG_INFINITY),
+        ),
         |(lo, hi), q| (lo.inf(q), hi.sup(q)),
     );
     if !(lo.iter().all(|v| v.is_finite()) && hi.iter().all(|v| v.is_finite())) {
