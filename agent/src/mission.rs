@@ -436,7 +436,7 @@ impl Agent<'_> {
         let dir = step::direction_step(&members, !swarm.split(), &self.p);
         cx.busy += t.elapsed();
         let (merge, others) = self.merge_test(&mut cx, swarm, &members, &dir, prev)?;
-        let merged = self.region(&mut cx, msg, &members, &others, &dir, &present)?;
+        let merged = self.region(&mut cx, msg, swarm, &members, &others, &dir, &present)?;
         let t = Instant::now();
         let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
         cx.busy += t.elapsed();
@@ -657,6 +657,7 @@ impl Agent<'_> {
         &mut self,
         cx: &mut StepCtx,
         msg: &SenseMsg,
+        swarm: &Swarm,
         members: &[Member],
         others: &BTreeMap<u32, [f64; 3]>,
         dir: &DirectionDecision,
@@ -671,12 +672,18 @@ impl Agent<'_> {
         let keep_out: Vec<Vector3<f64>> = others.values().map(|&p| v3(p)).collect();
         let keep_out_radius = (self.p.s_lower - self.p.shrink).max(self.s.vehicle.radius);
         let group_now: Vec<Vector3<f64>> = members.iter().map(|m| m.position).collect();
+        let before: Vec<Vector3<f64>> = members
+            .iter()
+            .filter_map(|m| swarm.positions.get(&m.id).map(|p| v3(*p)))
+            .collect();
+        let prev_center = (before.len() == members.len() && !before.is_empty())
+            .then(|| before.iter().sum::<Vector3<f64>>() / before.len() as f64);
         let own_rows = match step::own_region_within(
             &iris_points,
             &keep_out,
             keep_out_radius,
             &step::group_bounds(&group_now, &self.p),
-            &dir.waypoint,
+            &step::iris_seed(dir, prev_center.as_ref(), &self.p),
             &self.p,
         ) {
             Ok(poly) => region::to_rows(&poly),

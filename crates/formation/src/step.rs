@@ -247,26 +247,41 @@ pub fn direction_step(
     }
 }
 
-/// How far beyond the waypoint IRIS is seeded, as a fraction of the step
-/// length (see [`iris_seed`]).
+/// How far beyond the waypoint IRIS is seeded when the group is stalled,
+/// as a fraction of the step length (see [`iris_seed`]).
 pub const SEED_LOOKAHEAD: f64 = 0.5;
 
-/// The seed of every member's IRIS (Alg. 3.4 line 2): the waypoint moved
-/// `SEED_LOOKAHEAD · step_length` further along the agreed heading (the
-/// waypoint itself when holding or at the goal).
+/// Progress of the group centre over one step, as a fraction of the step
+/// length, below which the group counts as stalled (see [`iris_seed`]).
+pub const STALL: f64 = 0.1;
+
+/// The seed of every member's IRIS (Alg. 3.4 line 2): the waypoint, as in
+/// the thesis, unless the group is stalled — its centre moved less than
+/// `STALL · step_length` since the previous step (`prev_center`, from the
+/// positions agreed then) — in which case the waypoint moved
+/// `SEED_LOOKAHEAD · step_length` further along the agreed heading.
 ///
-/// Deviation from the thesis, which grows the region from the waypoint: in
-/// front of a passage (a gap, a tunnel) a region grown from a waypoint just
-/// short of it fills the open space before the passage and never contains
-/// it, so the formation cannot enter and stalls. Seeded a little further,
-/// the region is the passage extended backwards, which contains the
-/// waypoint whenever the way is free. Every member computes the same seed
-/// from the shared decision.
-pub fn iris_seed(dir: &DirectionDecision, p: &PlannerParams) -> Vector3<f64> {
+/// Why: in front of a passage (a gap, a tunnel) a region grown from a
+/// waypoint just short of it fills the open space before the passage and
+/// never contains it; the formation cannot enter, and the waypoint, one
+/// step ahead of a centre that does not move, stays where it is. Seeded a
+/// little further, the region is the passage extended backwards, which
+/// contains the waypoint whenever the way is free. The seed stays at the
+/// waypoint otherwise, because a region grown further ahead tends not to
+/// contain the members' current positions, and the straight flight from a
+/// position outside the region to a target inside it can cut a corner.
+/// Every member computes the same seed from the shared decision and the
+/// shared previous positions.
+pub fn iris_seed(
+    dir: &DirectionDecision,
+    prev_center: Option<&Vector3<f64>>,
+    p: &PlannerParams,
+) -> Vector3<f64> {
+    let step = p.direction.step_length;
+    let stalled = prev_center.is_some_and(|c| (dir.center - c).norm() < STALL * step);
     match dir.heading {
-        Some(h) if (dir.waypoint - p.goal).xy().norm() > 1e-9 => {
-            dir.waypoint
-                + Vector3::new(h.cos(), h.sin(), 0.0) * (SEED_LOOKAHEAD * p.direction.step_length)
+        Some(h) if stalled && (dir.waypoint - p.goal).xy().norm() > 1e-9 => {
+            dir.waypoint + Vector3::new(h.cos(), h.sin(), 0.0) * (SEED_LOOKAHEAD * step)
         }
         _ => dir.waypoint,
     }
