@@ -75,6 +75,10 @@ struct Swarm {
     /// Members of the own group whose rows were in the last agreed cost
     /// matrix (the others' bodies are obstacles until they are back).
     present: BTreeSet<u32>,
+    /// Dropped agents with their last agreed position: their UAVs hover
+    /// near there (worldsim failsafe), so they are kept out of the region
+    /// like the other group's UAVs, and their scan points stay obstacles.
+    fallen: BTreeMap<u32, [f64; 3]>,
 }
 
 impl Swarm {
@@ -127,6 +131,8 @@ struct StepCtx {
     round_us: Vec<u64>,
     events: Vec<String>,
     stage_ms: [f64; 3],
+    /// Positions agreed at the previous step (the group's last centre).
+    before: BTreeMap<u32, [f64; 3]>,
 }
 
 impl StepCtx {
@@ -333,6 +339,7 @@ impl Agent<'_> {
             groups: vec![positions.keys().copied().collect()],
             targets: positions.clone(),
             present: positions.keys().copied().collect(),
+            fallen: BTreeMap::new(),
             positions,
         };
         let mut formation: Option<FormationState> = None;
@@ -427,6 +434,7 @@ impl Agent<'_> {
             round_us: Vec::new(),
             events: Vec::new(),
             stage_ms: [0.0; 3],
+            before: swarm.positions.clone(),
         };
         let bins = self.direction_costs(&mut cx, msg, swarm);
         let members = self.cost_consensus(&mut cx, swarm, bins)?;
@@ -436,7 +444,14 @@ impl Agent<'_> {
         let dir = step::direction_step(&members, !swarm.split(), &self.p);
         cx.busy += t.elapsed();
         let (merge, others) = self.merge_test(&mut cx, swarm, &members, &dir, prev)?;
-        let merged = self.region(&mut cx, msg, swarm, &members, &others, &dir, &present)?;
+        let mut keep_out = others.clone();
+        let near = 2.0 * self.p.direction.r_det;
+        for (id, p) in &swarm.fallen {
+            if (v3(*p) - v3(cx.pos)).norm() <= near {
+                keep_out.insert(*id, *p);
+            }
+        }
+        let merged = self.region(&mut cx, msg, swarm, &members, &keep_out, &dir, &present)?;
         let t = Instant::now();
         let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
         cx.busy += t.elapsed();
@@ -509,6 +524,12 @@ impl Agent<'_> {
                 .collect();
             points = obstacle_points(&u, &unknown, reach);
         }
+        restore_fallen(
+            &mut points,
+            &msg.scan,
+            swarm,
+            self.s.vehicle.radius + self.p.direction.step_length,
+        );
         let mut mates: Vec<Vector3<f64>> = mates_ids
             .iter()
             .filter_map(|i| swarm.positions.get(i).map(|p| v3(*p)))
@@ -653,6 +674,7 @@ impl Agent<'_> {
 
     /// Step 5: own region (Alg. 3.4 line 2) and the hyperplane union over
     /// the members present.
+    #[allow(clippy::too_many_arguments)]
     fn region(
         &mut self,
         cx: &mut StepCtx,
@@ -668,13 +690,19 @@ impl Agent<'_> {
         let clearance = self.s.vehicle.radius + 0.25;
         let now: Vec<(Vector3<f64>, Vector3<f64>)> =
             members.iter().map(|m| (m.position, m.position)).collect();
-        let iris_points = obstacle_points(&msg.scan, &now, clearance);
+        let mut iris_points = obstacle_points(&msg.scan, &now, clearance);
+        restore_fallen(
+            &mut iris_points,
+            &msg.scan,
+            swarm,
+            self.s.vehicle.radius + self.p.direction.step_length,
+        );
         let keep_out: Vec<Vector3<f64>> = others.values().map(|&p| v3(p)).collect();
         let keep_out_radius = (self.p.s_lower - self.p.shrink).max(self.s.vehicle.radius);
         let group_now: Vec<Vector3<f64>> = members.iter().map(|m| m.position).collect();
         let before: Vec<Vector3<f64>> = members
             .iter()
-            .filter_map(|m| swarm.positions.get(&m.id).map(|p| v3(*p)))
+            .filter_map(|m| cx.before.get(&m.id).map(|p| v3(*p)))
             .collect();
         let prev_center = (before.len() == members.len() && !before.is_empty())
             .then(|| before.iter().sum::<Vector3<f64>>() / before.len() as f64);
@@ -815,6 +843,26 @@ impl Agent<'_> {
     }
 }
 
+/// Scan points on the bodies of dropped agents' UAVs are obstacles even
+/// where a member's body filter (its segment from position to target)
+/// would erase them: adds back every scan point within `reach` of a
+/// fallen position (its last agreed one; the UAV flew on for up to a
+/// planning period and then stopped, about one step length at most).
+fn restore_fallen(points: &mut Vec<Vector3<f64>>, scan: &[[f32; 3]], swarm: &Swarm, reach: f64) {
+    if swarm.fallen.is_empty() {
+        return;
+    }
+    let fallen: Vec<Vector3<f64>> = swarm.fallen.values().map(|p| v3(*p)).collect();
+    for q in scan {
+        let q = Vector3::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2]));
+        // A duplicate of a point kept by the filter is harmless to eq.
+        // (3-4) and to IRIS.
+        if fallen.iter().any(|f| (q - f).norm() <= reach) {
+            points.push(q);
+        }
+    }
+}
+
 /// The next step's swarm: positions and targets of this step; split,
 /// merge and membership change apply from the next step on. Returns it
 /// with the reassign flag (split, merge or member lost).
@@ -874,7 +922,9 @@ fn next_swarm(
         next.live.retain(|i| !lost.contains(i));
         next.present.retain(|i| !lost.contains(i));
         for i in lost {
-            next.positions.remove(i);
+            if let Some(p) = next.positions.remove(i) {
+                next.fallen.insert(*i, p);
+            }
             next.targets.remove(i);
         }
         reassign = true;

@@ -7,7 +7,7 @@
 //! speed) and moves to k + 1. The wait is bounded: an agent that has not
 //! answered within `comms.peer_timeout_ms` of the latest answer of another
 //! agent (a laggard; when nobody has answered yet, the whole swarm is slow
-//! and is waited for) keeps its last target (hover)
+//! and is waited for) hovers where it is
 //! and is not waited for again until it answers the current step (an
 //! answer for an old step is a resumed agent that is still behind: it is
 //! not waited for); an agent whose iceoryx2 node is dead (checked every
@@ -148,6 +148,14 @@ fn apply(sim: &mut Sim, cmd: &CommandMsg) {
     }
 }
 
+/// Failsafe of a UAV whose agent died or went silent: hover where it is
+/// now (not at its last target, which may lie a step ahead inside the
+/// formation the survivors are rebuilding).
+fn hover_here(sim: &mut Sim, id: usize) {
+    let here = sim.states()[id].position;
+    let _ = sim.set_target(id, here);
+}
+
 /// Agents whose iceoryx2 node is dead.
 fn dead_agents(mission: &str) -> BTreeSet<usize> {
     list_nodes(mission)
@@ -240,6 +248,7 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
                     } else {
                         silent.insert(i);
                     }
+                    hover_here(&mut sim, i);
                     late.push(i as u32);
                 }
                 break;
@@ -267,6 +276,7 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
                 for i in dead_agents(mission) {
                     if pending.remove(&i) {
                         dead.insert(i);
+                        hover_here(&mut sim, i);
                         late.push(i as u32);
                     }
                 }
