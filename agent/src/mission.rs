@@ -78,7 +78,9 @@ struct Swarm {
     /// Dropped agents with their last agreed position: their UAVs hover
     /// near there (worldsim failsafe), so they are kept out of the region
     /// like the other group's UAVs, and their scan points stay obstacles.
-    fallen: BTreeMap<u32, [f64; 3]>,
+    /// Each as (last agreed position, last target): the UAV flew towards
+    /// the target until worldsim noticed, then braked to a stop.
+    fallen: BTreeMap<u32, ([f64; 3], [f64; 3])>,
 }
 
 impl Swarm {
@@ -444,11 +446,11 @@ impl Agent<'_> {
         let dir = step::direction_step(&members, !swarm.split(), &self.p);
         cx.busy += t.elapsed();
         let (merge, others) = self.merge_test(&mut cx, swarm, &members, &dir, prev)?;
-        let mut keep_out = others.clone();
+        let mut keep_out: Vec<[f64; 3]> = others.values().copied().collect();
         let near = 2.0 * self.p.direction.r_det;
-        for (id, p) in &swarm.fallen {
+        for (p, t) in swarm.fallen.values() {
             if (v3(*p) - v3(cx.pos)).norm() <= near {
-                keep_out.insert(*id, *p);
+                keep_out.extend([*p, *t]);
             }
         }
         let merged = self.region(&mut cx, msg, swarm, &members, &keep_out, &dir, &present)?;
@@ -524,12 +526,7 @@ impl Agent<'_> {
                 .collect();
             points = obstacle_points(&u, &unknown, reach);
         }
-        restore_fallen(
-            &mut points,
-            &msg.scan,
-            swarm,
-            self.s.vehicle.radius + self.p.direction.step_length,
-        );
+        restore_fallen(&mut points, &msg.scan, swarm, self.s.vehicle.radius + 0.9);
         let mut mates: Vec<Vector3<f64>> = mates_ids
             .iter()
             .filter_map(|i| swarm.positions.get(i).map(|p| v3(*p)))
@@ -681,7 +678,7 @@ impl Agent<'_> {
         msg: &SenseMsg,
         swarm: &Swarm,
         members: &[Member],
-        others: &BTreeMap<u32, [f64; 3]>,
+        keep_out: &[[f64; 3]],
         dir: &DirectionDecision,
         present: &Membership,
     ) -> Result<Polytope<3>> {
@@ -695,9 +692,9 @@ impl Agent<'_> {
             &mut iris_points,
             &msg.scan,
             swarm,
-            self.s.vehicle.radius + self.p.direction.step_length,
+            self.s.vehicle.radius + 0.9,
         );
-        let keep_out: Vec<Vector3<f64>> = others.values().map(|&p| v3(p)).collect();
+        let keep_out: Vec<Vector3<f64>> = keep_out.iter().map(|&p| v3(p)).collect();
         let keep_out_radius = (self.p.s_lower - self.p.shrink).max(self.s.vehicle.radius);
         let group_now: Vec<Vector3<f64>> = members.iter().map(|m| m.position).collect();
         let before: Vec<Vector3<f64>> = members
@@ -845,19 +842,33 @@ impl Agent<'_> {
 
 /// Scan points on the bodies of dropped agents' UAVs are obstacles even
 /// where a member's body filter (its segment from position to target)
-/// would erase them: adds back every scan point within `reach` of a
-/// fallen position (its last agreed one; the UAV flew on for up to a
-/// planning period and then stopped, about one step length at most).
+/// would erase them: adds back every scan point within `reach` of the
+/// segment from a fallen UAV's last agreed position to its last target
+/// (it flew on towards the target, then braked).
 fn restore_fallen(points: &mut Vec<Vector3<f64>>, scan: &[[f32; 3]], swarm: &Swarm, reach: f64) {
     if swarm.fallen.is_empty() {
         return;
     }
-    let fallen: Vec<Vector3<f64>> = swarm.fallen.values().map(|p| v3(*p)).collect();
+    let fallen: Vec<(Vector3<f64>, Vector3<f64>)> = swarm
+        .fallen
+        .values()
+        .map(|(p, t)| (v3(*p), v3(*t)))
+        .collect();
+    let near = |q: &Vector3<f64>, (a, b): &(Vector3<f64>, Vector3<f64>)| {
+        let ab = b - a;
+        let l2 = ab.norm_squared();
+        let s = if l2 > 0.0 {
+            ((q - a).dot(&ab) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (q - (a + ab * s)).norm() <= reach
+    };
     for q in scan {
         let q = Vector3::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2]));
         // A duplicate of a point kept by the filter is harmless to eq.
         // (3-4) and to IRIS.
-        if fallen.iter().any(|f| (q - f).norm() <= reach) {
+        if fallen.iter().any(|f| near(&q, f)) {
             points.push(q);
         }
     }
@@ -923,7 +934,8 @@ fn next_swarm(
         next.present.retain(|i| !lost.contains(i));
         for i in lost {
             if let Some(p) = next.positions.remove(i) {
-                next.fallen.insert(*i, p);
+                let t = next.targets.get(i).copied().unwrap_or(p);
+                next.fallen.insert(*i, (p, t));
             }
             next.targets.remove(i);
         }
