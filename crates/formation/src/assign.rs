@@ -310,6 +310,108 @@ fn min_sum(c: &[f64], n: usize, limit: f64) -> Option<Vec<usize>> {
     Some(col_of)
 }
 
+/// The smallest distance between two UAVs that start together and fly
+/// straight at the same speed, from `p₁` to `q₁` and from `p₂` to `q₂`,
+/// each stopping at its target: with `uᵢ` the unit direction and `Lᵢ` the
+/// length of path `i`, `xᵢ(σ) = pᵢ + uᵢ min(σ, Lᵢ)` and the result is
+/// `min_{σ ≥ 0} ‖x₁(σ) − x₂(σ)‖`. The relative position is linear on
+/// `[0, min Lᵢ]` and on `[min Lᵢ, max Lᵢ]`, so this is the smaller of two
+/// point–segment distances. (Same speed: the lockstep planner sends both
+/// at v_pref; a UAV with the shorter path waits at its target.)
+pub fn closest_approach(
+    p1: &Vector3<f64>,
+    q1: &Vector3<f64>,
+    p2: &Vector3<f64>,
+    q2: &Vector3<f64>,
+) -> f64 {
+    let (l1, l2) = ((q1 - p1).norm(), (q2 - p2).norm());
+    let unit = |d: Vector3<f64>, l: f64| if l > 0.0 { d / l } else { Vector3::zeros() };
+    let (u1, u2) = (unit(q1 - p1, l1), unit(q2 - p2, l2));
+    let x = |s: f64| (p1 + u1 * s.min(l1)) - (p2 + u2 * s.min(l2));
+    // Distance from the origin to the segment [x(a), x(b)] (x is linear there).
+    let piece = |a: f64, b: f64| {
+        let (xa, xb) = (x(a), x(b));
+        let v = xb - xa;
+        let vv = v.norm_squared();
+        let t = if vv > 0.0 {
+            (-xa.dot(&v) / vv).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (xa + v * t).norm()
+    };
+    let (short, long) = (l1.min(l2), l1.max(l2));
+    piece(0.0, short).min(piece(short, long))
+}
+
+/// Improves an assignment `target_of` (UAV `i` → target `target_of[i]`)
+/// so that no two UAVs pass closer than `min_separation` on the way, as far
+/// as swapping pairs can do it without raising the bottleneck `bound` (the
+/// longest path may not grow).
+///
+/// The LBAP (§3.7) minimizes the longest path, then the total; neither
+/// says anything about paths that cross, and straight flights to crossed
+/// targets at the same time bring two bodies together (observed after a
+/// split: 0.45 m between centres for 0.4 m of bodies). Repeatedly, the pair
+/// with the smallest [`closest_approach`] below `min_separation` swaps its
+/// targets when both paths stay within `bound` and every pair involving
+/// either UAV then keeps farther apart than that smallest approach (so the
+/// assignment's smallest approach never decreases); it stops when no pair
+/// below `min_separation` is left untried (at most `n²` attempts).
+/// Deterministic: ties go to the lowest indices.
+pub fn separate_paths(
+    from: &[Vector3<f64>],
+    to: &[Vector3<f64>],
+    target_of: &mut [usize],
+    bound: f64,
+    min_separation: f64,
+) {
+    let n = target_of.len().min(from.len());
+    if target_of.iter().any(|&j| j >= to.len()) {
+        return;
+    }
+    let approach = |t: &[usize], i: usize, k: usize| {
+        closest_approach(&from[i], &to[t[i]], &from[k], &to[t[k]])
+    };
+    let tol = bound * 1e-9;
+    let mut tried = std::collections::BTreeSet::new();
+    for _ in 0..n * n {
+        let mut worst: Option<(f64, usize, usize)> = None;
+        for i in 0..n {
+            for k in i + 1..n {
+                let d = approach(target_of, i, k);
+                if d < min_separation
+                    && !tried.contains(&(i, k, target_of[i], target_of[k]))
+                    && worst.is_none_or(|(w, _, _)| d < w)
+                {
+                    worst = Some((d, i, k));
+                }
+            }
+        }
+        let Some((d, i, k)) = worst else { return };
+        tried.insert((i, k, target_of[i], target_of[k]));
+        let (a, b) = (target_of[i], target_of[k]);
+        let fits =
+            (from[i] - to[b]).norm() <= bound + tol && (from[k] - to[a]).norm() <= bound + tol;
+        if !fits {
+            continue;
+        }
+        // Accept when every pair involving i or k ends farther apart than
+        // `d`, the smallest approach so far (the others are unchanged): the
+        // smallest approach of the assignment then strictly grows.
+        let mut swapped = target_of.to_vec();
+        swapped.swap(i, k);
+        let after = (0..n)
+            .flat_map(|m| [(i, m), (k, m)])
+            .filter(|&(x, m)| x != m)
+            .map(|(x, m)| approach(&swapped, x, m))
+            .fold(f64::INFINITY, f64::min);
+        if after > d {
+            target_of.swap(i, k);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -563,5 +665,93 @@ mod tests {
         (0..n)
             .filter(|&i| try_row(c, i, &mut vec![false; n], &mut m, ok))
             .count()
+    }
+
+    #[test]
+    fn closest_approach_matches_sampling() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut v = || {
+            Vector3::new(
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-3.0..3.0),
+                0.0,
+            )
+        };
+        for _ in 0..500 {
+            let (p1, q1, p2, q2) = (v(), v(), v(), v());
+            let (l1, l2): (f64, f64) = ((q1 - p1).norm(), (q2 - p2).norm());
+            let at =
+                |p: Vector3<f64>, q: Vector3<f64>, l: f64, s: f64| p + (q - p) * (s.min(l) / l);
+            let longest = l1.max(l2);
+            let sampled = (0..=20_000)
+                .map(|k| {
+                    let s = longest * k as f64 / 20_000.0;
+                    (at(p1, q1, l1, s) - at(p2, q2, l2, s)).norm()
+                })
+                .fold(f64::INFINITY, f64::min);
+            let exact = closest_approach(&p1, &q1, &p2, &q2);
+            assert!(exact <= sampled + 1e-12, "{exact} > {sampled}");
+            assert!(sampled - exact < 1e-3, "{exact} vs {sampled}");
+        }
+    }
+
+    #[test]
+    fn crossed_targets_are_uncrossed() {
+        // UAVs at (0,0) and (1,0), targets (1,1) and (0,1) assigned crossed:
+        // they meet at (0.5, 0.5) halfway. Swapped, they fly 1 m apart.
+        let from = [Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0)];
+        let to = [Vector3::new(1.0, 1.0, 0.0), Vector3::new(0.0, 1.0, 0.0)];
+        let mut t = vec![0, 1];
+        assert!(closest_approach(&from[0], &to[0], &from[1], &to[1]) < 1e-12);
+        separate_paths(&from, &to, &mut t, 2f64.sqrt(), 0.6);
+        assert_eq!(t, vec![1, 0]);
+        // The swap is refused when it would lengthen the longest path.
+        let far = [Vector3::new(1.0, 1.0, 0.0), Vector3::new(-5.0, 1.0, 0.0)];
+        let mut t = vec![0, 1];
+        let bound = (from[1] - far[1]).norm();
+        separate_paths(&from, &far, &mut t, bound * 0.5, 0.6);
+        assert_eq!(t, vec![0, 1]);
+    }
+
+    #[test]
+    fn separation_never_gets_worse_nor_the_bottleneck() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut improved = 0;
+        for _ in 0..300 {
+            let n = rng.random_range(2..9);
+            let from: Vec<Vector3<f64>> = (0..n)
+                .map(|_| Vector3::new(rng.random_range(0.0..4.0), rng.random_range(0.0..4.0), 0.0))
+                .collect();
+            let to: Vec<Vector3<f64>> = (0..n)
+                .map(|_| Vector3::new(rng.random_range(0.0..4.0), rng.random_range(0.0..4.0), 0.0))
+                .collect();
+            let a = bottleneck_assignment(&distance_matrix(&from, &to)).unwrap();
+            let min_pair = |t: &[usize]| {
+                let mut m = f64::INFINITY;
+                for i in 0..n {
+                    for k in i + 1..n {
+                        m = m.min(closest_approach(&from[i], &to[t[i]], &from[k], &to[t[k]]));
+                    }
+                }
+                m
+            };
+            let mut t = a.target_of.clone();
+            separate_paths(&from, &to, &mut t, a.bottleneck, 0.6);
+            let mut sorted = t.clone();
+            sorted.sort();
+            assert_eq!(sorted, (0..n).collect::<Vec<_>>(), "not a permutation");
+            let longest = (0..n)
+                .map(|i| (from[i] - to[t[i]]).norm())
+                .fold(0.0, f64::max);
+            assert!(longest <= a.bottleneck * (1.0 + 1e-9));
+            assert!(min_pair(&t) >= min_pair(&a.target_of) - 1e-12);
+            if min_pair(&t) > min_pair(&a.target_of) + 1e-9 {
+                improved += 1;
+            }
+        }
+        assert!(
+            improved > 0,
+            "no instance needed a swap: the test tests nothing"
+        );
     }
 }

@@ -479,7 +479,22 @@ pub fn formation_step(
         let from: Vec<Vector3<f64>> = ms.iter().map(|m| m.position).collect();
         let cost = assign::distance_matrix(&from, &sol.vertices);
         match assign::bottleneck_assignment(&cost) {
-            Ok(Assignment { target_of, .. }) => target_of,
+            Ok(Assignment {
+                mut target_of,
+                bottleneck,
+                ..
+            }) => {
+                // Two bodies of radius r touch at 2r; `shrink` is r + margin.
+                let min_separation = 2.0 * p.shrink;
+                assign::separate_paths(
+                    &from,
+                    &sol.vertices,
+                    &mut target_of,
+                    bottleneck,
+                    min_separation,
+                );
+                target_of
+            }
             Err(_) => (0..n).collect(),
         }
     } else {
