@@ -703,12 +703,20 @@ impl Agent<'_> {
             .collect();
         let prev_center = (before.len() == members.len() && !before.is_empty())
             .then(|| before.iter().sum::<Vector3<f64>>() / before.len() as f64);
+        let seed = step::iris_seed(dir, prev_center.as_ref(), &self.p);
+        // A keep-out cube around the seed would make IRIS fail (and the
+        // fallback box below knows no obstacle): such a body is left to
+        // its lidar points.
+        let keep_out: Vec<Vector3<f64>> = keep_out
+            .into_iter()
+            .filter(|k| (k - seed).amax() > keep_out_radius + 1e-6)
+            .collect();
         let own_rows = match step::own_region_within(
             &iris_points,
             &keep_out,
             keep_out_radius,
             &step::group_bounds(&group_now, &self.p),
-            &step::iris_seed(dir, prev_center.as_ref(), &self.p),
+            &seed,
             &self.p,
         ) {
             Ok(poly) => region::to_rows(&poly),
