@@ -250,3 +250,30 @@ fn multi_hop_takes_the_same_decisions_as_full_connectivity() {
         assert!(rb[k] >= 2 * n, "step/agent {k:?}: {} rounds vs {n}", rb[k]);
     }
 }
+
+/// Fig. 3.30: a tunnel only the lattice passes; the team switches to the
+/// lattice before it and back to the polygon after it.
+#[test]
+fn lattice_switch_switches_and_switches_back() {
+    let run = launch("switch", "configs/lattice-switch.toml", &[]);
+    assert_safe_arrival(&run);
+    let shapes: Vec<(u64, String)> = run
+        .steps()
+        .iter()
+        .map(|r| (r["step"].parse().unwrap(), r["shape"].clone()))
+        .collect();
+    assert_eq!(shapes.first().map(|s| s.1.as_str()), Some("polygon"));
+    assert_eq!(shapes.last().map(|s| s.1.as_str()), Some("polygon"));
+    let lattice: Vec<u64> = shapes
+        .iter()
+        .filter(|s| s.1 == "lattice")
+        .map(|s| s.0)
+        .collect();
+    assert!(!lattice.is_empty(), "never switched to the lattice");
+    // The switch happens at the tunnel: the steps flown as a lattice are
+    // where the waypoint is near or inside it (Y 14 .. 24).
+    for r in run.steps().iter().filter(|r| r["shape"] == "lattice") {
+        let y: f64 = r["waypoint_y"].parse().unwrap();
+        assert!((12.0..=25.0).contains(&y), "lattice at y = {y}");
+    }
+}

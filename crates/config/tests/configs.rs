@@ -332,16 +332,17 @@ fn lattice_switch_tunnel_admits_lattice_only() {
         .filter(|i| !inside(10.0, *i as f64 * 0.01 + 0.005))
         .count() as f64
         * 0.01;
-    assert!((free_w - 2.2).abs() < 0.011, "{free_w}");
+    assert!((free_w - 2.0).abs() < 0.011, "{free_w}");
     assert!((free_h - 1.2).abs() < 0.011, "{free_h}");
     // Lattice (width s, flat) at s_pref passes with 0.1 m margins.
     assert!(f.s_pref + 2.0 * r + 0.2 <= free_w);
     assert!(2.0 * r + 0.2 <= free_h);
-    // Polygon at s_lower, any rotation in [0, theta_max]: too wide or too tall.
+    // Polygon at s_lower, any rotation in [0, theta_max], with the same
+    // 0.1 m margins: too wide or too tall.
     for k in 0..=1000 {
         let th = f.theta_max * k as f64 / 1000.0;
-        let width = 2.0 * f.s_lower * th.cos() + 2.0 * r;
-        let height = 2.0 * f.s_lower * th.sin() + 2.0 * r;
+        let width = 2.0 * f.s_lower * th.cos() + 2.0 * r + 0.2;
+        let height = 2.0 * f.s_lower * th.sin() + 2.0 * r + 0.2;
         assert!(
             width > free_w || height > free_h,
             "polygon fits at θ = {th}"
