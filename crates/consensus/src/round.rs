@@ -127,11 +127,7 @@ impl<'a> RoundCtx<'a> {
     /// reports alive (asked once per `round_timeout` of extra waiting), so
     /// that a slow member does not fall out of a round while a dead one
     /// costs only `round_timeout`.
-    pub fn with_patience(
-        mut self,
-        patience: Duration,
-        probe: &'a LivenessProbe<'a>,
-    ) -> Self {
+    pub fn with_patience(mut self, patience: Duration, probe: &'a LivenessProbe<'a>) -> Self {
         self.patience = patience;
         self.probe = Some(probe);
         self
