@@ -197,7 +197,7 @@ fn bench_plan_reports_every_stage_beside_the_thesis() {
 #[test]
 fn bench_interrupted_leaves_no_process_and_no_file() {
     let bins = swarm_tests::bin_dir();
-    let mut child = Command::new(bins.join("launcher"))
+    let child = Command::new(bins.join("launcher"))
         .args(["bench", "consensus", "--agents", "4", "--rounds", "1000000"])
         .args(["--pings", "20"])
         .stdout(std::process::Stdio::null())
