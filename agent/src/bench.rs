@@ -819,10 +819,12 @@ mod plan {
             // IRIS: every agent its own region.
             let mut t_iris = vec![Duration::ZERO; n];
             let mut union: Vec<Row3> = Vec::new();
+            // The bounds every member of the mission uses (agent::mission).
+            let bounds = step::group_bounds(&pos, &p);
             for i in 0..n {
                 let t = Instant::now();
                 let pts = obstacle_points(&scans[i], &bodies, clearance);
-                let own = step::own_region(&pts, &[], radius, &pos[i], &dir.waypoint, &p);
+                let own = step::own_region_within(&pts, &[], radius, &bounds, &dir.waypoint, &p);
                 t_iris[i] = t.elapsed();
                 if let Ok(poly) = own {
                     region::union_rows(&mut union, &region::to_rows(&poly), 1e-9);
