@@ -135,6 +135,9 @@ struct StepCtx {
     stage_ms: [f64; 3],
     /// Positions agreed at the previous step (the group's last centre).
     before: BTreeMap<u32, [f64; 3]>,
+    /// This step's obstacle points (scan without the members' bodies), for
+    /// the path check of the command.
+    obstacles: Vec<Vector3<f64>>,
 }
 
 impl StepCtx {
@@ -437,6 +440,7 @@ impl Agent<'_> {
             events: Vec::new(),
             stage_ms: [0.0; 3],
             before: swarm.positions.clone(),
+            obstacles: Vec::new(),
         };
         let bins = self.direction_costs(&mut cx, msg, swarm);
         let members = self.cost_consensus(&mut cx, swarm, bins)?;
@@ -460,7 +464,7 @@ impl Agent<'_> {
         cx.stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
         let disagree = self.decision(&mut cx, &fd, prev, &present)?;
         let lost = self.membership_change(&mut cx, swarm, &present, &others)?;
-        let target = self.command(&cx, &fd)?;
+        let target = self.command(&mut cx, &fd)?;
         let (next, reassign) =
             next_swarm(&mut cx, swarm, &members, &fd, &dir, merge, &others, &lost);
 
@@ -694,6 +698,7 @@ impl Agent<'_> {
             swarm,
             self.s.vehicle.radius + 0.9,
         );
+        cx.obstacles.clone_from(&iris_points);
         let keep_out: Vec<Vector3<f64>> = keep_out.iter().map(|&p| v3(p)).collect();
         let keep_out_radius = (self.p.s_lower - self.p.shrink).max(self.s.vehicle.radius);
         let group_now: Vec<Vector3<f64>> = members.iter().map(|m| m.position).collect();
@@ -829,12 +834,21 @@ impl Agent<'_> {
     }
 
     /// Step 8: the own target to worldsim (hold when there is none).
-    fn command(&mut self, cx: &StepCtx, fd: &FormationDecision) -> Result<[f64; 3]> {
-        let target = fd
+    fn command(&mut self, cx: &mut StepCtx, fd: &FormationDecision) -> Result<[f64; 3]> {
+        let mut target = fd
             .targets
             .iter()
             .find(|(i, _)| *i == cx.me)
             .map(|(_, t)| *t);
+        // The straight flight to the target must not cut past an obstacle
+        // (the region holds the target, not necessarily the path).
+        let clearance = self.s.vehicle.radius + 0.05;
+        if let Some(t) = target
+            && !step::path_clear(&cx.obstacles, &v3(cx.pos), &t, clearance)
+        {
+            cx.events.push("path-hold".into());
+            target = None;
+        }
         let cmd = CommandMsg {
             step: cx.step,
             id: cx.me,

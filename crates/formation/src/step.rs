@@ -287,6 +287,39 @@ pub fn iris_seed(
     }
 }
 
+/// Whether the straight flight from `from` to `to` keeps at least
+/// `clearance` from every obstacle point, or at least does not get closer
+/// to any point that is already nearer than `clearance` (moving away from
+/// an obstacle is always allowed).
+///
+/// Not in the thesis, a last check at the command: the targets lie in a
+/// convex obstacle-free region (eq. 3-13), but the member's current
+/// position need not, and the segment to the target can then cut a corner
+/// past a trunk (seen after losses, when the team re-forms). A member whose
+/// path fails the check holds for that step; the agreed decision is not
+/// changed. Non-finite points are ignored.
+pub fn path_clear(
+    points: &[Vector3<f64>],
+    from: &Vector3<f64>,
+    to: &Vector3<f64>,
+    clearance: f64,
+) -> bool {
+    let v = to - from;
+    let vv = v.norm_squared();
+    points
+        .iter()
+        .filter(|q| q.iter().all(|x| x.is_finite()))
+        .all(|q| {
+            let t = if vv > 0.0 {
+                ((q - from).dot(&v) / vv).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let d = (from + v * t - q).norm();
+            d >= clearance || d >= (q - from).norm() - 1e-9
+        })
+}
+
 /// The agent's own region (Alg. 3.4 line 2): IRIS around `seed` from the
 /// agent's own obstacle points, bounded by the world and by the agent's
 /// sensing box `position ± R_det` (unknown space is not free space).
@@ -692,4 +725,24 @@ mod tests {
             assert_eq!(*t, m.position, "holds position");
         }
     }
+
+    #[test]
+    fn path_clear_rejects_a_corner_cut_and_allows_moving_away() {
+        let trunk = [Vector3::new(1.0, 0.1, 0.0)];
+        let (a, b) = (Vector3::new(0.0, 0.0, 0.0), Vector3::new(2.0, 0.0, 0.0));
+        // The segment passes 0.1 m from the point: blocked at 0.3 m.
+        assert!(!path_clear(&trunk, &a, &b, 0.3));
+        assert!(path_clear(&trunk, &a, &b, 0.05));
+        // Going around it: clear.
+        assert!(path_clear(&trunk, &a, &Vector3::new(0.0, -2.0, 0.0), 0.3));
+        // Already 0.15 m from a point: moving straight away is allowed,
+        // moving closer is not.
+        let near = [Vector3::new(0.15, 0.0, 0.0)];
+        assert!(path_clear(&near, &a, &Vector3::new(-1.0, 0.0, 0.0), 0.3));
+        assert!(!path_clear(&near, &a, &Vector3::new(0.1, 0.0, 0.0), 0.3));
+        // No points, or only non-finite ones: clear.
+        assert!(path_clear(&[], &a, &b, 0.3));
+        assert!(path_clear(&[Vector3::new(f64::NAN, 0.0, 0.0)], &a, &b, 0.3));
+    }
+
 }
