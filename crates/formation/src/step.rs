@@ -518,12 +518,14 @@ pub fn formation_step(
                 ..
             }) => {
                 // Two bodies of radius r touch at 2r; `shrink` is r + margin.
+                // Safety before optimality: a swap may lengthen the longest
+                // path by up to that separation.
                 let min_separation = 2.0 * p.shrink;
                 assign::separate_paths(
                     &from,
                     &sol.vertices,
                     &mut target_of,
-                    bottleneck,
+                    bottleneck + min_separation,
                     min_separation,
                 );
                 target_of
