@@ -20,7 +20,13 @@ pub struct Flight {
     /// Agents the survivors agreed to drop: first step reported, and when
     /// the launcher read it.
     /// the earliest agreement time a survivor reported (UNIX ms).
-    dropped: BTreeMap<u32, (u64, f64)>,
+    /// Agreed drops as each agent reported them: (reporter, step, unix ms,
+    /// dropped ids).
+    drop_reports: Vec<(u32, u64, f64, Vec<u32>)>,
+    /// Agents that exited "kept out" (dropped by the others, then resumed):
+    /// what they reported after they were dropped is their own view, not
+    /// the swarm's.
+    kept_out: BTreeSet<u32>,
     /// Injected faults: record, agent hit (if an agent), UNIX ms.
     faults: Vec<(FaultRecord, Option<u32>, f64)>,
     /// Hostile samples sent by `--flood`, per kind.
@@ -40,7 +46,8 @@ impl Flight {
             done: None,
             lost: BTreeMap::new(),
             rejected: BTreeMap::new(),
-            dropped: BTreeMap::new(),
+            drop_reports: Vec::new(),
+            kept_out: BTreeSet::new(),
             faults: Vec::new(),
             injected: BTreeMap::new(),
             ended: false,
@@ -99,11 +106,9 @@ impl Flight {
                     .and_then(|v| v.parse::<f64>().ok())
                     .unwrap_or_else(unix_ms);
                 for e in s.events.iter().filter(|_| !self.ended) {
-                    for id in lost_ids(e) {
-                        let d = self.dropped.entry(id).or_insert((s.step, at));
-                        if s.step == d.0 {
-                            d.1 = d.1.min(at);
-                        }
+                    let ids = lost_ids(e);
+                    if !ids.is_empty() {
+                        self.drop_reports.push((s.id, s.step, at, ids));
                     }
                 }
                 self.agent_steps.insert((s.step, s.id), *s);
@@ -113,6 +118,9 @@ impl Flight {
                 reason,
                 rejected,
             } => {
+                if reason.starts_with("kept out") {
+                    self.kept_out.insert(id);
+                }
                 if reason.starts_with("kept out") || reason.starts_with("error") {
                     eprintln!("\nagent {id}: {reason}");
                 }
@@ -136,7 +144,8 @@ impl Flight {
     pub fn gone_count(&self) -> usize {
         self.lost
             .keys()
-            .chain(self.dropped.keys())
+            .copied()
+            .chain(self.dropped().into_keys())
             .collect::<BTreeSet<_>>()
             .len()
     }
@@ -151,18 +160,50 @@ impl Flight {
         self.faults.push((record, agent, unix_ms()));
     }
 
+    /// Agents the swarm dropped: id → (first step, earliest report time),
+    /// from the reports of agents that were not kept out. A report that an
+    /// agent was dropped at step k is void when that agent went on with a
+    /// later step (a dropped agent resumed after SIGCONT may report, for the
+    /// step it was stopped in, that everyone else was lost: its own view).
+    fn dropped(&self) -> BTreeMap<u32, (u64, f64)> {
+        let mut last: BTreeMap<u32, u64> = BTreeMap::new();
+        for &(step, id) in self.agent_steps.keys() {
+            let l = last.entry(id).or_insert(step);
+            *l = (*l).max(step);
+        }
+        let mut dropped: BTreeMap<u32, (u64, f64)> = BTreeMap::new();
+        for (reporter, step, at, ids) in &self.drop_reports {
+            if self.kept_out.contains(reporter) {
+                continue;
+            }
+            for &id in ids
+                .iter()
+                .filter(|id| last.get(id).is_none_or(|l| l <= step))
+            {
+                let d = dropped.entry(id).or_insert((*step, *at));
+                if *step < d.0 {
+                    *d = (*step, *at);
+                } else if *step == d.0 {
+                    d.1 = d.1.min(*at);
+                }
+            }
+        }
+        dropped
+    }
+
     /// `agents_lost_at` of the summary.
     fn losses(&self) -> Vec<AgentLoss> {
+        let all_dropped = self.dropped();
         let ids: BTreeSet<u32> = self
             .lost
             .keys()
-            .chain(self.dropped.keys())
+            .chain(all_dropped.keys())
             .copied()
             .collect();
         ids.into_iter()
             .map(|id| {
                 let fault = self.faults.iter().find(|f| f.1 == Some(id));
-                let dropped = self.dropped.get(&id);
+                let dropped = all_dropped.get(&id);
                 AgentLoss {
                     id,
                     exited_step: self.lost.get(&id).copied(),
@@ -187,12 +228,13 @@ impl Flight {
 
     /// Mean position of the UAVs whose agents are alive.
     pub fn live_centre(&self, positions: &[[f64; 3]]) -> [f64; 3] {
+        let dropped = self.dropped();
         let live: Vec<&[f64; 3]> = positions
             .iter()
             .enumerate()
             .filter(|(i, _)| {
                 let i = *i as u32;
-                !self.lost.contains_key(&i) && !self.dropped.contains_key(&i)
+                !self.lost.contains_key(&i) && !dropped.contains_key(&i)
             })
             .map(|(_, p)| p)
             .collect();
@@ -297,6 +339,7 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
         f64::NAN,
         f64::NAN,
     ));
+    let dropped = flight.dropped();
     let summary = Summary {
         mission: plan.mission_id.clone(),
         uavs: flight.uavs,
@@ -314,7 +357,7 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
         // A dropped agent that resumes decides alone: not the swarm's.
         disagreements: all
             .iter()
-            .filter(|r| flight.dropped.get(&r.id).is_none_or(|d| r.step < d.0))
+            .filter(|r| dropped.get(&r.id).is_none_or(|d| r.step < d.0))
             .map(|r| u64::from(r.disagreements))
             .sum(),
         planning_ms: Stats::of(&planning),
