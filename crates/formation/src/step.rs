@@ -746,5 +746,4 @@ mod tests {
         assert!(path_clear(&[], &a, &b, 0.3));
         assert!(path_clear(&[Vector3::new(f64::NAN, 0.0, 0.0)], &a, &b, 0.3));
     }
-
 }
