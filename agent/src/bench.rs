@@ -669,7 +669,7 @@ mod plan {
     use crate::scan::obstacle_points;
     use formation::assign;
     use formation::direction;
-    use formation::nalgebra::{Vector2, Vector3};
+    use formation::nalgebra::Vector3;
     use formation::region::{self, Row3};
     use formation::step::{self, FormationState, Member};
 
@@ -685,42 +685,8 @@ mod plan {
     }
 
     fn world(s: &config::Scenario) -> Result<sim::World> {
-        use config::Obstacle as C;
         let spec = s.world().map_err(|e| anyhow!("{e}"))?;
-        let obstacles = spec
-            .obstacles
-            .iter()
-            .map(|o| match o {
-                C::Cylinder {
-                    center,
-                    radius,
-                    height,
-                } => sim::Obstacle::Cylinder {
-                    center: Vector2::new(center[0], center[1]),
-                    radius: *radius,
-                    height: *height,
-                },
-                C::Box {
-                    center,
-                    size,
-                    yaw_deg,
-                } => sim::Obstacle::Box {
-                    center: Vector3::from(*center),
-                    size: Vector3::from(*size),
-                    yaw: yaw_deg.to_radians(),
-                },
-                C::Sphere { center, radius } => sim::Obstacle::Sphere {
-                    center: Vector3::from(*center),
-                    radius: *radius,
-                },
-            })
-            .collect();
-        Ok(sim::World {
-            min: Vector3::from(spec.min),
-            max: Vector3::from(spec.max),
-            ground: spec.ground,
-            obstacles,
-        })
+        Ok(sim::World::from_spec(&spec))
     }
 
     fn ms(d: Duration) -> f64 {

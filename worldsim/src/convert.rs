@@ -2,47 +2,14 @@
 //! (crates/sim).
 
 use anyhow::{Result, anyhow};
-use config::{Obstacle as C, Scenario};
-use sim::nalgebra::{Vector2, Vector3};
-use sim::{ControllerParams, LidarParams, Obstacle, Sim, VehicleParams, World};
+use config::Scenario;
+use sim::nalgebra::Vector3;
+use sim::{ControllerParams, LidarParams, Sim, VehicleParams, World};
 
 /// The world actually flown (explicit obstacles + procedural forest).
 pub fn world(s: &Scenario) -> Result<World> {
     let spec = s.world().map_err(|e| anyhow!("{e}"))?;
-    let obstacles = spec
-        .obstacles
-        .iter()
-        .map(|o| match o {
-            C::Cylinder {
-                center,
-                radius,
-                height,
-            } => Obstacle::Cylinder {
-                center: Vector2::new(center[0], center[1]),
-                radius: *radius,
-                height: *height,
-            },
-            C::Box {
-                center,
-                size,
-                yaw_deg,
-            } => Obstacle::Box {
-                center: Vector3::from(*center),
-                size: Vector3::from(*size),
-                yaw: yaw_deg.to_radians(),
-            },
-            C::Sphere { center, radius } => Obstacle::Sphere {
-                center: Vector3::from(*center),
-                radius: *radius,
-            },
-        })
-        .collect();
-    Ok(World {
-        min: Vector3::from(spec.min),
-        max: Vector3::from(spec.max),
-        ground: spec.ground,
-        obstacles,
-    })
+    Ok(World::from_spec(&spec))
 }
 
 /// Vehicle, controller and lidar parameters from the scenario.

@@ -54,6 +54,49 @@ pub struct World {
     pub obstacles: Vec<Obstacle>,
 }
 
+impl World {
+    /// The world a scenario describes (`config::Scenario::world()`): the
+    /// one place where the config crate's obstacles become simulation
+    /// obstacles (yaw in degrees there, radians here).
+    pub fn from_spec(spec: &config::WorldSpec) -> Self {
+        use config::Obstacle as C;
+        let obstacles = spec
+            .obstacles
+            .iter()
+            .map(|o| match o {
+                C::Cylinder {
+                    center,
+                    radius,
+                    height,
+                } => Obstacle::Cylinder {
+                    center: Vector2::new(center[0], center[1]),
+                    radius: *radius,
+                    height: *height,
+                },
+                C::Box {
+                    center,
+                    size,
+                    yaw_deg,
+                } => Obstacle::Box {
+                    center: Vector3::from(*center),
+                    size: Vector3::from(*size),
+                    yaw: yaw_deg.to_radians(),
+                },
+                C::Sphere { center, radius } => Obstacle::Sphere {
+                    center: Vector3::from(*center),
+                    radius: *radius,
+                },
+            })
+            .collect();
+        World {
+            min: Vector3::from(spec.min),
+            max: Vector3::from(spec.max),
+            ground: spec.ground,
+            obstacles,
+        }
+    }
+}
+
 impl Obstacle {
     /// Signed distance from `p` to the obstacle's surface (m): negative
     /// inside, exact outside and inside for all three shapes.

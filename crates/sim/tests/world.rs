@@ -92,3 +92,52 @@ fn degenerate_worlds_are_rejected() {
     w.max.x = f64::NAN;
     assert_eq!(w.validate(), Err(SimError::InvalidBounds));
 }
+
+/// `World::from_spec`: every obstacle kind of the config schema lands where
+/// the file puts it, with the box yaw turned from degrees to radians (a
+/// point just inside the yawed box's corner is inside only if the yaw is).
+#[test]
+fn world_from_a_scenario() {
+    let text = r#"
+[mission]
+name = "w"
+uavs = 3
+start = [5.0, 2.0, 1.5]
+goal = [5.0, 18.0, 1.5]
+
+[world]
+min = [0.0, 0.0, 0.0]
+max = [10.0, 20.0, 5.0]
+
+[[world.obstacles]]
+type = "cylinder"
+center = [2.0, 10.0]
+radius = 0.5
+height = 4.0
+
+[[world.obstacles]]
+type = "box"
+center = [8.0, 10.0, 1.0]
+size = [2.0, 0.2, 2.0]
+yaw_deg = 90.0
+
+[[world.obstacles]]
+type = "sphere"
+center = [5.0, 12.0, 3.0]
+radius = 0.4
+"#;
+    let s = config::parse(text, "w.toml").expect("valid scenario");
+    let w = World::from_spec(&s.world().unwrap());
+    assert_eq!(w.obstacles.len(), 3);
+    assert_eq!(
+        (w.min, w.max),
+        (Vector3::zeros(), Vector3::new(10.0, 20.0, 5.0))
+    );
+    // Cylinder: 1 m from its axis → 0.5 m from its surface.
+    assert!((w.obstacles[0].signed_distance(&Vector3::new(3.0, 10.0, 1.0)) - 0.5).abs() < 1e-9);
+    // Box yawed 90°: 0.2 wide in x, 2 m long in y.
+    assert!(w.obstacles[1].signed_distance(&Vector3::new(8.0, 10.9, 1.0)) < 0.0);
+    assert!(w.obstacles[1].signed_distance(&Vector3::new(8.9, 10.0, 1.0)) > 0.0);
+    // Sphere: centre is 0.4 m inside.
+    assert!((w.obstacles[2].signed_distance(&Vector3::new(5.0, 12.0, 3.0)) + 0.4).abs() < 1e-9);
+}
