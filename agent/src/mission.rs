@@ -877,14 +877,7 @@ fn restore_fallen(points: &mut Vec<Vector3<f64>>, scan: &[[f32; 3]], swarm: &Swa
         .map(|(p, t)| (v3(*p), v3(*t)))
         .collect();
     let near = |q: &Vector3<f64>, (a, b): &(Vector3<f64>, Vector3<f64>)| {
-        let ab = b - a;
-        let l2 = ab.norm_squared();
-        let s = if l2 > 0.0 {
-            ((q - a).dot(&ab) / l2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        (q - (a + ab * s)).norm() <= reach
+        formation::segment::point_segment_distance(q, a, b) <= reach
     };
     for q in scan {
         let q = Vector3::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2]));

@@ -8,18 +8,7 @@
 //! `clearance` of that segment are its body, not an obstacle.
 
 use formation::nalgebra::Vector3;
-
-/// Distance from `p` to the segment `[a, b]`.
-fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 {
-        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * t)).norm()
-}
+use formation::segment::point_segment_distance as segment_distance;
 
 /// Scan points (world frame) farther than `clearance` from every member
 /// body segment `(last position, last target)` (own body included).

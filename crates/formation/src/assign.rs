@@ -22,6 +22,7 @@
 //!
 //! Deterministic: same matrix, same assignment, bit for bit.
 
+use crate::segment::point_segment_distance;
 use nalgebra::Vector3;
 use thiserror::Error;
 
@@ -329,17 +330,7 @@ pub fn closest_approach(
     let (u1, u2) = (unit(q1 - p1, l1), unit(q2 - p2, l2));
     let x = |s: f64| (p1 + u1 * s.min(l1)) - (p2 + u2 * s.min(l2));
     // Distance from the origin to the segment [x(a), x(b)] (x is linear there).
-    let piece = |a: f64, b: f64| {
-        let (xa, xb) = (x(a), x(b));
-        let v = xb - xa;
-        let vv = v.norm_squared();
-        let t = if vv > 0.0 {
-            (-xa.dot(&v) / vv).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        (xa + v * t).norm()
-    };
+    let piece = |a: f64, b: f64| point_segment_distance(&Vector3::zeros(), &x(a), &x(b));
     let (short, long) = (l1.min(l2), l1.max(l2));
     piece(0.0, short).min(piece(short, long))
 }

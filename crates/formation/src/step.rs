@@ -13,6 +13,7 @@ use crate::assign::{self, Assignment};
 use crate::direction::{self, DirectionParams};
 use crate::optimize::{self, FormationInput, SqpSettings, Weights};
 use crate::region::{self, IrisSettings, Obstacles, Polytope};
+use crate::segment::point_segment_distance;
 use crate::shape::{self, Frame, ShapeKind};
 use crate::split_merge::{self, Split};
 use nalgebra::{Vector2, Vector3};
@@ -304,18 +305,11 @@ pub fn path_clear(
     to: &Vector3<f64>,
     clearance: f64,
 ) -> bool {
-    let v = to - from;
-    let vv = v.norm_squared();
     points
         .iter()
         .filter(|q| q.iter().all(|x| x.is_finite()))
         .all(|q| {
-            let t = if vv > 0.0 {
-                ((q - from).dot(&v) / vv).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let d = (from + v * t - q).norm();
+            let d = point_segment_distance(q, from, to);
             d >= clearance || d >= (q - from).norm() - 1e-9
         })
 }
