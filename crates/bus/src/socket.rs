@@ -29,9 +29,12 @@ use std::os::unix::net::UnixDatagram;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use consensus::{Envelope, Link, LinkError, PROTOCOL_VERSION};
+#[cfg(test)]
+use consensus::PROTOCOL_VERSION;
+use consensus::{Envelope, Link, LinkError};
 
 use crate::mission::{MissionError, MissionId, mission_hash};
+use crate::swarm::{RejectCounts, classify};
 use crate::wire;
 
 /// Longest a send waits for full receivers before it fails.
@@ -72,27 +75,9 @@ pub enum SocketError {
     },
 }
 
-/// Dropped datagrams per reason.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct SocketRejects {
-    /// Not a decodable envelope.
-    pub decode: u64,
-    /// Another protocol version.
-    pub version: u64,
-    /// Another mission.
-    pub mission: u64,
-    /// Longer than the datagram limit.
-    pub oversized: u64,
-    /// Names this agent as sender.
-    pub own: u64,
-}
-
-impl SocketRejects {
-    /// All dropped datagrams.
-    pub fn total(&self) -> u64 {
-        self.decode + self.version + self.mission + self.oversized + self.own
-    }
-}
+/// Dropped datagrams per reason: the swarm bus's counters (the same
+/// checks, [`crate::swarm::RejectCounts`]).
+pub type SocketRejects = RejectCounts;
 
 /// The directory of a mission's sockets: `<tmp>/fc-sock-<mission>`.
 pub fn socket_dir(mission: &str) -> Result<PathBuf, MissionError> {
@@ -228,16 +213,7 @@ impl SocketLink {
             };
             match classify(&self.buf[..len], self.max_len, self.mission, self.me) {
                 Ok(env) => return Ok(Some(env)),
-                Err(r) => {
-                    let c = &mut self.rejected;
-                    *match r {
-                        Drop::Decode => &mut c.decode,
-                        Drop::Version => &mut c.version,
-                        Drop::Mission => &mut c.mission,
-                        Drop::Oversized => &mut c.oversized,
-                        Drop::Own => &mut c.own,
-                    } += 1;
-                }
+                Err(r) => *r.counter(&mut self.rejected) += 1,
             }
         }
     }
@@ -273,33 +249,6 @@ fn gone(e: &std::io::Error) -> bool {
         e.kind(),
         ErrorKind::NotFound | ErrorKind::ConnectionRefused | ErrorKind::ConnectionReset
     ) || e.raw_os_error() == Some(libc::ENOTCONN)
-}
-
-#[derive(Debug, Clone, Copy)]
-enum Drop {
-    Decode,
-    Version,
-    Mission,
-    Oversized,
-    Own,
-}
-
-fn classify(bytes: &[u8], max_len: usize, mission: u64, me: u32) -> Result<Envelope, Drop> {
-    if bytes.len() > max_len {
-        return Err(Drop::Oversized);
-    }
-    let (version, _) = wire::decode_prefix::<u16>(bytes).map_err(|_| Drop::Decode)?;
-    if version != PROTOCOL_VERSION {
-        return Err(Drop::Version);
-    }
-    let env: Envelope = wire::decode(bytes).map_err(|_| Drop::Decode)?;
-    if env.mission != mission {
-        return Err(Drop::Mission);
-    }
-    if env.sender == me {
-        return Err(Drop::Own);
-    }
-    Ok(env)
 }
 
 /// `poll(2)` on `fds` for at most `timeout`; retries on EINTR.

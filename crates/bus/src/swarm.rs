@@ -144,8 +144,9 @@ impl SwarmLink {
     }
 }
 
+/// Why a received sample is dropped (one counter of [`RejectCounts`] each).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Reject {
+pub(crate) enum Reject {
     Decode,
     Version,
     Mission,
@@ -154,7 +155,7 @@ enum Reject {
 }
 
 impl Reject {
-    fn counter(self, c: &mut RejectCounts) -> &mut u64 {
+    pub(crate) fn counter(self, c: &mut RejectCounts) -> &mut u64 {
         match self {
             Reject::Decode => &mut c.decode,
             Reject::Version => &mut c.version,
@@ -165,8 +166,14 @@ impl Reject {
     }
 }
 
-/// Steps 2–5 (and the sender half of 1) of the module docs.
-fn classify(bytes: &[u8], max_len: usize, mission: u64, agent_id: u32) -> Result<Envelope, Reject> {
+/// Steps 2–5 (and the sender half of 1) of the module docs; the same
+/// checks for every transport (the socket link too).
+pub(crate) fn classify(
+    bytes: &[u8],
+    max_len: usize,
+    mission: u64,
+    agent_id: u32,
+) -> Result<Envelope, Reject> {
     if bytes.len() > max_len {
         return Err(Reject::Oversized);
     }
