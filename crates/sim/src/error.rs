@@ -41,3 +41,31 @@ pub enum SimError {
         count: usize,
     },
 }
+
+/// The range checks of the params structs' `validate`: every `positive`
+/// value finite and `> 0`, every `non_negative` value finite and `>= 0`;
+/// the first one out of range is the error.
+pub(crate) fn check_ranges(
+    positive: &[(&'static str, f64)],
+    non_negative: &[(&'static str, f64)],
+) -> Result<(), SimError> {
+    for &(name, value) in positive {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(SimError::InvalidParameter {
+                name,
+                value,
+                reason: "must be finite and > 0",
+            });
+        }
+    }
+    for &(name, value) in non_negative {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(SimError::InvalidParameter {
+                name,
+                value,
+                reason: "must be finite and >= 0",
+            });
+        }
+    }
+    Ok(())
+}

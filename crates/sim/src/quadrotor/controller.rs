@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use super::mixer::Mixer;
 use super::model::{Quadrotor, VehicleParams, VehicleState};
-use crate::error::SimError;
+use crate::error::{SimError, check_ranges};
 
 /// Gains and limits of the cascade (defaults tuned for the default vehicle:
 /// no overshoot on a 5 m step, speed within `v_pref`).
@@ -105,27 +105,13 @@ impl ControllerParams {
             ("kp_rate", self.kp_rate),
             ("kp_rate_yaw", self.kp_rate_yaw),
         ];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be finite and > 0",
-                });
-            }
-        }
-        for (name, value) in [
-            ("ki_vel", self.ki_vel),
-            ("integral_limit", self.integral_limit),
-        ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be finite and >= 0",
-                });
-            }
-        }
+        check_ranges(
+            &positive,
+            &[
+                ("ki_vel", self.ki_vel),
+                ("integral_limit", self.integral_limit),
+            ],
+        )?;
         if self.tilt_max >= std::f64::consts::FRAC_PI_2 || !self.yaw.is_finite() {
             return Err(SimError::InvalidParameter {
                 name: "tilt_max",

@@ -21,7 +21,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::motors::{RotorLayout, motor_rate};
-use crate::error::SimError;
+use crate::error::{SimError, check_ranges};
 
 /// Physical parameters of one vehicle. Defaults: AirSim's generic quad
 /// (`setupFrameGenericQuad`): 1 kg, X frame, arm 0.2275 m, rotors of
@@ -117,27 +117,13 @@ impl VehicleParams {
             ("physics_hz", self.physics_hz),
             ("ground_contact_height", self.ground_contact_height),
         ];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be finite and > 0",
-                });
-            }
-        }
-        for (name, value) in [
-            ("linear_drag", self.linear_drag),
-            ("angular_drag", self.angular_drag),
-        ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be finite and >= 0",
-                });
-            }
-        }
+        check_ranges(
+            &positive,
+            &[
+                ("linear_drag", self.linear_drag),
+                ("angular_drag", self.angular_drag),
+            ],
+        )?;
         if 4.0 * self.max_thrust <= self.mass * self.gravity {
             return Err(SimError::InvalidParameter {
                 name: "max_thrust",
