@@ -5,10 +5,8 @@
 //! `cargo bench -p formation --bench step`
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use formation::direction::{self, DirectionParams};
+use formation::direction;
 use formation::nalgebra::Vector3;
-use formation::optimize::{SqpSettings, Weights};
-use formation::region::IrisSettings;
 use formation::shape::{self, Frame, ShapeKind};
 use formation::step::{self, Member, PlannerParams};
 use std::hint::black_box;
@@ -48,32 +46,11 @@ fn scan(o: &Vector3<f64>, trunks: &[(f64, f64, f64)]) -> Vec<Vector3<f64>> {
 }
 
 fn params() -> PlannerParams {
-    PlannerParams {
-        headings: direction::uniform_headings(360),
-        direction: DirectionParams {
-            inflate: 0.3,
-            ..DirectionParams::default()
-        },
-        goal: Vector3::new(17.5, 40.0, 1.57),
-        preferred: ShapeKind::Polygon,
-        switching: false,
-        switch_cost: 2.0,
-        s_pref: 1.4,
-        s_lower: 1.0,
-        theta_pref: 0.0,
-        theta_max: 1.2,
-        weights: Weights {
-            w_t: 1.0,
-            w_s: 0.5,
-            w_r: 0.45,
-        },
-        shrink: 0.3,
-        split_merge: true,
-        sqp: SqpSettings::default(),
-        iris: IrisSettings::default(),
-        world_min: Vector3::new(0.0, 0.0, 0.0),
-        world_max: Vector3::new(35.0, 45.0, 8.0),
-    }
+    PlannerParams::table_4_1(
+        Vector3::new(17.5, 40.0, 1.57),
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(35.0, 45.0, 8.0),
+    )
 }
 
 fn bench(c: &mut Criterion) {

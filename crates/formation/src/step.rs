@@ -58,6 +58,42 @@ pub struct PlannerParams {
     pub world_max: Vector3<f64>,
 }
 
+impl PlannerParams {
+    /// The parameters of the thesis's forest scenario (Table 4.1: s_pref
+    /// 1.4, s_lower 1.0, θ_max 1.2, w_t 1, w_s 0.5, w_r 0.45; 360 headings)
+    /// with a 0.2 m body + 0.1 m margin (`inflate`, `shrink` 0.3), the
+    /// polygon preferred and no switching, for `goal` in the world box
+    /// `[world_min, world_max]`. Fixtures of tests and benches start here.
+    pub fn table_4_1(goal: Vector3<f64>, world_min: Vector3<f64>, world_max: Vector3<f64>) -> Self {
+        PlannerParams {
+            headings: direction::uniform_headings(360),
+            direction: DirectionParams {
+                inflate: 0.3,
+                ..DirectionParams::default()
+            },
+            goal,
+            preferred: ShapeKind::Polygon,
+            switching: false,
+            switch_cost: 2.0,
+            s_pref: 1.4,
+            s_lower: 1.0,
+            theta_pref: 0.0,
+            theta_max: 1.2,
+            weights: Weights {
+                w_t: 1.0,
+                w_s: 0.5,
+                w_r: 0.45,
+            },
+            shrink: 0.3,
+            split_merge: true,
+            sqp: SqpSettings::default(),
+            iris: IrisSettings::default(),
+            world_min,
+            world_max,
+        }
+    }
+}
+
 /// What the cost consensus gave about one member of the group.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Member {
@@ -600,34 +636,15 @@ pub use shape::vertices as formation_vertices;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::direction::uniform_headings;
 
     fn params() -> PlannerParams {
         PlannerParams {
-            headings: uniform_headings(360),
-            direction: DirectionParams {
-                inflate: 0.3,
-                ..DirectionParams::default()
-            },
-            goal: Vector3::new(0.0, 30.0, 1.5),
-            preferred: ShapeKind::Polygon,
             switching: true,
-            switch_cost: 2.0,
-            s_pref: 1.4,
-            s_lower: 1.0,
-            theta_pref: 0.0,
-            theta_max: 1.2,
-            weights: Weights {
-                w_t: 1.0,
-                w_s: 0.5,
-                w_r: 0.45,
-            },
-            shrink: 0.3,
-            split_merge: true,
-            sqp: SqpSettings::default(),
-            iris: IrisSettings::default(),
-            world_min: Vector3::new(-20.0, -20.0, 0.0),
-            world_max: Vector3::new(20.0, 40.0, 6.0),
+            ..PlannerParams::table_4_1(
+                Vector3::new(0.0, 30.0, 1.5),
+                Vector3::new(-20.0, -20.0, 0.0),
+                Vector3::new(20.0, 40.0, 6.0),
+            )
         }
     }
 
