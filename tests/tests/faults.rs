@@ -4,10 +4,17 @@
 //! checks that no process and no iceoryx2 file of the mission is left.
 //!
 //! Expected values: a killed agent must be dropped by every survivor at
-//! the same step (the agreed-membership rule), within
-//! `comms.peer_timeout_ms` (1000 ms, the default) of the kill; the
-//! survivors must reach the goal with no collision and agree on every
-//! decision after the loss (0 disagreements in the digest exchange).
+//! the same step (the agreed-membership rule), at the first step it sends
+//! nothing in (its node is `Dead` at once), so at most two steps after the
+//! last step it reported; a stopped one once silent for
+//! `comms.peer_timeout_ms`. The survivors must reach the goal with no
+//! collision and agree on every decision after the loss (0 disagreements
+//! in the digest exchange).
+//!
+//! Time from fault to drop is a figure (README "Faults", measured over 20
+//! kills by `tests/configs/fault-figures.py`), not asserted here beyond a
+//! sanity bound: a loaded machine stretches every step, and with it the
+//! wall time to the next step boundary, without anything being wrong.
 
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
@@ -27,6 +34,10 @@ const FOREST: &str = "configs/forest.toml";
 const THREE: &str = "tests/configs/faults-three.toml";
 /// `comms.peer_timeout_ms` of both scenarios (the default).
 const PEER_TIMEOUT_MS: f64 = 1000.0;
+/// Sanity bound on fault → drop wall time: the launcher's own deadline
+/// for agents to notice a loss (3 × peer timeout + 2 s); a drop later
+/// than that means detection is broken, not that the machine is busy.
+const DROP_SANITY_MS: f64 = 3.0 * PEER_TIMEOUT_MS + 2000.0;
 
 /// Every agent step record (agent_steps.jsonl).
 fn agent_steps(run: &Run) -> Vec<Value> {
@@ -46,10 +57,21 @@ fn lost_ids(event: &str) -> Vec<u32> {
         .unwrap_or_default()
 }
 
+/// How an agent was lost: SIGKILL (its node is dead at once) or SIGSTOP
+/// (alive but silent until the heartbeat deadline).
+#[derive(Clone, Copy, PartialEq)]
+enum Fault {
+    Kill,
+    Stop,
+}
+
 /// Goal reached, no collision, no disagreement, the `lost` agents (and
-/// only they) lost, each dropped within `drop_ms` of its fault by every
-/// survivor at one step, after which no survivor names it as a member.
-fn assert_survived(run: &Run, lost: &[u32], drop_ms: f64) {
+/// only they) lost, each dropped by every survivor at one step, after
+/// which no survivor names it as a member. A killed agent is dropped at
+/// the first step it sends nothing in: after the last step it reported
+/// (`L`), and at the latest at `L + 2` (it may have sent part of `L + 1`
+/// before it died).
+fn assert_survived(run: &Run, lost: &[u32], fault: Fault) {
     let s = &run.summary;
     assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
     assert_eq!(s["outcome"], "reached_goal", "{s}");
@@ -70,10 +92,22 @@ fn assert_survived(run: &Run, lost: &[u32], drop_ms: f64) {
             .unwrap_or_else(|| panic!("agent {id} never dropped: {s}"));
         let ms = loss["fault_to_drop_ms"].as_f64().unwrap();
         assert!(
-            ms <= drop_ms,
+            ms <= DROP_SANITY_MS,
             "agent {id} dropped {ms} ms after the fault: {s}"
         );
         assert!(dropped >= loss["fault_step"].as_u64().unwrap());
+        if fault == Fault::Kill {
+            let last = steps
+                .iter()
+                .filter(|r| r["id"].as_u64() == Some(u64::from(id)))
+                .map(|r| r["step"].as_u64().unwrap())
+                .max()
+                .unwrap_or(0);
+            assert!(
+                (last + 1..=last + 2).contains(&dropped),
+                "agent {id} last reported step {last}, dropped at {dropped}: {s}"
+            );
+        }
         // Every survivor reports the drop at the same step …
         let reporters: BTreeSet<u64> = steps
             .iter()
@@ -106,7 +140,7 @@ fn assert_survived(run: &Run, lost: &[u32], drop_ms: f64) {
 fn forest_kill_one_at_step_5() {
     let _t = turn();
     let run = launch("kill1", FOREST, &["--kill", "1@step:5"]);
-    assert_survived(&run, &[1], PEER_TIMEOUT_MS);
+    assert_survived(&run, &[1], Fault::Kill);
     assert_eq!(run.summary["faults"][0]["step"], 5);
 }
 
@@ -118,7 +152,7 @@ fn forest_kill_two_at_steps_5_and_12() {
         FOREST,
         &["--kill", "1@step:5", "--kill", "3@step:12"],
     );
-    assert_survived(&run, &[1, 3], PEER_TIMEOUT_MS);
+    assert_survived(&run, &[1, 3], Fault::Kill);
 }
 
 /// Agent 1 dies at step 5; the five survivors split 2 + 3 before step 20
@@ -133,7 +167,7 @@ fn forest_kill_during_a_split() {
         FOREST,
         &["--kill", "1@step:5", "--kill", "3@step:20"],
     );
-    assert_survived(&run, &[1, 3], PEER_TIMEOUT_MS);
+    assert_survived(&run, &[1, 3], Fault::Kill);
     let rows = run.steps();
     let group_of_3 = rows
         .iter()
@@ -163,7 +197,7 @@ fn three_uavs_down_to_one() {
         THREE,
         &["--kill", "1@step:3", "--kill", "2@t:3.0"],
     );
-    assert_survived(&run, &[1, 2], PEER_TIMEOUT_MS);
+    assert_survived(&run, &[1, 2], Fault::Kill);
     let last = agent_steps(&run).last().cloned().unwrap();
     assert_eq!(last["members"], serde_json::json!([0]));
 }
@@ -190,8 +224,7 @@ fn all_agents_lost_is_a_failed_mission_with_a_summary() {
 fn sigstop_two_seconds_then_sigcont() {
     let _t = turn();
     let run = launch("stop2", FOREST, &["--stop", "2@step:4:for=2"]);
-    // Silent for peer_timeout, then one loss-flood exchange.
-    assert_survived(&run, &[2], PEER_TIMEOUT_MS + 250.0);
+    assert_survived(&run, &[2], Fault::Stop);
     let loss = &run.summary["agents_lost_at"][0];
     // Dropped after the heartbeat deadline, not before.
     let ms = loss["fault_to_drop_ms"].as_f64().unwrap();
