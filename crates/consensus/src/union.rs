@@ -10,7 +10,9 @@
 //! which of them is kept is the first to arrive, so such near-duplicates may
 //! leave agents with representatives that differ by at most `tol`.
 
-use formation::region::{Row3, union_rows};
+use std::cmp::Ordering;
+
+use formation::region::{Row3, same_row};
 
 use crate::ConsensusError;
 use crate::chunk::pack;
@@ -74,16 +76,55 @@ impl HyperplaneUnion {
         self.known
     }
 
+    /// Adds validated rows one by one, as `union_rows(known, &[r], tol)`
+    /// would for each: skipped when a known row is within `tol`, else
+    /// inserted at its place in the canonical order. `known` is always
+    /// sorted (it only grows by sorted inserts), so this is a binary search
+    /// per row instead of `union_rows`' sortedness check of the whole set
+    /// per call (O(k) per row, O(k²) per exchange).
     fn add(&mut self, rows: &[Row3]) {
         for r in rows {
             if self.known.len() >= self.max_rows {
                 break;
             }
-            if union_rows(&mut self.known, std::slice::from_ref(r), self.tol) == 1 {
+            if insert_sorted(&mut self.known, r, self.tol) {
                 self.fresh.push(*r);
             }
         }
     }
+}
+
+/// The canonical order of `formation::region::union_rows`: lexicographic
+/// by `f64::total_cmp`.
+fn lex(p: &Row3, q: &Row3) -> Ordering {
+    p.iter()
+        .zip(q)
+        .map(|(x, y)| x.total_cmp(y))
+        .find(|o| o.is_ne())
+        .unwrap_or(Ordering::Equal)
+}
+
+/// `union_rows(known, &[*r], tol) == 1` for a sorted `known` and a valid
+/// `r`: false when some known row is within `tol` of `r` (max-norm), else
+/// `r` is inserted at its canonical place. Rows within `tol` of `r` have
+/// their first component in `[r₀ − tol, r₀ + tol]`, a contiguous range of
+/// the sorted set; an exact copy of `r` is found by one binary search first
+/// (the common duplicate: world bounds, rows forwarded along two paths).
+fn insert_sorted(known: &mut Vec<Row3>, r: &Row3, tol: f64) -> bool {
+    let at = match known.binary_search_by(|k| lex(k, r)) {
+        Ok(_) => return false,
+        Err(at) => at,
+    };
+    let from = known.partition_point(|k| k[0] < r[0] - tol);
+    let duplicate = known[from..]
+        .iter()
+        .take_while(|k| k[0] <= r[0] + tol)
+        .any(|k| same_row(k, r, tol));
+    if duplicate {
+        return false;
+    }
+    known.insert(at, *r);
+    true
 }
 
 /// A row is valid when finite with `|‖a‖ − 1| ≤ 1e-6` (the check of
@@ -133,6 +174,57 @@ impl Protocol for HyperplaneUnion {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use formation::region::union_rows;
+
+    /// xorshift64 in [0, 1).
+    fn unit(s: &mut u64) -> f64 {
+        *s ^= *s << 13;
+        *s ^= *s >> 7;
+        *s ^= *s << 17;
+        (*s >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn sorted_insert_is_union_rows_row_by_row() {
+        // Few normals (some with a ±0 component) and offsets within, at and
+        // beyond tol: exact duplicates, near duplicates and distinct rows.
+        let tol = 1e-3;
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        let t = 0.6f64.acos();
+        let normals = [
+            [1.0, 0.0, 0.0],
+            [-0.0, 1.0, 0.0],
+            [0.0, -1.0, -0.0],
+            [0.6, 0.8, 0.0],
+            [0.6, 0.0, 0.8],
+            // Within tol of [1, 0, 0] and of [0.6, 0.8, 0], component-wise.
+            [0.5e-3f64.cos(), 0.5e-3f64.sin(), 0.0],
+            [(t + 0.4e-3).cos(), (t + 0.4e-3).sin(), 0.0],
+        ];
+        for _ in 0..200 {
+            let rows: Vec<Row3> = (0..60)
+                .map(|_| {
+                    let a = normals[(unit(&mut s) * normals.len() as f64) as usize];
+                    let b = (unit(&mut s) * 4.0).floor()
+                        + [0.0, 0.4 * tol, tol, 3.0 * tol][(unit(&mut s) * 4.0) as usize];
+                    [a[0], a[1], a[2], b]
+                })
+                .collect();
+            let mut u = HyperplaneUnion::new(&[], Dissemination::Delta, tol, 1000).unwrap();
+            let mut reference: Vec<Row3> = Vec::new();
+            let mut fresh = Vec::new();
+            for chunk in rows.chunks(7) {
+                u.absorb(1, &Payload::Region(chunk.to_vec())).unwrap();
+                for r in chunk {
+                    if union_rows(&mut reference, std::slice::from_ref(r), tol) == 1 {
+                        fresh.push(*r);
+                    }
+                }
+                assert_eq!(u.rows(), reference.as_slice());
+            }
+            assert_eq!(u.outgoing(1, usize::MAX), vec![Payload::Region(fresh)]);
+        }
+    }
 
     #[test]
     fn duplicates_once_and_invalid_rejected() {
