@@ -81,6 +81,11 @@ struct Swarm {
     /// Each as (last agreed position, last target): the UAV flew towards
     /// the target until worldsim noticed, then braked to a stop.
     fallen: BTreeMap<u32, ([f64; 3], [f64; 3])>,
+    /// Dropped agents whose process was alive when they were dropped:
+    /// out of reach (a partition) or hung. They may be flying to the goal
+    /// as a group of their own, so the groups aim at separate points
+    /// ([`Agent::group_goal`]).
+    apart: BTreeSet<u32>,
 }
 
 impl Swarm {
@@ -109,6 +114,10 @@ struct Agent<'a> {
     clock: SystemClock,
     rejected: BTreeMap<String, u64>,
     peers: PeerWatch,
+    /// The mission goal (`p.goal` is the own group's goal of the step).
+    goal: Vector3<f64>,
+    /// Every agent's offset in the start formation from its centre.
+    slots: BTreeMap<u32, Vector3<f64>>,
 }
 
 /// What [`Agent::sense`] got.
@@ -175,6 +184,8 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         clock: SystemClock::new(),
         rejected: BTreeMap::new(),
         peers: PeerWatch::new(0..n as u32, Duration::from_millis(s.comms.peer_timeout_ms)),
+        goal: Vector3::from(s.mission.goal),
+        slots: start_slots(&s.start_positions()),
     };
     let reason = match a.run() {
         Ok(r) => r,
@@ -213,6 +224,25 @@ impl Agent<'_> {
         for (r, c) in &report.rejected {
             *self.rejected.entry(format!("{r:?}")).or_default() += c;
         }
+    }
+
+    /// The point the own group flies to. The mission goal, unless agents
+    /// were dropped alive (`Swarm::apart`): then each group aims at its
+    /// members' share of the start formation moved to the goal, `goal +
+    /// mean_{i ∈ group} slot_i`, so that components of a partition, which
+    /// cannot agree with each other, do not all converge on one point
+    /// (the thesis assumes a connected graph, §3.1.7). The launcher's goal
+    /// test (the live agents' centre) is unchanged: the shares of all
+    /// groups average to the live agents' mean slot.
+    fn group_goal(&self, swarm: &Swarm, group: &BTreeSet<u32>) -> Vector3<f64> {
+        if swarm.apart.is_empty() || group.is_empty() {
+            return self.goal;
+        }
+        let sum = group
+            .iter()
+            .filter_map(|i| self.slots.get(i))
+            .fold(Vector3::zeros(), |a, v| a + v);
+        self.goal + sum / group.len() as f64
     }
 
     fn worldsim_alive(&self) -> bool {
@@ -345,6 +375,7 @@ impl Agent<'_> {
             targets: positions.clone(),
             present: positions.keys().copied().collect(),
             fallen: BTreeMap::new(),
+            apart: BTreeSet::new(),
             positions,
         };
         let mut formation: Option<FormationState> = None;
@@ -394,7 +425,8 @@ impl Agent<'_> {
         let patience =
             Duration::from_millis(self.s.comms.peer_timeout_ms).saturating_sub(round_timeout);
         let mission = self.mission.clone();
-        let probe = move |silent: &BTreeSet<u32>| crate::peers::alive_agents(&mission, silent);
+        let peers = &self.peers;
+        let probe = move |silent: &BTreeSet<u32>| peers.worth_waiting_for(&mission, silent);
         let ctx = RoundCtx::new(
             header,
             membership,
@@ -415,6 +447,7 @@ impl Agent<'_> {
         round_us.extend(&report.round_us);
         self.count(&report);
         self.peers.heard(heard);
+        self.peers.missed(report.missing.iter().copied());
         Ok(report)
     }
 
@@ -429,6 +462,7 @@ impl Agent<'_> {
     ) -> Result<(Swarm, Option<FormationState>, bool)> {
         let wall = Instant::now();
         let group = swarm.group_of(self.id);
+        self.p.goal = self.group_goal(swarm, &group);
         let mut cx = StepCtx {
             step,
             me: self.id,
@@ -464,9 +498,14 @@ impl Agent<'_> {
         cx.stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
         let disagree = self.decision(&mut cx, &fd, prev, &present)?;
         let lost = self.membership_change(&mut cx, swarm, &present, &others)?;
+        let apart = crate::peers::alive_agents(&self.mission, &lost);
+        if !apart.is_empty() {
+            cx.events.push(format!("apart {apart:?}"));
+        }
         let target = self.command(&mut cx, &fd)?;
-        let (next, reassign) =
+        let (mut next, reassign) =
             next_swarm(&mut cx, swarm, &members, &fd, &dir, merge, &others, &lost);
+        next.apart.extend(apart);
 
         emit(&AgentEvent::Step(Box::new(AgentStep {
             id: cx.me,
@@ -860,6 +899,21 @@ impl Agent<'_> {
             .map_err(|e| anyhow!("cmd/{}: {e}", cx.me))?;
         Ok(cmd.target)
     }
+}
+
+/// Each agent's offset from the centre of the start formation
+/// (`positions[i]` is agent `i`'s start).
+fn start_slots(positions: &[[f64; 3]]) -> BTreeMap<u32, Vector3<f64>> {
+    if positions.is_empty() {
+        return BTreeMap::new();
+    }
+    let centre =
+        positions.iter().fold(Vector3::zeros(), |a, p| a + v3(*p)) / positions.len() as f64;
+    positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (i as u32, v3(*p) - centre))
+        .collect()
 }
 
 /// Scan points on the bodies of dropped agents' UAVs are obstacles even

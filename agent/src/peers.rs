@@ -34,10 +34,12 @@ fn alive(mission: &str) -> Option<BTreeSet<u32>> {
     })
 }
 
-/// Last time each peer completed a round with this agent.
+/// Last time each peer completed a round with this agent, and which
+/// peers missed the last exchange they were expected in.
 #[derive(Debug)]
 pub struct PeerWatch {
     last_heard: BTreeMap<u32, Instant>,
+    missed: BTreeSet<u32>,
     timeout: Duration,
 }
 
@@ -47,6 +49,7 @@ impl PeerWatch {
         let now = Instant::now();
         Self {
             last_heard: ids.into_iter().map(|i| (i, now)).collect(),
+            missed: BTreeSet::new(),
             timeout,
         }
     }
@@ -56,7 +59,36 @@ impl PeerWatch {
         let now = Instant::now();
         for i in ids {
             self.last_heard.insert(i, now);
+            self.missed.remove(&i);
         }
+    }
+
+    /// `ids` were expected in an exchange and did not complete it.
+    pub fn missed(&mut self, ids: impl IntoIterator<Item = u32>) {
+        self.missed.extend(ids);
+    }
+
+    /// Of `silent`, the peers worth waiting for beyond the round timeout:
+    /// alive in `mission`, not already missing from their previous
+    /// exchange, and heard within half the peer timeout. A peer that
+    /// answered last time and is late now is busy (a loaded core); one
+    /// that missed its last exchange too, or has not been heard for a
+    /// while, is hung or out of reach (a partition), and waiting
+    /// `peer_timeout_ms` for it in every round would only make this
+    /// agent's component fall behind the lockstep simulator while the
+    /// heartbeat deadline runs anyway.
+    pub fn worth_waiting_for(&self, mission: &str, silent: &BTreeSet<u32>) -> BTreeSet<u32> {
+        let recent = self.timeout / 2;
+        let fresh: BTreeSet<u32> = silent
+            .iter()
+            .copied()
+            .filter(|i| !self.missed.contains(i))
+            .filter(|i| self.last_heard.get(i).is_some_and(|t| t.elapsed() < recent))
+            .collect();
+        if fresh.is_empty() {
+            return fresh;
+        }
+        alive_agents(mission, &fresh)
     }
 
     /// Of the peers in `absent` (expected but not heard this step), those

@@ -202,6 +202,85 @@ fn three_uavs_down_to_one() {
     assert_eq!(last["members"], serde_json::json!([0]));
 }
 
+/// Partition: the ring of `faults-partition.toml` (r_com keeps only the
+/// hexagon's sides) is cut into {1, 2} and {4, 5} by killing 0 and 3.
+/// Each component drops the other (alive, out of reach), goes on as its
+/// own group(s), and nobody is left waiting: all four survivors fly to
+/// the end, to separate points (each component aims at its share of the
+/// start formation moved to the goal), with no collision.
+#[test]
+fn partition_each_component_goes_on() {
+    let _t = turn();
+    let run = launch(
+        "partition",
+        "tests/configs/faults-partition.toml",
+        &["--kill", "0@step:3", "--kill", "3@step:3"],
+    );
+    assert_survived(&run, &[0, 3], Fault::Kill);
+    let steps = agent_steps(&run);
+    let left: BTreeSet<u64> = BTreeSet::from([1, 2]);
+    let right: BTreeSet<u64> = BTreeSet::from([4, 5]);
+    let dropped = run.summary["agents_lost_at"][0]["dropped_step"]
+        .as_u64()
+        .unwrap();
+    let last = steps
+        .iter()
+        .map(|r| r["step"].as_u64().unwrap())
+        .max()
+        .unwrap();
+    for id in [1u64, 2, 4, 5] {
+        let own: Vec<&Value> = steps.iter().filter(|r| r["id"] == id).collect();
+        let mine = own
+            .iter()
+            .map(|r| r["step"].as_u64().unwrap())
+            .max()
+            .unwrap();
+        assert!(
+            mine + 1 >= last,
+            "agent {id} stopped at step {mine} of {last}"
+        );
+        let side = if left.contains(&id) { &left } else { &right };
+        for r in own.iter().filter(|r| r["step"].as_u64().unwrap() > dropped) {
+            for m in r["members"].as_array().unwrap() {
+                assert!(side.contains(&m.as_u64().unwrap()), "{r}");
+            }
+        }
+        let other = if left.contains(&id) {
+            "apart {4, 5}"
+        } else {
+            "apart {1, 2}"
+        };
+        assert!(
+            own.iter()
+                .any(|r| r["events"].as_array().unwrap().iter().any(|e| e == other)),
+            "agent {id} never dropped the other component"
+        );
+    }
+    // The components end apart, not on one point: their goal shares are
+    // the centres of two opposite hexagon sides, 1.4·√3 = 2.42 m apart.
+    let traj = std::fs::read_to_string(run.out.join("trajectory.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = traj
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let t_end = rows.last().unwrap()[0];
+    let at = |id: f64| {
+        let r = rows
+            .iter()
+            .find(|r| r[0] == t_end && r[1] == id)
+            .expect("final row");
+        (r[2], r[3])
+    };
+    let centre = |a: f64, b: f64| {
+        let ((x1, y1), (x2, y2)) = (at(a), at(b));
+        ((x1 + x2) / 2.0, (y1 + y2) / 2.0)
+    };
+    let ((lx, ly), (rx, ry)) = (centre(1.0, 2.0), centre(4.0, 5.0));
+    let gap = ((lx - rx).powi(2) + (ly - ry).powi(2)).sqrt();
+    assert!(gap >= 1.4, "components ended {gap} m apart");
+}
+
 #[test]
 fn all_agents_lost_is_a_failed_mission_with_a_summary() {
     let _t = turn();
