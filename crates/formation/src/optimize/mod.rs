@@ -3,6 +3,9 @@
 //! five-variable and thesis `3n + 5` forms, and the entry points
 //! [`optimize_formation`] and [`optimize_candidates`].
 
+mod dense_qp;
+#[cfg(test)]
+mod dense_qp_tests;
 mod formation;
 mod problem;
 mod qp;

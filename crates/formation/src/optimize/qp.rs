@@ -1,4 +1,5 @@
-//! The QP subproblem of one SQP iteration, solved with clarabel.
+//! The QP subproblem of one SQP iteration, solved by the dense dual
+//! active-set method of `dense_qp.rs` when it is small, else with clarabel.
 //!
 //! ```text
 //! min_d  ½ dᵀ B d + gᵀ d
@@ -16,6 +17,14 @@
 //! convex, so a solution of the reduced QP that satisfies every dropped row
 //! is a solution of the full QP: screening changes the speed, not the answer.
 //!
+//! **Dense path.** A non-elastic QP with at most
+//! [`MAX_DENSE_VARS`] variables (the reduced five-variable formation
+//! problem) goes to [`solve_dense`] with all rows (no screening: checking a
+//! row costs as much as screening it). Its answer is the same QP's solution;
+//! when it fails (not positive definite, iteration cap, KKT check) the QP is
+//! solved by clarabel as below, so the result is never worse. Elastic QPs
+//! add one slack per row and always go to clarabel.
+//!
 //! **Elastic mode.** When the linearization is inconsistent the rows are
 //! relaxed with non-negative slacks penalised in L1 with weight `ρ`:
 //! `c_E + J_E d = p − q`, `c_I + J_I d ≤ t`, `min … + ρ (Σp + Σq + Σt)`,
@@ -27,6 +36,8 @@ use clarabel::solver::{
     ZeroConeT,
 };
 use nalgebra::DMatrix;
+
+use super::dense_qp::{DenseStatus, MAX_DENSE_VARS, solve_dense};
 
 /// Data of one QP subproblem (borrowed from the SQP workspace).
 pub(crate) struct QpData<'a> {
@@ -79,9 +90,9 @@ pub(crate) fn linearized(j: &DMatrix<f64>, c: &[f64], k: usize, d: &[f64]) -> f6
     v
 }
 
-/// Solves the QP with the inequality rows marked in `working` (grown as
-/// needed, see the module docs). `elastic = Some(ρ)` solves the elastic
-/// relaxation instead.
+/// Solves the QP: densely when small and not elastic, else by clarabel with
+/// the inequality rows marked in `working` (grown as needed, see the module
+/// docs). `elastic = Some(ρ)` solves the elastic relaxation instead.
 pub(crate) fn solve_qp(
     qp: &QpData,
     working: &mut [bool],
@@ -91,6 +102,27 @@ pub(crate) fn solve_qp(
 ) -> QpStatus {
     let n = qp.grad.len();
     out.d.resize(n, 0.0);
+    out.lam_eq.resize(qp.ceq.len(), 0.0);
+    out.lam_in.resize(qp.cin.len(), 0.0);
+    if elastic.is_none() && n <= MAX_DENSE_VARS {
+        match solve_dense(qp, out) {
+            DenseStatus::Solved => return QpStatus::Solved,
+            DenseStatus::Infeasible => return QpStatus::Infeasible,
+            DenseStatus::Failed => {}
+        }
+    }
+    solve_clarabel(qp, working, elastic, max_iter, out)
+}
+
+/// [`solve_qp`] by clarabel only (the module docs' screening loop).
+pub(crate) fn solve_clarabel(
+    qp: &QpData,
+    working: &mut [bool],
+    elastic: Option<f64>,
+    max_iter: u32,
+    out: &mut QpSolution,
+) -> QpStatus {
+    out.d.resize(qp.grad.len(), 0.0);
     out.lam_eq.resize(qp.ceq.len(), 0.0);
     out.lam_in.resize(qp.cin.len(), 0.0);
     loop {

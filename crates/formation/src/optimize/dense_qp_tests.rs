@@ -1,0 +1,427 @@
+//! The dense active-set QP (`dense_qp.rs`) against clarabel and against
+//! optima known by construction.
+//!
+//! KKT is checked independently of the solver: with the returned row
+//! multipliers, the residual `ρ = B d + g + J_Eᵀλ_E + J_Iᵀλ_I` must equal
+//! `μ_lo − μ_hi` for some bound multipliers `μ ≥ 0` that vanish off their
+//! bound, i.e. `ρᵢ ≈ 0` inside, `ρᵢ ≤ 0` at `hiᵢ`, `ρᵢ ≥ 0` at `loᵢ`.
+
+use nalgebra::DMatrix;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::dense_qp::{DenseStatus, solve_dense};
+use super::qp::{QpData, QpSolution, QpStatus, solve_clarabel, solve_qp};
+
+/// An owned QP.
+struct Qp {
+    hess: DMatrix<f64>,
+    grad: Vec<f64>,
+    jeq: DMatrix<f64>,
+    ceq: Vec<f64>,
+    jin: DMatrix<f64>,
+    cin: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+impl Qp {
+    fn data(&self) -> QpData<'_> {
+        QpData {
+            hess: &self.hess,
+            grad: &self.grad,
+            jeq: &self.jeq,
+            ceq: &self.ceq,
+            jin: &self.jin,
+            cin: &self.cin,
+            lo: &self.lo,
+            hi: &self.hi,
+        }
+    }
+
+    fn objective(&self, d: &[f64]) -> f64 {
+        let n = d.len();
+        let mut f = 0.0;
+        for i in 0..n {
+            f += self.grad[i] * d[i];
+            for j in 0..n {
+                f += 0.5 * d[i] * self.hess[(i, j)] * d[j];
+            }
+        }
+        f
+    }
+
+    fn dense(&self) -> (DenseStatus, QpSolution) {
+        let mut out = QpSolution {
+            d: vec![0.0; self.grad.len()],
+            lam_eq: vec![0.0; self.ceq.len()],
+            lam_in: vec![0.0; self.cin.len()],
+        };
+        (solve_dense(&self.data(), &mut out), out)
+    }
+
+    fn clarabel(&self) -> (QpStatus, QpSolution) {
+        let mut out = QpSolution::default();
+        let mut working = vec![true; self.cin.len()];
+        let st = solve_clarabel(&self.data(), &mut working, None, 200, &mut out);
+        (st, out)
+    }
+
+    /// Largest KKT error of `(d, λ)`: stationarity (via the bound rule of
+    /// the module docs), primal feasibility, dual feasibility and
+    /// complementarity of the rows.
+    fn kkt_error(&self, s: &QpSolution) -> f64 {
+        let n = self.grad.len();
+        let mut err = 0.0f64;
+        for i in 0..n {
+            let mut rho = self.grad[i];
+            for j in 0..n {
+                rho += self.hess[(i, j)] * s.d[j];
+            }
+            for (k, l) in s.lam_eq.iter().enumerate() {
+                rho += self.jeq[(k, i)] * l;
+            }
+            for (k, l) in s.lam_in.iter().enumerate() {
+                rho += self.jin[(k, i)] * l;
+            }
+            let at_hi = (s.d[i] - self.hi[i]).abs() <= 1e-9;
+            let at_lo = (s.d[i] - self.lo[i]).abs() <= 1e-9;
+            let e = match (at_lo, at_hi) {
+                (true, true) => 0.0,
+                (false, true) => rho.max(0.0),
+                (true, false) => (-rho).max(0.0),
+                (false, false) => rho.abs(),
+            };
+            err = err.max(e);
+            err = err.max(self.lo[i] - s.d[i]).max(s.d[i] - self.hi[i]);
+        }
+        for k in 0..self.ceq.len() {
+            let v: f64 = self.ceq[k] + (0..n).map(|c| self.jeq[(k, c)] * s.d[c]).sum::<f64>();
+            err = err.max(v.abs());
+        }
+        for k in 0..self.cin.len() {
+            let v: f64 = self.cin[k] + (0..n).map(|c| self.jin[(k, c)] * s.d[c]).sum::<f64>();
+            err = err.max(v).max(-s.lam_in[k]).max((s.lam_in[k] * v).abs());
+        }
+        err
+    }
+}
+
+/// A random strictly convex QP in `n` variables with `m` inequality rows,
+/// `me` equality rows and bounds, all satisfied at a random point `x₀`;
+/// a fraction of the rows pass through `x₀` (`slack = 0`).
+fn random_qp(rng: &mut ChaCha8Rng, n: usize, m: usize, me: usize) -> Qp {
+    let x0: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let f = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+    let hess = f.transpose() * &f + DMatrix::identity(n, n) * 0.1;
+    let grad: Vec<f64> = (0..n).map(|_| rng.random_range(-10.0..10.0)).collect();
+    let jin = DMatrix::from_fn(m, n, |_, _| rng.random_range(-1.0..1.0));
+    let cin: Vec<f64> = (0..m)
+        .map(|k| {
+            let ax: f64 = (0..n).map(|c| jin[(k, c)] * x0[c]).sum();
+            let slack = if rng.random_bool(0.1) {
+                0.0
+            } else {
+                rng.random_range(0.0..2.0)
+            };
+            -(ax + slack)
+        })
+        .collect();
+    let jeq = DMatrix::from_fn(me, n, |_, _| rng.random_range(-1.0..1.0));
+    let ceq: Vec<f64> = (0..me)
+        .map(|k| -(0..n).map(|c| jeq[(k, c)] * x0[c]).sum::<f64>())
+        .collect();
+    let mut lo = vec![f64::NEG_INFINITY; n];
+    let mut hi = vec![f64::INFINITY; n];
+    for i in 0..n {
+        if rng.random_bool(0.6) {
+            lo[i] = x0[i] - rng.random_range(0.0..1.5);
+        }
+        if rng.random_bool(0.6) {
+            hi[i] = x0[i] + rng.random_range(0.0..1.5);
+        }
+    }
+    Qp {
+        hess,
+        grad,
+        jeq,
+        ceq,
+        jin,
+        cin,
+        lo,
+        hi,
+    }
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// Dense and clarabel agree to `tol` in `d` and `f`, and the dense KKT
+/// error is ≤ 10⁻⁷.
+fn assert_close_to_clarabel(qp: &Qp, tol: f64, what: &str) {
+    let (st, dense) = qp.dense();
+    assert_eq!(st, DenseStatus::Solved, "{what}");
+    let (cst, cl) = qp.clarabel();
+    assert_eq!(cst, QpStatus::Solved, "{what}");
+    let dx = max_diff(&dense.d, &cl.d);
+    assert!(dx <= tol, "{what}: |Δd| = {dx:e}");
+    let (fd, fc) = (qp.objective(&dense.d), qp.objective(&cl.d));
+    assert!(
+        (fd - fc).abs() <= tol * (1.0 + fc.abs()),
+        "{what}: f {fd} vs {fc}"
+    );
+    let e = qp.kkt_error(&dense);
+    assert!(e <= 1e-7, "{what}: KKT error {e:e}");
+}
+
+fn assert_matches_clarabel(qp: &Qp, what: &str) {
+    assert_close_to_clarabel(qp, 1e-6, what);
+}
+
+#[test]
+fn random_qps_match_clarabel() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for case in 0..300 {
+        let m = rng.random_range(10..=300);
+        let me = if case % 3 == 0 {
+            rng.random_range(1..=2)
+        } else {
+            0
+        };
+        let qp = random_qp(&mut rng, 5, m, me);
+        assert_matches_clarabel(&qp, &format!("case {case} (m = {m}, me = {me})"));
+    }
+}
+
+#[test]
+fn other_sizes_match_clarabel() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    for case in 0..60 {
+        let n = rng.random_range(1..=16);
+        let m = rng.random_range(0..=60);
+        let me = rng.random_range(0..=n.min(3));
+        let qp = random_qp(&mut rng, n, m, me);
+        assert_matches_clarabel(&qp, &format!("case {case} (n = {n}, m = {m}, me = {me})"));
+    }
+}
+
+#[test]
+fn duplicate_rows_match_clarabel() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for case in 0..50 {
+        let base = random_qp(&mut rng, 5, 30, 0);
+        // Every row three times, with the copies scaled (same half-space).
+        let m = base.cin.len();
+        let jin = DMatrix::from_fn(3 * m, 5, |r, c| base.jin[(r % m, c)] * (1 + r / m) as f64);
+        let cin: Vec<f64> = (0..3 * m)
+            .map(|r| base.cin[r % m] * (1 + r / m) as f64)
+            .collect();
+        let qp = Qp { jin, cin, ..base };
+        assert_matches_clarabel(&qp, &format!("case {case}"));
+    }
+}
+
+/// Optimum `x*` by construction: `g = −B x* − Σ_{k∈S} λₖ aₖ` with `λₖ > 0`
+/// on two rows through `x*`, plus many rows through `x*` with zero
+/// multiplier (weakly active, degenerate) and rows slack at `x*`.
+#[test]
+fn rows_through_the_optimum() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for case in 0..100 {
+        let n = 5;
+        let xs: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let f = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+        let hess = f.transpose() * &f + DMatrix::identity(n, n) * 0.1;
+        let m = 40;
+        let jin = DMatrix::from_fn(m, n, |_, _| rng.random_range(-1.0..1.0));
+        let through = 12;
+        let cin: Vec<f64> = (0..m)
+            .map(|k| {
+                let ax: f64 = (0..n).map(|c| jin[(k, c)] * xs[c]).sum();
+                if k < through {
+                    -ax
+                } else {
+                    -ax - rng.random_range(0.1..2.0)
+                }
+            })
+            .collect();
+        let lam = [rng.random_range(0.5..3.0), rng.random_range(0.5..3.0)];
+        let grad: Vec<f64> = (0..n)
+            .map(|i| {
+                let bx: f64 = (0..n).map(|j| hess[(i, j)] * xs[j]).sum();
+                -bx - lam[0] * jin[(0, i)] - lam[1] * jin[(1, i)]
+            })
+            .collect();
+        let qp = Qp {
+            hess,
+            grad,
+            jeq: DMatrix::zeros(0, n),
+            ceq: vec![],
+            jin,
+            cin,
+            lo: vec![f64::NEG_INFINITY; n],
+            hi: vec![f64::INFINITY; n],
+        };
+        let (st, s) = qp.dense();
+        assert_eq!(st, DenseStatus::Solved, "case {case}");
+        let dx = max_diff(&s.d, &xs);
+        assert!(dx <= 1e-8, "case {case}: |d − x*| = {dx:e}");
+        let e = qp.kkt_error(&s);
+        assert!(e <= 1e-8, "case {case}: KKT error {e:e}");
+        // Weakly active rows make the interior-point KKT system nearly
+        // singular: clarabel is only accurate to ≈ 10⁻⁵ here, so the exact
+        // optimum above is the reference, clarabel a loose cross-check.
+        assert_close_to_clarabel(&qp, 1e-4, &format!("case {case}"));
+    }
+}
+
+/// A nearly flat direction `e₀` (curvature 10⁻⁸) with the gradient pulling
+/// along it: the unconstrained minimum is at `d₀ = −10⁸`, the bound `d₀ ≥ −2`
+/// closes it, so `d₀ = −2` and the other coordinates solve `B d = −g`
+/// (here `B` is diagonal and `g = 0` off `e₀`, so they are 0).
+#[test]
+fn flat_direction_closed_by_a_bound() {
+    let n = 5;
+    let mut hess = DMatrix::identity(n, n);
+    hess[(0, 0)] = 1e-8;
+    let mut grad = vec![0.0; n];
+    grad[0] = 1.0;
+    let mut lo = vec![f64::NEG_INFINITY; n];
+    lo[0] = -2.0;
+    // Rows far from the solution (slack), so only the bound acts.
+    let jin = DMatrix::from_fn(20, n, |r, c| if c == (r % (n - 1)) + 1 { 1.0 } else { 0.0 });
+    let qp = Qp {
+        hess,
+        grad,
+        jeq: DMatrix::zeros(0, n),
+        ceq: vec![],
+        jin,
+        cin: vec![-5.0; 20],
+        lo,
+        hi: vec![f64::INFINITY; n],
+    };
+    let (st, s) = qp.dense();
+    assert_eq!(st, DenseStatus::Solved);
+    assert!(
+        max_diff(&s.d, &[-2.0, 0.0, 0.0, 0.0, 0.0]) <= 1e-9,
+        "{:?}",
+        s.d
+    );
+    assert!(s.lam_in.iter().all(|l| *l == 0.0));
+    assert!(qp.kkt_error(&s) <= 1e-9);
+}
+
+fn box_qp(n: usize) -> Qp {
+    Qp {
+        hess: DMatrix::identity(n, n),
+        grad: vec![1.0; n],
+        jeq: DMatrix::zeros(0, n),
+        ceq: vec![],
+        jin: DMatrix::zeros(0, n),
+        cin: vec![],
+        lo: vec![-1.0; n],
+        hi: vec![1.0; n],
+    }
+}
+
+#[test]
+fn infeasible_rows_are_reported() {
+    // x₀ + x₁ ≤ −1 and x₀ + x₁ ≥ 1.
+    let mut qp = box_qp(5);
+    qp.lo = vec![f64::NEG_INFINITY; 5];
+    qp.hi = vec![f64::INFINITY; 5];
+    qp.jin = DMatrix::from_row_slice(2, 5, &[1.0, 1.0, 0.0, 0.0, 0.0, -1.0, -1.0, 0.0, 0.0, 0.0]);
+    qp.cin = vec![1.0, 1.0];
+    assert_eq!(qp.dense().0, DenseStatus::Infeasible);
+    assert_eq!(qp.clarabel().0, QpStatus::Infeasible);
+    let mut out = QpSolution::default();
+    let mut working = vec![false; 2];
+    assert_eq!(
+        solve_qp(&qp.data(), &mut working, None, 100, &mut out),
+        QpStatus::Infeasible
+    );
+}
+
+#[test]
+fn infeasible_against_bounds_is_reported() {
+    // x₂ ≥ 1.5 with |x| ≤ 1; and a random feasible part around it.
+    let mut qp = box_qp(5);
+    qp.jin = DMatrix::from_row_slice(1, 5, &[0.0, 0.0, -1.0, 0.0, 0.0]);
+    qp.cin = vec![1.5];
+    assert_eq!(qp.dense().0, DenseStatus::Infeasible);
+    assert_eq!(qp.clarabel().0, QpStatus::Infeasible);
+    // Three rows, pairwise feasible, jointly infeasible:
+    // x₀ ≥ 0.5, x₁ ≥ 0.5, x₀ + x₁ ≤ 0.5.
+    let mut qp = box_qp(5);
+    qp.jin = DMatrix::from_row_slice(
+        3,
+        5,
+        &[
+            -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0,
+        ],
+    );
+    qp.cin = vec![0.5, 0.5, -0.5];
+    assert_eq!(qp.dense().0, DenseStatus::Infeasible);
+    assert_eq!(qp.clarabel().0, QpStatus::Infeasible);
+}
+
+#[test]
+fn inconsistent_equalities_are_infeasible() {
+    let mut qp = box_qp(5);
+    qp.jeq = DMatrix::from_row_slice(2, 5, &[1.0, 2.0, 0.0, 0.0, 0.0, 2.0, 4.0, 0.0, 0.0, 0.0]);
+    qp.ceq = vec![-0.5, 0.0];
+    assert_eq!(qp.dense().0, DenseStatus::Infeasible);
+    // Consistent duplicates are fine: x₀ + 2x₁ = 0.5 twice. Lagrange:
+    // d₀ + 1 + ν = 0, d₁ + 1 + 2ν = 0, d₀ + 2d₁ = 0.5 ⇒ ν = −0.7,
+    // d = (−0.3, 0.4); the free coordinates sit at −1 (d + 1 = 0).
+    qp.ceq = vec![-0.5, -1.0];
+    let (st, s) = qp.dense();
+    assert_eq!(st, DenseStatus::Solved);
+    assert!(
+        max_diff(&s.d, &[-0.3, 0.4, -1.0, -1.0, -1.0]) <= 1e-12,
+        "{:?}",
+        s.d
+    );
+    assert!(qp.kkt_error(&s) <= 1e-12);
+    // (clarabel's KKT system is singular here: agreement to 10⁻⁵ only.)
+    assert_close_to_clarabel(&qp, 1e-5, "duplicate equalities");
+}
+
+#[test]
+fn box_only_and_fixed_variables() {
+    // min ½‖d‖² + Σ dᵢ on [−1, 1]ⁿ: d = −1 (the unconstrained minimum is at
+    // the corner exactly); then with d₀ fixed at 0.3 by lo = hi.
+    let mut qp = box_qp(5);
+    let (st, s) = qp.dense();
+    assert_eq!(st, DenseStatus::Solved);
+    assert!(max_diff(&s.d, &[-1.0; 5]) <= 1e-12);
+    qp.grad = vec![3.0; 5];
+    qp.lo[0] = 0.3;
+    qp.hi[0] = 0.3;
+    let (st, s) = qp.dense();
+    assert_eq!(st, DenseStatus::Solved);
+    assert!(
+        max_diff(&s.d, &[0.3, -1.0, -1.0, -1.0, -1.0]) <= 1e-12,
+        "{:?}",
+        s.d
+    );
+    assert!(qp.kkt_error(&s) <= 1e-12);
+}
+
+#[test]
+fn not_positive_definite_fails_and_falls_back() {
+    // B = 0 (an LP): the dense solver declines, clarabel solves it.
+    let mut qp = box_qp(3);
+    qp.hess = DMatrix::zeros(3, 3);
+    assert_eq!(qp.dense().0, DenseStatus::Failed);
+    let mut out = QpSolution::default();
+    let mut working = vec![];
+    assert_eq!(
+        solve_qp(&qp.data(), &mut working, None, 100, &mut out),
+        QpStatus::Solved
+    );
+    assert!(max_diff(&out.d, &[-1.0; 3]) <= 1e-7, "{:?}", out.d);
+}
