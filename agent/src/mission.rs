@@ -1008,7 +1008,11 @@ fn next_swarm(
             }
             next.targets.remove(i);
         }
-        reassign = true;
+        // Only a group that lost a member has a new shape to fill; a loss
+        // in the other group must not reassign this one mid-flight (two
+        // members swapped sides at speed and touched, forest, kills
+        // 3@step:7 and 5@step:15).
+        reassign |= lost.iter().any(|i| cx.group.contains(i));
     }
     (next, reassign)
 }
