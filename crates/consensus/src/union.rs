@@ -76,55 +76,81 @@ impl HyperplaneUnion {
         self.known
     }
 
-    /// Adds validated rows one by one, as `union_rows(known, &[r], tol)`
-    /// would for each: skipped when a known row is within `tol`, else
-    /// inserted at its place in the canonical order. `known` is always
-    /// sorted (it only grows by sorted inserts), so this is a binary search
-    /// per row instead of `union_rows`' sortedness check of the whole set
-    /// per call (O(k) per row, O(k²) per exchange).
+    /// Adds validated rows as `union_rows(known, &[r], tol)` would, one
+    /// by one in order: a row is skipped when a known row or an earlier
+    /// added row is within `tol`, else it is added (at most `max_rows` in
+    /// all). The added rows are collected in a small sorted batch and
+    /// merged into the sorted `known` once per call, so a payload costs
+    /// a binary search per row and one pass over `known` (not an
+    /// insertion into `known` per row, nor `union_rows`' sortedness check
+    /// of the whole set per call).
     fn add(&mut self, rows: &[Row3]) {
+        let room = self.max_rows.saturating_sub(self.known.len());
+        let mut batch: Vec<Row3> = Vec::with_capacity(rows.len().min(room));
         for r in rows {
-            if self.known.len() >= self.max_rows {
+            if batch.len() >= room {
                 break;
             }
-            if insert_sorted(&mut self.known, r, self.tol) {
+            if find(&self.known, r, self.tol).is_err()
+                && let Err(at) = find(&batch, r, self.tol)
+            {
+                batch.insert(at, *r);
                 self.fresh.push(*r);
             }
         }
+        merge_into(&mut self.known, &batch);
     }
 }
 
 /// The canonical order of `formation::region::union_rows`: lexicographic
 /// by `f64::total_cmp`.
 fn lex(p: &Row3, q: &Row3) -> Ordering {
-    p.iter()
-        .zip(q)
-        .map(|(x, y)| x.total_cmp(y))
-        .find(|o| o.is_ne())
-        .unwrap_or(Ordering::Equal)
+    for (x, y) in p.iter().zip(q) {
+        let o = x.total_cmp(y);
+        if o.is_ne() {
+            return o;
+        }
+    }
+    Ordering::Equal
 }
 
-/// `union_rows(known, &[*r], tol) == 1` for a sorted `known` and a valid
-/// `r`: false when some known row is within `tol` of `r` (max-norm), else
-/// `r` is inserted at its canonical place. Rows within `tol` of `r` have
-/// their first component in `[r₀ − tol, r₀ + tol]`, a contiguous range of
-/// the sorted set; an exact copy of `r` is found by one binary search first
-/// (the common duplicate: world bounds, rows forwarded along two paths).
-fn insert_sorted(known: &mut Vec<Row3>, r: &Row3, tol: f64) -> bool {
-    let at = match known.binary_search_by(|k| lex(k, r)) {
-        Ok(_) => return false,
-        Err(at) => at,
-    };
+/// Where `r` goes in the sorted `known`: `Err(at)` when no row of `known`
+/// is within `tol` of `r` (max-norm), `Ok(())` when one is. Rows within
+/// `tol` of `r` have their first component in `[r₀ − tol, r₀ + tol]`, a
+/// contiguous window of the sorted set (one binary search on the first
+/// component); rows below the window are lexicographically below `r`, rows
+/// above it above, so the window also gives the insertion place.
+fn find(known: &[Row3], r: &Row3, tol: f64) -> Result<(), usize> {
     let from = known.partition_point(|k| k[0] < r[0] - tol);
-    let duplicate = known[from..]
-        .iter()
-        .take_while(|k| k[0] <= r[0] + tol)
-        .any(|k| same_row(k, r, tol));
-    if duplicate {
-        return false;
+    let mut at = from;
+    for k in &known[from..] {
+        if k[0] > r[0] + tol {
+            break;
+        }
+        if same_row(k, r, tol) {
+            return Ok(());
+        }
+        if lex(k, r).is_lt() {
+            at += 1;
+        }
     }
-    known.insert(at, *r);
-    true
+    Err(at)
+}
+
+/// Merges the sorted `batch` into the sorted `known` (no row of `batch`
+/// equals one of `known`) in place, from the back: per batch row a binary
+/// search and one block move, so every known row moves at most once.
+fn merge_into(known: &mut Vec<Row3>, batch: &[Row3]) {
+    let mut end = known.len();
+    known.resize(end + batch.len(), [0.0; 4]);
+    for (j, r) in batch.iter().enumerate().rev() {
+        // known[..end] is not yet moved; batch[j] ends up after the j
+        // batch rows before it and the `at` known rows below it.
+        let at = known[..end].partition_point(|k| lex(k, r).is_lt());
+        known.copy_within(at..end, at + j + 1);
+        known[at + j] = *r;
+        end = at;
+    }
 }
 
 /// A row is valid when finite with `|‖a‖ − 1| ≤ 1e-6` (the check of
@@ -210,19 +236,24 @@ mod tests {
                     [a[0], a[1], a[2], b]
                 })
                 .collect();
-            let mut u = HyperplaneUnion::new(&[], Dissemination::Delta, tol, 1000).unwrap();
-            let mut reference: Vec<Row3> = Vec::new();
-            let mut fresh = Vec::new();
-            for chunk in rows.chunks(7) {
-                u.absorb(1, &Payload::Region(chunk.to_vec())).unwrap();
-                for r in chunk {
-                    if union_rows(&mut reference, std::slice::from_ref(r), tol) == 1 {
-                        fresh.push(*r);
+            // 1000: no cap; 9: the cap stops the union mid-payload.
+            for max_rows in [1000, 9] {
+                let mut u = HyperplaneUnion::new(&[], Dissemination::Delta, tol, max_rows).unwrap();
+                let mut reference: Vec<Row3> = Vec::new();
+                let mut fresh = Vec::new();
+                for chunk in rows.chunks(7) {
+                    u.absorb(1, &Payload::Region(chunk.to_vec())).unwrap();
+                    for r in chunk {
+                        if reference.len() < max_rows
+                            && union_rows(&mut reference, std::slice::from_ref(r), tol) == 1
+                        {
+                            fresh.push(*r);
+                        }
                     }
+                    assert_eq!(u.rows(), reference.as_slice());
                 }
-                assert_eq!(u.rows(), reference.as_slice());
+                assert_eq!(u.outgoing(1, usize::MAX), vec![Payload::Region(fresh)]);
             }
-            assert_eq!(u.outgoing(1, usize::MAX), vec![Payload::Region(fresh)]);
         }
     }
 
