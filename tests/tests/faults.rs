@@ -189,6 +189,52 @@ fn forest_kill_during_a_split() {
     );
 }
 
+/// The forest without faults splits {0, 1, 2} + {3, 4, 5} from step 14
+/// to 44. Losing the second group member by member (3, then 4, then its
+/// last member 5) leaves one group: the swarm is no longer split, and the
+/// three reach the goal.
+#[test]
+fn forest_loses_a_whole_group_member_by_member() {
+    let _t = turn();
+    let run = launch(
+        "lastmember",
+        FOREST,
+        &[
+            "--kill",
+            "3@step:18",
+            "--kill",
+            "4@step:21",
+            "--kill",
+            "5@step:25",
+        ],
+    );
+    assert_survived(&run, &[3, 4, 5], Fault::Kill);
+    // 5 was its group's last member before it died …
+    assert!(
+        agent_steps(&run)
+            .iter()
+            .any(|r| r["id"] == 5 && r["split"] == true && r["members"] == serde_json::json!([5])),
+        "agent 5 never flew alone in its group"
+    );
+    // … and then the swarm is one group.
+    let last_drop = run.summary["agents_lost_at"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["dropped_step"].as_u64().unwrap())
+        .max()
+        .unwrap();
+    let after: Vec<Value> = agent_steps(&run)
+        .into_iter()
+        .filter(|r| r["step"].as_u64().unwrap() > last_drop)
+        .collect();
+    assert!(!after.is_empty());
+    for r in &after {
+        assert_eq!(r["split"], false, "{r}");
+        assert_eq!(r["members"], serde_json::json!([0, 1, 2]), "{r}");
+    }
+}
+
 #[test]
 fn three_uavs_down_to_one() {
     let _t = turn();
