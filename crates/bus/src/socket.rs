@@ -271,7 +271,7 @@ impl Link for SocketLink {
     /// One datagram to every other agent; waits (draining the own socket
     /// meanwhile) while a receiver's queue is full.
     fn send(&mut self, env: &Envelope) -> Result<(), LinkError> {
-        let bytes = wire::encode(env).map_err(|e| LinkError::Transport(e.to_string()))?;
+        let bytes = wire::encode_envelope(env).map_err(|e| LinkError::Transport(e.to_string()))?;
         if bytes.len() > self.max_len {
             return Err(LinkError::Transport(format!(
                 "envelope of {} B above the datagram limit {} B",

@@ -110,7 +110,7 @@ impl SwarmLink {
 
     /// Encodes and broadcasts `env`, then wakes the receivers.
     pub fn send_envelope(&self, env: &Envelope) -> Result<(), SendError> {
-        let bytes = wire::encode(env)?;
+        let bytes = wire::encode_envelope(env)?;
         self.outbox.send(&bytes)
     }
 
@@ -181,7 +181,7 @@ pub(crate) fn classify(
     if version != PROTOCOL_VERSION {
         return Err(Reject::Version);
     }
-    let env: Envelope = wire::decode(bytes).map_err(|_| Reject::Decode)?;
+    let env = wire::decode_envelope(bytes).map_err(|_| Reject::Decode)?;
     if env.mission != mission {
         return Err(Reject::Mission);
     }

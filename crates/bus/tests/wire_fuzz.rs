@@ -52,8 +52,16 @@ fn sample(k: u8) -> Envelope {
 
 /// Every decoder a process runs on bytes from shared memory.
 fn decode_all(bytes: &[u8]) {
-    if let Ok(e) = wire::decode::<Envelope>(bytes) {
-        assert!(wire::encode(&e).is_ok_and(|b| b.len() <= MAX_ENCODED_LEN));
+    let serde = wire::decode::<Envelope>(bytes);
+    if let Ok(e) = &serde {
+        assert!(wire::encode(e).is_ok_and(|b| b.len() <= MAX_ENCODED_LEN));
+    }
+    // The direct envelope reader the links use agrees with serde (compared
+    // by bytes: a mutated float may be NaN).
+    match (wire::decode_envelope(bytes), serde) {
+        (Ok(a), Ok(b)) => assert_eq!(wire::encode(&a).unwrap(), wire::encode(&b).unwrap()),
+        (Err(_), Err(_)) => {}
+        (a, b) => panic!("decode_envelope {a:?} vs decode {b:?}"),
     }
     let _ = wire::decode_prefix::<u16>(bytes);
     let _ = wire::decode::<SenseMsg>(bytes);
