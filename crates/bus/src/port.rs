@@ -4,8 +4,8 @@
 //! * publish-subscribe over `[u8]` with `AllocationStrategy::Static` and a
 //!   sized `initial_max_slice_len`, history 0;
 //! * an event service of the same name whose notifier fires after each
-//!   send, and whose listener is attached to a WaitSet for a blocking
-//!   receive with timeout (no busy spin).
+//!   send, and whose listener's socket is polled for a blocking receive
+//!   with timeout (no busy spin).
 //!
 //! All limits come from one [`ServiceSettings`] (defaults defined once, in
 //! its `Default`), turned into one [`ChannelSpec`] per service kind, so
@@ -438,14 +438,13 @@ impl MissionNode {
                 service: event_service,
                 reason: e.to_string(),
             })?;
-        let waitset = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Svc>()
-            .map_err(|e| OpenError::WaitSet(e.to_string()))?;
+        // SAFETY: the descriptor stays valid while `listener` lives (the
+        // Inbox owns both); it is only polled, never closed or read here.
+        let fd = unsafe { listener.file_descriptor().native_handle() };
         Ok(Inbox {
             subscribers,
             listener,
-            waitset,
+            fd,
             next: Cell::new(0),
         })
     }
@@ -494,18 +493,17 @@ impl Outbox {
     }
 }
 
-/// Receiving half: subscribers, the listener their publishers notify, and
-/// the WaitSet that blocks on it.
-///
-/// A WaitSet attachment guard borrows both the WaitSet and the listener,
-/// so it cannot live in the same struct without self-reference; the guard
-/// is created for the duration of one blocking wait instead (one
-/// `epoll_ctl` add/remove pair, paid only when there is nothing to read).
+/// Receiving half: subscribers and the listener their publishers notify,
+/// whose socket is `poll`ed for a blocking receive (one system call per
+/// wait; a WaitSet attachment cost two `epoll_ctl`s and a read of
+/// `/proc/sys/fs/epoll/max_user_watches` per wait).
 #[derive(Debug)]
 pub(crate) struct Inbox {
     subscribers: Vec<Subscriber<Svc, [u8], ()>>,
     listener: Listener<Svc>,
-    waitset: WaitSet<Svc>,
+    /// The listener's Unix datagram socket (readable while a notification
+    /// is pending).
+    fd: i32,
     next: Cell<usize>,
 }
 
@@ -528,12 +526,14 @@ impl Inbox {
     }
 
     /// Offers samples to `accept` (subscriber index, sample) until it
-    /// returns `Some`, blocking on the WaitSet while there is nothing to
+    /// returns `Some`, blocking on the listener while there is nothing to
     /// read; `None` once `timeout` has passed.
     ///
-    /// Lost wake-ups cannot happen: pending events are cleared *before*
-    /// the subscribers are drained, so a sample that arrives after the
-    /// drain leaves its event pending and the wait returns at once.
+    /// Pending samples are taken without any system call; only when none
+    /// is left are the pending events cleared (`try_wait`), the
+    /// subscribers looked at once more, and the listener's socket polled.
+    /// Lost wake-ups cannot happen: a sample that arrives after that last
+    /// look leaves its event pending and the poll returns at once.
     pub(crate) fn recv_with<T>(
         &self,
         timeout: Duration,
@@ -541,6 +541,11 @@ impl Inbox {
     ) -> Result<Option<T>, RecvError> {
         let deadline = Instant::now().checked_add(timeout);
         loop {
+            while let Some((i, sample)) = self.take()? {
+                if let Some(v) = accept(i, &sample) {
+                    return Ok(Some(v));
+                }
+            }
             self.listener
                 .try_wait(|_| {})
                 .map_err(|e| RecvError::Wait(e.to_string()))?;
@@ -550,24 +555,42 @@ impl Inbox {
                 }
             }
             let remaining = match deadline {
-                None => Duration::MAX,
+                None => None,
                 Some(d) => {
                     let now = Instant::now();
                     if now >= d {
                         return Ok(None);
                     }
-                    d - now
+                    Some(d - now)
                 }
             };
-            let guard = self
-                .waitset
-                .attach_notification(&self.listener)
-                .map_err(|e| RecvError::Wait(e.to_string()))?;
-            self.waitset
-                .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, remaining)
-                .map_err(|e| RecvError::Wait(e.to_string()))?;
-            drop(guard);
+            self.wait_readable(remaining)?;
         }
+    }
+
+    /// Blocks until the listener's socket is readable (a notification is
+    /// pending) or `timeout` passes (`None`: no limit); a signal ends the
+    /// wait early (the caller looks again).
+    fn wait_readable(&self, timeout: Option<Duration>) -> Result<(), RecvError> {
+        let mut fds = [libc::pollfd {
+            fd: self.fd,
+            events: libc::POLLIN,
+            revents: 0,
+        }];
+        let ts = timeout.map(|t| libc::timespec {
+            tv_sec: t.as_secs().min(i32::MAX as u64) as libc::time_t,
+            tv_nsec: libc::c_long::from(t.subsec_nanos() as i32),
+        });
+        let tsp = ts.as_ref().map_or(std::ptr::null(), |t| t as *const _);
+        // SAFETY: one valid pollfd, a valid (or null) timespec, no sigmask.
+        let r = unsafe { libc::ppoll(fds.as_mut_ptr(), 1, tsp, std::ptr::null()) };
+        if r < 0 {
+            let e = std::io::Error::last_os_error();
+            if e.kind() != std::io::ErrorKind::Interrupted {
+                return Err(RecvError::Wait(format!("ppoll: {e}")));
+            }
+        }
+        Ok(())
     }
 }
 

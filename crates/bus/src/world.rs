@@ -5,8 +5,8 @@
 //!   wakes the agent.
 //! * `fc/<mission>/cmd/<id>`: agent `id` publishes its target
 //!   ([`CommandMsg`]); all agents notify one shared event service
-//!   `fc/<mission>/cmd`, so worldsim waits on a single listener (in one
-//!   WaitSet) for a command of any UAV.
+//!   `fc/<mission>/cmd`, so worldsim waits on a single listener for a
+//!   command of any UAV.
 //!
 //! Samples that do not decode, or carry another UAV id than their
 //! service's, are dropped and counted ([`SenseSubscriber::rejected`],
@@ -157,7 +157,7 @@ impl CommandPublisher {
     }
 }
 
-/// worldsim's subscriber of the commands of many UAVs, one WaitSet for all.
+/// worldsim's subscriber of the commands of many UAVs, one listener for all.
 #[derive(Debug)]
 pub struct CommandSubscriber {
     inbox: Inbox,
