@@ -86,19 +86,23 @@ impl HyperplaneUnion {
     /// of the whole set per call).
     fn add(&mut self, rows: &[Row3]) {
         let room = self.max_rows.saturating_sub(self.known.len());
+        // The new rows (sorted) and each one's place in `known`, which
+        // does not change until the merge.
         let mut batch: Vec<Row3> = Vec::with_capacity(rows.len().min(room));
+        let mut place: Vec<usize> = Vec::with_capacity(batch.capacity());
         for r in rows {
             if batch.len() >= room {
                 break;
             }
-            if find(&self.known, r, self.tol).is_err()
+            if let Err(in_known) = find(&self.known, r, self.tol)
                 && let Err(at) = find(&batch, r, self.tol)
             {
                 batch.insert(at, *r);
+                place.insert(at, in_known);
                 self.fresh.push(*r);
             }
         }
-        merge_into(&mut self.known, &batch);
+        merge_into(&mut self.known, &batch, &place);
     }
 }
 
@@ -137,16 +141,16 @@ fn find(known: &[Row3], r: &Row3, tol: f64) -> Result<(), usize> {
     Err(at)
 }
 
-/// Merges the sorted `batch` into the sorted `known` (no row of `batch`
-/// equals one of `known`) in place, from the back: per batch row a binary
-/// search and one block move, so every known row moves at most once.
-fn merge_into(known: &mut Vec<Row3>, batch: &[Row3]) {
+/// Merges the sorted `batch` into the sorted `known` in place, from the
+/// back; `place[j]` is the number of known rows below `batch[j]`
+/// (non-decreasing in `j`). One block move per batch row: every known row
+/// moves at most once.
+fn merge_into(known: &mut Vec<Row3>, batch: &[Row3], place: &[usize]) {
     let mut end = known.len();
     known.resize(end + batch.len(), [0.0; 4]);
-    for (j, r) in batch.iter().enumerate().rev() {
+    for (j, (r, &at)) in batch.iter().zip(place).enumerate().rev() {
         // known[..end] is not yet moved; batch[j] ends up after the j
         // batch rows before it and the `at` known rows below it.
-        let at = known[..end].partition_point(|k| lex(k, r).is_lt());
         known.copy_within(at..end, at + j + 1);
         known[at + j] = *r;
         end = at;
