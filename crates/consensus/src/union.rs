@@ -55,9 +55,12 @@ impl HyperplaneUnion {
         own.iter()
             .try_for_each(validate_plane)
             .map_err(ConsensusError::InvalidOwn)?;
+        // Room for the whole group's rows up front (no regrowth while the
+        // rounds add to it), within reason for a large `max_rows`.
+        let cap = max_rows.min(1 << 14);
         let mut s = Self {
-            known: Vec::new(),
-            fresh: Vec::new(),
+            known: Vec::with_capacity(cap),
+            fresh: Vec::with_capacity(cap.min(1 << 10)),
             mode,
             tol,
             max_rows,
