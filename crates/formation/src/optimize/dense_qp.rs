@@ -43,6 +43,29 @@
 //! `z = −L⁻ᵀ v` and `r = R⁻¹ Qᵀ wₚ`. `Q, R` are extended by one column when a
 //! row enters and rebuilt when one leaves (`|A| ≤ n ≤ 16`, so this is cheap).
 //!
+//! **Elastic mode** (`ρ`). The L1 relaxation of qp.rs,
+//! `min ½dᵀBd + gᵀd + ρ (Σ_E |aₖᵀd − bₖ| + Σ_I max(0, aₖᵀd − bₖ))`
+//! s.t. the bounds, is solved without slack variables: each equality is
+//! split into the rows `±(aₖᵀd − bₖ) ≤ 0`, and the KKT conditions of the
+//! relaxation are those of the QP with every row multiplier capped,
+//! `0 ≤ λₖ ≤ ρ`, where `λₖ = ρ` may go with a violated row. A row is
+//! *elastic* when `λₖ = ρ`: it leaves the active set and adds the constant
+//! `ρ aₖ` to the gradient. The dual method gains two step limits: the
+//! entering multiplier `λₚ` reaching `ρ` (row `p` turns elastic, still
+//! violated) and an active multiplier reaching `ρ` (that row turns elastic).
+//! An elastic row that becomes strictly satisfied is "added reversed": the
+//! row `−aₖᵀd ≤ −bₖ` enters with multiplier `ν` from 0, `λₖ = ρ − ν`,
+//! until it is active (then an ordinary active row with `λₖ = ρ − ν`) or
+//! `ν = ρ` (inactive). Each step still raises the dual of the relaxation,
+//! whose feasible set is the box `0 ≤ λ ≤ ρ`; the relaxation is never
+//! infeasible (the bounds contain 0). Output multipliers: `λₖ` per
+//! inequality, `λ⁺ − λ⁻` per equality, as clarabel's elastic QP gives them.
+//!
+//! **Pricing.** The entering row is the most violated, by `sₚ/‖aₚ‖`, among
+//! the next `WINDOW` rows from a cyclic cursor (any violated row is a valid
+//! choice; a full cycle without one proves optimality). With at most
+//! `WINDOW` rows this is the classic most-violated rule.
+//!
 //! At the end the KKT conditions are checked (stationarity residual, primal
 //! feasibility of every row, `λ ≥ 0`); if any fails, the caller falls back to
 //! clarabel, so the dense path never returns a worse answer.
@@ -57,6 +80,8 @@ pub(crate) const MAX_DENSE_VARS: usize = 16;
 const FEAS_TOL: f64 = 1e-11;
 /// `aₚ` is dependent on the active rows when `‖v‖ ≤ DEP_TOL ‖wₚ‖`.
 const DEP_TOL: f64 = 1e-10;
+/// Rows priced per addition (partial pricing, see `run`).
+const WINDOW: usize = 256;
 /// Relative tolerance of the stationarity check at the end.
 const KKT_TOL: f64 = 1e-8;
 
@@ -80,6 +105,10 @@ enum Row {
     Eq(usize),
     /// Inequality row `k`.
     In(usize),
+    /// Elastic mode: `c_E,k + J_E,k d ≤ 0`, one half of equality `k`.
+    EqHi(usize),
+    /// Elastic mode: `−c_E,k − J_E,k d ≤ 0`, the other half.
+    EqLo(usize),
     /// Bound row `k` of the bound list.
     Bound(usize),
 }
@@ -109,17 +138,22 @@ struct Solver<'a, 'b> {
     q: Vec<Col>,
     /// Upper-triangular `R`, row-major (`r[i][j]`, `j ≥ i`).
     r: [Col; MAX_DENSE_VARS],
+    /// Elastic penalty `ρ` (elastic mode) or `None`.
+    rho: Option<f64>,
+    /// Per selectable row (see `index`): elastic, i.e. `λ = ρ`, violated.
+    elastic: Vec<bool>,
 }
 
-/// Solves the QP of `qp` (all rows, no elastic mode) into `out` (whose
-/// vectors must already have the QP's lengths). `qp.grad.len()` must be at
-/// most [`MAX_DENSE_VARS`], otherwise [`DenseStatus::Failed`].
-pub(crate) fn solve_dense(qp: &QpData, out: &mut QpSolution) -> DenseStatus {
+/// Solves the QP of `qp` (all rows) into `out` (whose vectors must already
+/// have the QP's lengths); `elastic = Some(ρ)` solves the L1 elastic
+/// relaxation (module docs). `qp.grad.len()` must be at most
+/// [`MAX_DENSE_VARS`], otherwise [`DenseStatus::Failed`].
+pub(crate) fn solve_dense(qp: &QpData, elastic: Option<f64>, out: &mut QpSolution) -> DenseStatus {
     let n = qp.grad.len();
-    if n == 0 || n > MAX_DENSE_VARS {
+    if n == 0 || n > MAX_DENSE_VARS || elastic.is_some_and(|r| !(r > 0.0 && r.is_finite())) {
         return DenseStatus::Failed;
     }
-    let Some(mut s) = Solver::new(qp) else {
+    let Some(mut s) = Solver::new(qp, elastic) else {
         return DenseStatus::Failed;
     };
     let status = s.run();
@@ -137,7 +171,7 @@ fn dot(a: &Col, b: &Col, n: usize) -> f64 {
 }
 
 impl<'a, 'b> Solver<'a, 'b> {
-    fn new(qp: &'a QpData<'b>) -> Option<Self> {
+    fn new(qp: &'a QpData<'b>, rho: Option<f64>) -> Option<Self> {
         let n = qp.grad.len();
         // Cholesky of the symmetric part of B.
         let mut l = [[0.0; MAX_DENSE_VARS]; MAX_DENSE_VARS];
@@ -173,7 +207,10 @@ impl<'a, 'b> Solver<'a, 'b> {
             active: Vec::with_capacity(n),
             q: Vec::with_capacity(n),
             r: [[0.0; MAX_DENSE_VARS]; MAX_DENSE_VARS],
+            rho,
+            elastic: Vec::new(),
         };
+        s.elastic = vec![false; qp.cin.len() + 2 * qp.ceq.len() + s.bounds.len()];
         // d = −B⁻¹ g = −L⁻ᵀ L⁻¹ g.
         let mut g = [0.0; MAX_DENSE_VARS];
         g[..n].copy_from_slice(qp.grad);
@@ -231,6 +268,17 @@ impl<'a, 'b> Solver<'a, 'b> {
                 }
                 -self.qp.cin[k]
             }
+            Row::EqHi(k) | Row::EqLo(k) => {
+                let sg = if matches!(row, Row::EqHi(_)) {
+                    1.0
+                } else {
+                    -1.0
+                };
+                for (c, v) in a.iter_mut().enumerate().take(self.n) {
+                    *v = sg * self.qp.jeq[(k, c)];
+                }
+                -sg * self.qp.ceq[k]
+            }
             Row::Bound(k) => {
                 let (c, sg, rhs) = self.bounds[k];
                 a[c] = sg;
@@ -240,15 +288,17 @@ impl<'a, 'b> Solver<'a, 'b> {
         (a, b)
     }
 
-    /// `aᵀd − b` and its tolerance `FEAS_TOL (1 + |b| + Σ|aᵢdᵢ|)`.
+    /// `aᵀd − b` and its tolerance `FEAS_TOL (1 + |b| + ‖a‖₁ ‖d‖∞)`.
     fn slack(&self, a: &Col, b: f64) -> (f64, f64) {
         let mut s = -b;
-        let mut mag = 1.0 + b.abs();
+        let mut a1 = 0.0;
+        let mut dmax = 0.0f64;
         for (ai, di) in a.iter().zip(&self.d).take(self.n) {
             s += ai * di;
-            mag += (ai * di).abs();
+            a1 += ai.abs();
+            dmax = dmax.max(di.abs());
         }
-        (s, FEAS_TOL * mag)
+        (s, FEAS_TOL * (1.0 + b.abs() + a1 * dmax))
     }
 
     /// Projection of `w` on the active columns: `(c = Qᵀw, v = w − Q c)`
@@ -312,14 +362,39 @@ impl<'a, 'b> Solver<'a, 'b> {
         r
     }
 
+    /// Index of a selectable row in `elastic` / the scan: inequality rows,
+    /// then (elastic mode) the two halves of each equality, then bounds.
+    fn index(&self, row: Row) -> usize {
+        let (min, meq) = (self.qp.cin.len(), self.qp.ceq.len());
+        match row {
+            Row::In(k) => k,
+            Row::EqHi(k) => min + k,
+            Row::EqLo(k) => min + meq + k,
+            Row::Bound(k) => min + 2 * meq + k,
+            // Never elastic: outside `elastic`.
+            Row::Eq(_) => usize::MAX,
+        }
+    }
+
+    /// Whether a row's multiplier is capped at `ρ` (elastic mode, not a bound).
+    fn capped(&self, row: Row) -> bool {
+        self.rho.is_some() && !matches!(row, Row::Bound(_) | Row::Eq(_))
+    }
+
     /// Adds row `row` (used as `σ aᵀd ≤ σ b`) to the active set, dropping
-    /// blocking rows on the way (step 2 of Goldfarb–Idnani).
-    fn add(&mut self, row: Row, budget: &mut usize) -> DenseStatus {
+    /// blocking rows on the way (step 2 of Goldfarb–Idnani). `reversed`:
+    /// the row is elastic (`λ = ρ`) but strictly satisfied, and its
+    /// multiplier is lowered instead (`λ = ρ − ν`, `ν` the multiplier of
+    /// `−aᵀd ≤ −b`, which is violated).
+    fn add(&mut self, row: Row, reversed: bool, budget: &mut usize) -> DenseStatus {
         let n = self.n;
+        let rho = self.rho.unwrap_or(f64::INFINITY);
         let (mut a, mut b) = self.normal(row);
         let sign = if let Row::Eq(_) = row {
             let (s, _) = self.slack(&a, b);
             if s < 0.0 { -1.0 } else { 1.0 }
+        } else if reversed {
+            -1.0
         } else {
             1.0
         };
@@ -327,6 +402,7 @@ impl<'a, 'b> Solver<'a, 'b> {
             *v *= sign;
         }
         b *= sign;
+        let cap = if self.capped(row) { rho } else { f64::INFINITY };
         let w = self.forward(&a);
         let wnorm = dot(&w, &w, n).sqrt();
         let mut up = 0.0;
@@ -354,8 +430,9 @@ impl<'a, 'b> Solver<'a, 'b> {
                 .iter()
                 .take(self.q.len())
                 .fold(0.0f64, |m, x| m.max(x.abs()));
-            let mut t1 = f64::INFINITY;
-            let mut kdrop = usize::MAX;
+            // t₁: an active multiplier reaches 0; t₃: a capped one reaches ρ.
+            let (mut t1, mut k1) = (f64::INFINITY, usize::MAX);
+            let (mut t3, mut k3) = (f64::INFINITY, usize::MAX);
             for (j, act) in self.active.iter().enumerate() {
                 if matches!(act.row, Row::Eq(_)) {
                     continue;
@@ -363,8 +440,12 @@ impl<'a, 'b> Solver<'a, 'b> {
                 if r[j] > 1e-12 * rmax {
                     let t = act.u.max(0.0) / r[j];
                     if t < t1 {
-                        t1 = t;
-                        kdrop = j;
+                        (t1, k1) = (t, j);
+                    }
+                } else if r[j] < -1e-12 * rmax && self.capped(act.row) {
+                    let t = (rho - act.u).max(0.0) / -r[j];
+                    if t < t3 {
+                        (t3, k3) = (t, j);
                     }
                 }
             }
@@ -373,10 +454,11 @@ impl<'a, 'b> Solver<'a, 'b> {
             } else {
                 sp.max(0.0) / (vnorm * vnorm)
             };
-            if t1.is_infinite() && t2.is_infinite() {
+            let t4 = (cap - up).max(0.0);
+            let t = t1.min(t2).min(t3).min(t4);
+            if t.is_infinite() {
                 return DenseStatus::Infeasible;
             }
-            let t = t1.min(t2);
             if !t.is_finite() {
                 return DenseStatus::Failed;
             }
@@ -390,17 +472,50 @@ impl<'a, 'b> Solver<'a, 'b> {
                 act.u -= t * r[j];
             }
             up += t;
-            if t2 <= t1 {
-                let act = Active {
-                    row,
-                    sign,
-                    u: up,
-                    w,
-                };
-                self.push(act, &c, &v, vnorm);
+            let idx = self.index(row);
+            if t2 <= t {
+                if let Some(e) = self.elastic.get_mut(idx) {
+                    *e = false;
+                }
+                if reversed {
+                    // Active with λ = ρ − ν, as an ordinary row.
+                    let neg = |x: &Col| {
+                        let mut y = *x;
+                        y.iter_mut().for_each(|e| *e = -*e);
+                        y
+                    };
+                    let act = Active {
+                        row,
+                        sign: 1.0,
+                        u: rho - up,
+                        w: neg(&w),
+                    };
+                    self.push(act, &neg(&c), &neg(&v), vnorm);
+                } else {
+                    let act = Active {
+                        row,
+                        sign,
+                        u: up,
+                        w,
+                    };
+                    self.push(act, &c, &v, vnorm);
+                }
                 return DenseStatus::Solved;
             }
-            self.drop_row(kdrop);
+            if t4 <= t {
+                // λ reached ρ (violated row turns elastic) or 0 (the elastic
+                // row turns inactive).
+                self.elastic[idx] = !reversed;
+                return DenseStatus::Solved;
+            }
+            if t1 <= t {
+                self.drop_row(k1);
+            } else {
+                let moved = self.active[k3].row;
+                let i = self.index(moved);
+                self.elastic[i] = true;
+                self.drop_row(k3);
+            }
         }
     }
 
@@ -408,66 +523,154 @@ impl<'a, 'b> Solver<'a, 'b> {
         let meq = self.qp.ceq.len();
         let min = self.qp.cin.len();
         let nb = self.bounds.len();
-        let mut budget = 3 * (meq + min + nb) + 10 * self.n + 50;
-        for k in 0..meq {
-            match self.add(Row::Eq(k), &mut budget) {
-                DenseStatus::Solved => {}
-                other => return other,
+        let elastic = self.rho.is_some();
+        let mut budget = 4 * (2 * meq + min + nb) + 10 * self.n + 50;
+        if !elastic {
+            for k in 0..meq {
+                match self.add(Row::Eq(k), false, &mut budget) {
+                    DenseStatus::Solved => {}
+                    other => return other,
+                }
             }
         }
-        // Row norms for the choice of the most violated row.
-        let norms: Vec<f64> = (0..min)
-            .map(|k| {
-                (0..self.n)
-                    .map(|c| self.qp.jin[(k, c)].powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-            })
-            .collect();
-        let mut is_active = vec![false; min + nb];
+        // Scan positions follow `index`: per position `[a, b, ‖a‖₂, ‖a‖₁]`.
+        let total = min + 2 * meq + nb;
+        let n = self.n;
+        let stride = n + 3;
+        let mut tab = vec![0.0; total * stride];
+        for (k, t) in tab.chunks_exact_mut(stride).enumerate() {
+            let row = if k < min {
+                Row::In(k)
+            } else if k < min + meq {
+                Row::EqHi(k - min)
+            } else if k < min + 2 * meq {
+                Row::EqLo(k - min - meq)
+            } else {
+                Row::Bound(k - min - 2 * meq)
+            };
+            let (a, b) = self.normal(row);
+            t[..n].copy_from_slice(&a[..n]);
+            t[n] = b;
+            t[n + 1] = dot(&a, &a, n).sqrt();
+            t[n + 2] = a[..n].iter().map(|v| v.abs()).sum();
+        }
+        let row_at = |k: usize| {
+            if k < min {
+                Row::In(k)
+            } else if k < min + meq {
+                Row::EqHi(k - min)
+            } else if k < min + 2 * meq {
+                Row::EqLo(k - min - meq)
+            } else {
+                Row::Bound(k - min - 2 * meq)
+            }
+        };
+        let mut is_active = vec![false; total];
+        // Partial pricing: the most violated row (or, elastic mode, the most
+        // strictly satisfied elastic row, by distance `|s| / ‖a‖`) among the
+        // next `WINDOW` rows from a cyclic cursor; any violated row is a
+        // valid choice for the dual method, and a full cycle without one
+        // proves optimality. With at most `WINDOW` rows this is the classic
+        // most-violated rule; with thousands of rows (elastic mode at large
+        // n) it keeps each addition from costing a full scan.
+        let mut cursor = 0;
         loop {
             let mut best = None;
             let mut best_v = 0.0;
-            for k in 0..min + nb {
-                if is_active[k] {
+            let mut seen = 0;
+            let mut window = 0;
+            let dmax = self.d[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            while seen < total && (best.is_none() || window < WINDOW) {
+                let k = cursor;
+                cursor = if cursor + 1 == total { 0 } else { cursor + 1 };
+                seen += 1;
+                window += 1;
+                if is_active[k] || (!elastic && k >= min && k < min + 2 * meq) {
                     continue;
                 }
-                let (row, norm) = if k < min {
-                    (Row::In(k), norms[k])
+                let t = &tab[k * stride..(k + 1) * stride];
+                let mut sk = -t[n];
+                for (ai, di) in t[..n].iter().zip(&self.d) {
+                    sk += ai * di;
+                }
+                let tol = FEAS_TOL * (1.0 + t[n].abs() + t[n + 2] * dmax);
+                let norm = t[n + 1];
+                let (excess, reversed) = if self.elastic[k] {
+                    (-sk, true)
                 } else {
-                    (Row::Bound(k - min), 1.0)
+                    (sk, false)
                 };
-                let (a, b) = self.normal(row);
-                let (s, tol) = self.slack(&a, b);
-                if s > tol {
-                    let v = if norm > 0.0 { s / norm } else { f64::INFINITY };
+                if excess > tol {
+                    let v = if norm > 0.0 {
+                        excess / norm
+                    } else {
+                        f64::INFINITY
+                    };
                     if best.is_none() || v > best_v {
-                        best = Some(row);
+                        best = Some((row_at(k), reversed));
                         best_v = v;
                     }
                 }
             }
-            let Some(row) = best else {
+            let Some((row, reversed)) = best else {
                 return DenseStatus::Solved;
             };
-            match self.add(row, &mut budget) {
+            for act in &self.active {
+                if !matches!(act.row, Row::Eq(_)) {
+                    is_active[self.index(act.row)] = false;
+                }
+            }
+            match self.add(row, reversed, &mut budget) {
                 DenseStatus::Solved => {}
                 other => return other,
             }
-            is_active.iter_mut().for_each(|a| *a = false);
             for act in &self.active {
-                match act.row {
-                    Row::In(k) => is_active[k] = true,
-                    Row::Bound(k) => is_active[min + k] = true,
-                    Row::Eq(_) => {}
+                if !matches!(act.row, Row::Eq(_)) {
+                    is_active[self.index(act.row)] = true;
                 }
             }
         }
     }
 
-    /// Stationarity `‖B d + g + Σ λ a‖∞` small, every row feasible, `λ ≥ 0`.
+    /// Multiplier of a row: `σ u` if active, `ρ` if elastic, else 0.
+    fn lambda(&self, row: Row) -> f64 {
+        if let Some(act) = self.active.iter().find(|a| a.row == row) {
+            return act.sign * act.u;
+        }
+        match (row, self.rho) {
+            (Row::Eq(_), _) | (Row::Bound(_), _) | (_, None) => 0.0,
+            (_, Some(rho)) => {
+                if self.elastic[self.index(row)] {
+                    rho
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    /// Every row of the solve (equalities whole or in halves).
+    fn rows(&self) -> Vec<Row> {
+        let (min, meq) = (self.qp.cin.len(), self.qp.ceq.len());
+        let mut rows: Vec<Row> = (0..min).map(Row::In).collect();
+        if self.rho.is_some() {
+            rows.extend((0..meq).map(Row::EqHi));
+            rows.extend((0..meq).map(Row::EqLo));
+        } else {
+            rows.extend((0..meq).map(Row::Eq));
+        }
+        rows.extend((0..self.bounds.len()).map(Row::Bound));
+        rows
+    }
+
+    /// The KKT conditions at the end: stationarity `‖B d + g + Σ λ a‖∞`
+    /// small; equality rows (non-elastic) hold; an inequality row with
+    /// `λ = 0` holds, one with `0 < λ < ρ` is active, one with `λ = ρ`
+    /// (elastic) is violated or active; `0 ≤ λ ≤ ρ` (`ρ = ∞` outside
+    /// elastic mode and on bounds).
     fn kkt_ok(&self) -> bool {
         let n = self.n;
+        let rho = self.rho.unwrap_or(f64::INFINITY);
         let mut res = [0.0; MAX_DENSE_VARS];
         let mut mag = 0.0f64;
         for (i, ri) in res.iter_mut().enumerate().take(n) {
@@ -479,15 +682,41 @@ impl<'a, 'b> Solver<'a, 'b> {
                 mag = mag.max(t.abs());
             }
         }
-        for act in &self.active {
-            if !act.u.is_finite() || (!matches!(act.row, Row::Eq(_)) && act.u < -KKT_TOL) {
+        let lam_scale = self
+            .active
+            .iter()
+            .fold(self.rho.unwrap_or(0.0), |m, a| m.max(a.u.abs()));
+        let lam_tol = KKT_TOL * (1.0 + lam_scale);
+        for row in self.rows() {
+            let lam = self.lambda(row);
+            let (a, b) = self.normal(row);
+            let (s, tol) = self.slack(&a, b);
+            let tol = 10.0 * tol;
+            let ok = match row {
+                Row::Eq(_) => s.abs() <= tol,
+                _ => {
+                    let cap = if self.capped(row) { rho } else { f64::INFINITY };
+                    let is_active = self.active.iter().any(|a| a.row == row);
+                    lam >= -lam_tol
+                        && lam <= cap + lam_tol
+                        && if is_active {
+                            s.abs() <= tol
+                        } else if lam > 0.0 {
+                            s >= -tol
+                        } else {
+                            s <= tol
+                        }
+                }
+            };
+            if !ok || !lam.is_finite() {
                 return false;
             }
-            let (a, _) = self.normal(act.row);
-            for i in 0..n {
-                let t = act.sign * act.u * a[i];
-                res[i] += t;
-                mag = mag.max(t.abs());
+            if lam != 0.0 {
+                for i in 0..n {
+                    let t = lam * a[i];
+                    res[i] += t;
+                    mag = mag.max(t.abs());
+                }
             }
         }
         if res
@@ -497,32 +726,19 @@ impl<'a, 'b> Solver<'a, 'b> {
         {
             return false;
         }
-        let meq = self.qp.ceq.len();
-        let min = self.qp.cin.len();
-        let eq_ok = (0..meq).all(|k| {
-            let (a, b) = self.normal(Row::Eq(k));
-            let (s, tol) = self.slack(&a, b);
-            s.abs() <= 10.0 * tol
-        });
-        let in_ok = (0..min)
-            .map(Row::In)
-            .chain((0..self.bounds.len()).map(Row::Bound))
-            .all(|row| {
-                let (a, b) = self.normal(row);
-                let (s, tol) = self.slack(&a, b);
-                s <= 10.0 * tol
-            });
-        eq_ok && in_ok && self.d.iter().all(|v| v.is_finite())
+        self.d.iter().all(|v| v.is_finite())
     }
 
     fn write(&self, out: &mut QpSolution) {
         out.d.copy_from_slice(&self.d[..self.n]);
         out.lam_eq.iter_mut().for_each(|l| *l = 0.0);
         out.lam_in.iter_mut().for_each(|l| *l = 0.0);
-        for act in &self.active {
-            match act.row {
-                Row::Eq(k) => out.lam_eq[k] = act.sign * act.u,
-                Row::In(k) => out.lam_in[k] = act.u.max(0.0),
+        for row in self.rows() {
+            let lam = self.lambda(row);
+            match row {
+                Row::Eq(k) | Row::EqHi(k) => out.lam_eq[k] += lam,
+                Row::EqLo(k) => out.lam_eq[k] -= lam,
+                Row::In(k) => out.lam_in[k] = lam.max(0.0),
                 Row::Bound(_) => {}
             }
         }

@@ -57,7 +57,7 @@ impl Qp {
             lam_eq: vec![0.0; self.ceq.len()],
             lam_in: vec![0.0; self.cin.len()],
         };
-        (solve_dense(&self.data(), &mut out), out)
+        (solve_dense(&self.data(), None, &mut out), out)
     }
 
     fn clarabel(&self) -> (QpStatus, QpSolution) {
@@ -424,4 +424,211 @@ fn not_positive_definite_fails_and_falls_back() {
         QpStatus::Solved
     );
     assert!(max_diff(&out.d, &[-1.0; 3]) <= 1e-7, "{:?}", out.d);
+}
+
+impl Qp {
+    fn dense_elastic(&self, rho: f64) -> (DenseStatus, QpSolution) {
+        let mut out = QpSolution {
+            d: vec![0.0; self.grad.len()],
+            lam_eq: vec![0.0; self.ceq.len()],
+            lam_in: vec![0.0; self.cin.len()],
+        };
+        (solve_dense(&self.data(), Some(rho), &mut out), out)
+    }
+
+    fn clarabel_elastic(&self, rho: f64) -> (QpStatus, QpSolution) {
+        let mut out = QpSolution::default();
+        let mut working = vec![true; self.cin.len()];
+        let st = solve_clarabel(&self.data(), &mut working, Some(rho), 200, &mut out);
+        (st, out)
+    }
+
+    /// `½dᵀBd + gᵀd + ρ (Σ|c_E + J_E d| + Σ max(0, c_I + J_I d))`.
+    fn elastic_objective(&self, d: &[f64], rho: f64) -> f64 {
+        let n = d.len();
+        let mut f = self.objective(d);
+        for k in 0..self.ceq.len() {
+            let v: f64 = self.ceq[k] + (0..n).map(|c| self.jeq[(k, c)] * d[c]).sum::<f64>();
+            f += rho * v.abs();
+        }
+        for k in 0..self.cin.len() {
+            let v: f64 = self.cin[k] + (0..n).map(|c| self.jin[(k, c)] * d[c]).sum::<f64>();
+            f += rho * v.max(0.0);
+        }
+        f
+    }
+
+    /// KKT error of the elastic problem: stationarity with the bound rule,
+    /// bounds, and per row `λ ∈ [0, ρ]` (`[−ρ, ρ]` on equalities) equal to
+    /// the subgradient of the penalty: `0` if satisfied strictly, `ρ` if
+    /// violated (`±ρ` by the sign of an equality's residual).
+    fn elastic_kkt_error(&self, s: &QpSolution, rho: f64) -> f64 {
+        let n = self.grad.len();
+        let mut err = 0.0f64;
+        let mut stat = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut r = self.grad[i];
+            for j in 0..n {
+                r += self.hess[(i, j)] * s.d[j];
+            }
+            for (k, l) in s.lam_eq.iter().enumerate() {
+                r += self.jeq[(k, i)] * l;
+            }
+            for (k, l) in s.lam_in.iter().enumerate() {
+                r += self.jin[(k, i)] * l;
+            }
+            stat.push(r);
+        }
+        for (i, rho_i) in stat.iter().enumerate() {
+            let at_hi = (s.d[i] - self.hi[i]).abs() <= 1e-9;
+            let at_lo = (s.d[i] - self.lo[i]).abs() <= 1e-9;
+            let e = match (at_lo, at_hi) {
+                (true, true) => 0.0,
+                (false, true) => rho_i.max(0.0),
+                (true, false) => (-rho_i).max(0.0),
+                (false, false) => rho_i.abs(),
+            };
+            err = err.max(e / (1.0 + rho));
+            err = err.max(self.lo[i] - s.d[i]).max(s.d[i] - self.hi[i]);
+        }
+        let rel = |l: f64| l / rho;
+        for k in 0..self.ceq.len() {
+            let v: f64 = self.ceq[k] + (0..n).map(|c| self.jeq[(k, c)] * s.d[c]).sum::<f64>();
+            let l = rel(s.lam_eq[k]);
+            err = err.max(l.abs() - 1.0);
+            if v > 1e-9 {
+                err = err.max((l - 1.0).abs());
+            } else if v < -1e-9 {
+                err = err.max((l + 1.0).abs());
+            }
+        }
+        for k in 0..self.cin.len() {
+            let v: f64 = self.cin[k] + (0..n).map(|c| self.jin[(k, c)] * s.d[c]).sum::<f64>();
+            let l = rel(s.lam_in[k]);
+            err = err.max(-l).max(l - 1.0);
+            if v > 1e-9 {
+                err = err.max((l - 1.0).abs());
+            } else if v < -1e-9 {
+                err = err.max(l.abs());
+            }
+        }
+        err
+    }
+}
+
+/// A QP whose rows are mostly inconsistent (random offsets), with bounds
+/// around 0 as in the SQP (`lo ≤ 0 ≤ hi`).
+fn inconsistent_qp(rng: &mut ChaCha8Rng, n: usize, m: usize, me: usize) -> Qp {
+    let mut qp = random_qp(rng, n, m, me);
+    for c in &mut qp.cin {
+        *c = rng.random_range(-1.0..3.0);
+    }
+    for c in &mut qp.ceq {
+        *c = rng.random_range(-2.0..2.0);
+    }
+    for i in 0..n {
+        if qp.lo[i].is_finite() {
+            qp.lo[i] = -rng.random_range(0.0..2.0);
+        }
+        if qp.hi[i].is_finite() {
+            qp.hi[i] = rng.random_range(0.0..2.0);
+        }
+    }
+    qp
+}
+
+#[test]
+fn elastic_qps_match_clarabel() {
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let mut relaxed = 0;
+    for case in 0..200 {
+        let m = rng.random_range(10..=300);
+        let me = if case % 3 == 0 {
+            rng.random_range(1..=2)
+        } else {
+            0
+        };
+        let rho = [1.0, 10.0, 1e3][case % 3];
+        let qp = if case % 4 == 0 {
+            random_qp(&mut rng, 5, m, me)
+        } else {
+            inconsistent_qp(&mut rng, 5, m, me)
+        };
+        let what = format!("case {case} (m = {m}, me = {me}, ρ = {rho})");
+        let (st, dense) = qp.dense_elastic(rho);
+        assert_eq!(st, DenseStatus::Solved, "{what}");
+        let (cst, cl) = qp.clarabel_elastic(rho);
+        assert_eq!(cst, QpStatus::Solved, "{what}");
+        let dx = max_diff(&dense.d, &cl.d);
+        assert!(dx <= 1e-6, "{what}: |Δd| = {dx:e}");
+        let (fd, fc) = (
+            qp.elastic_objective(&dense.d, rho),
+            qp.elastic_objective(&cl.d, rho),
+        );
+        assert!(
+            (fd - fc).abs() <= 1e-6 * (1.0 + fc.abs()),
+            "{what}: f {fd} vs {fc}"
+        );
+        let e = qp.elastic_kkt_error(&dense, rho);
+        assert!(e <= 1e-7, "{what}: KKT error {e:e}");
+        if dense.lam_in.contains(&rho) {
+            relaxed += 1;
+        }
+    }
+    // The set really exercises the relaxation (rows at the cap ρ).
+    assert!(relaxed >= 100, "only {relaxed} cases with elastic rows");
+}
+
+#[test]
+fn elastic_of_a_feasible_qp_with_large_rho_is_the_qp() {
+    // Exact penalty: with ρ above the multipliers the relaxation has the
+    // QP's solution.
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    for case in 0..50 {
+        let qp = random_qp(&mut rng, 5, 40, case % 2);
+        let (st, s) = qp.dense();
+        assert_eq!(st, DenseStatus::Solved);
+        let lmax = s
+            .lam_in
+            .iter()
+            .chain(&s.lam_eq)
+            .fold(0.0f64, |m, l| m.max(l.abs()));
+        let (st, e) = qp.dense_elastic(10.0 * lmax + 1.0);
+        assert_eq!(st, DenseStatus::Solved);
+        assert!(max_diff(&s.d, &e.d) <= 1e-9, "case {case}");
+        assert!(max_diff(&s.lam_in, &e.lam_in) <= 1e-7, "case {case}");
+    }
+}
+
+#[test]
+fn elastic_of_contradicting_rows_splits_the_violation() {
+    // min ½x² s.t. x ≤ −1, −x ≤ −1 (x ≥ 1) with penalty ρ: the elastic
+    // objective ½x² + ρ(max(0, x + 1) + max(0, 1 − x)) is ½x² + 2ρ on
+    // [−1, 1], so x = 0 with both rows violated (λ = ρ each).
+    let qp = Qp {
+        hess: DMatrix::identity(1, 1),
+        grad: vec![0.0],
+        jeq: DMatrix::zeros(0, 1),
+        ceq: vec![],
+        jin: DMatrix::from_row_slice(2, 1, &[1.0, -1.0]),
+        cin: vec![1.0, 1.0],
+        lo: vec![f64::NEG_INFINITY],
+        hi: vec![f64::INFINITY],
+    };
+    assert_eq!(qp.dense().0, DenseStatus::Infeasible);
+    let (st, s) = qp.dense_elastic(5.0);
+    assert_eq!(st, DenseStatus::Solved);
+    assert!(s.d[0].abs() <= 1e-12, "{:?}", s.d);
+    assert_eq!(s.lam_in, vec![5.0, 5.0]);
+    // x ≤ 2 and x ≥ 3 with g = −10, ρ = 1: for x > 3 only x ≤ 2 is
+    // violated and the derivative x − 10 + ρ vanishes at x = 9.
+    let qp = Qp {
+        grad: vec![-10.0],
+        cin: vec![-2.0, 3.0],
+        ..qp
+    };
+    let (st, s) = qp.dense_elastic(1.0);
+    assert_eq!(st, DenseStatus::Solved);
+    assert!((s.d[0] - 9.0).abs() <= 1e-12, "{:?}", s.d);
+    assert_eq!(s.lam_in, vec![1.0, 0.0]);
 }

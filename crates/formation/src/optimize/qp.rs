@@ -17,13 +17,14 @@
 //! convex, so a solution of the reduced QP that satisfies every dropped row
 //! is a solution of the full QP: screening changes the speed, not the answer.
 //!
-//! **Dense path.** A non-elastic QP with at most
-//! [`MAX_DENSE_VARS`] variables (the reduced five-variable formation
-//! problem) goes to [`solve_dense`] with all rows (no screening: checking a
-//! row costs as much as screening it). Its answer is the same QP's solution;
-//! when it fails (not positive definite, iteration cap, KKT check) the QP is
-//! solved by clarabel as below, so the result is never worse. Elastic QPs
-//! add one slack per row and always go to clarabel.
+//! **Dense path.** A QP with at most [`MAX_DENSE_VARS`] variables (the
+//! reduced five-variable formation problem), elastic or not, goes to
+//! [`solve_dense`] with all rows (no screening: checking a row costs as much
+//! as screening it); the elastic relaxation is solved there without slack
+//! variables, by capping the row multipliers at `ρ`. Its answer is the same
+//! QP's solution; when it fails (not positive definite, iteration cap, KKT
+//! check) the QP is solved by clarabel as below, so the result is never
+//! worse.
 //!
 //! **Elastic mode.** When the linearization is inconsistent the rows are
 //! relaxed with non-negative slacks penalised in L1 with weight `ρ`:
@@ -90,7 +91,7 @@ pub(crate) fn linearized(j: &DMatrix<f64>, c: &[f64], k: usize, d: &[f64]) -> f6
     v
 }
 
-/// Solves the QP: densely when small and not elastic, else by clarabel with
+/// Solves the QP: densely when small, else (or when that fails) by clarabel with
 /// the inequality rows marked in `working` (grown as needed, see the module
 /// docs). `elastic = Some(ρ)` solves the elastic relaxation instead.
 pub(crate) fn solve_qp(
@@ -104,8 +105,8 @@ pub(crate) fn solve_qp(
     out.d.resize(n, 0.0);
     out.lam_eq.resize(qp.ceq.len(), 0.0);
     out.lam_in.resize(qp.cin.len(), 0.0);
-    if elastic.is_none() && n <= MAX_DENSE_VARS {
-        match solve_dense(qp, out) {
+    if n <= MAX_DENSE_VARS {
+        match solve_dense(qp, elastic, out) {
             DenseStatus::Solved => return QpStatus::Solved,
             DenseStatus::Infeasible => return QpStatus::Infeasible,
             DenseStatus::Failed => {}
