@@ -353,11 +353,22 @@ impl Reader<'_> {
                 Some(Payload::Costs(rows))
             }
             REGION => {
+                // `len` checked that the n × 32 bytes are there.
                 let n = self.len(32)?;
-                let mut planes = Vec::with_capacity(n);
-                for _ in 0..n {
-                    planes.push(self.f64s()?);
-                }
+                let end = self.at + 32 * n;
+                let planes = self.b[self.at..end]
+                    .chunks_exact(32)
+                    .map(|c| {
+                        let mut p = [0.0; 4];
+                        for (x, b) in p.iter_mut().zip(c.chunks_exact(8)) {
+                            *x = f64::from_le_bytes([
+                                b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7],
+                            ]);
+                        }
+                        p
+                    })
+                    .collect();
+                self.at = end;
                 Some(Payload::Region(planes))
             }
             PART if outer => {
