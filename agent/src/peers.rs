@@ -34,12 +34,27 @@ fn alive(mission: &str) -> Option<BTreeSet<u32>> {
     })
 }
 
+/// Steps in a row a peer may be absent from the agreed view (its cost row
+/// or its group's summary missing, after the rounds' patience) before it
+/// is suspected even though some of its messages still get through. Two
+/// groups flying side by side without hearing each other plan with each
+/// other's bodies where they were, not where they go: in the forest with
+/// r_com 2 m they were absent for 35 steps (1 s of wall time) and touched.
+pub const ABSENT_STEPS: u32 = 3;
+
 /// Last time each peer completed a round with this agent, and which
 /// peers missed the last exchange they were expected in.
 #[derive(Debug)]
 pub struct PeerWatch {
     last_heard: BTreeMap<u32, Instant>,
+    /// The step in which each peer last completed an exchange.
+    heard_step: BTreeMap<u32, u64>,
+    /// The current step ([`PeerWatch::begin_step`]).
+    step: u64,
     missed: BTreeSet<u32>,
+    /// Since when, and for how many steps, each peer has been absent from
+    /// the step's agreed view without a break (see [`PeerWatch::suspects`]).
+    absent_since: BTreeMap<u32, (Instant, u32)>,
     timeout: Duration,
 }
 
@@ -49,7 +64,10 @@ impl PeerWatch {
         let now = Instant::now();
         Self {
             last_heard: ids.into_iter().map(|i| (i, now)).collect(),
+            heard_step: BTreeMap::new(),
+            step: 0,
             missed: BTreeSet::new(),
+            absent_since: BTreeMap::new(),
             timeout,
         }
     }
@@ -59,8 +77,14 @@ impl PeerWatch {
         let now = Instant::now();
         for i in ids {
             self.last_heard.insert(i, now);
+            self.heard_step.insert(i, self.step);
             self.missed.remove(&i);
         }
+    }
+
+    /// Step `step` begins (the start barrier counts as heard at step 0).
+    pub fn begin_step(&mut self, step: u64) {
+        self.step = step;
     }
 
     /// `ids` were expected in an exchange and did not complete it.
@@ -70,7 +94,7 @@ impl PeerWatch {
 
     /// Of `silent`, the peers worth waiting for beyond the round timeout:
     /// alive in `mission`, not already missing from their previous
-    /// exchange, and heard within half the peer timeout. A peer that
+    /// exchange, and heard in this step or the previous one. A peer that
     /// answered last time and is late now is busy (a loaded core); one
     /// that missed its last exchange too, or has not been heard for a
     /// while, is hung or out of reach (a partition), and waiting
@@ -78,12 +102,11 @@ impl PeerWatch {
     /// agent's component fall behind the lockstep simulator while the
     /// heartbeat deadline runs anyway.
     pub fn worth_waiting_for(&self, mission: &str, silent: &BTreeSet<u32>) -> BTreeSet<u32> {
-        let recent = self.timeout / 2;
         let fresh: BTreeSet<u32> = silent
             .iter()
             .copied()
             .filter(|i| !self.missed.contains(i))
-            .filter(|i| self.last_heard.get(i).is_some_and(|t| t.elapsed() < recent))
+            .filter(|i| self.heard_step.get(i).is_none_or(|k| k + 1 >= self.step))
             .collect();
         if fresh.is_empty() {
             return fresh;
@@ -92,10 +115,21 @@ impl PeerWatch {
     }
 
     /// Of the peers in `absent` (expected but not heard this step), those
-    /// whose node is not alive in `mission`, or that have been silent for
-    /// the peer timeout. Lists the mission's nodes only when `absent` is
-    /// non-empty (a directory scan).
-    pub fn suspects(&self, mission: &str, absent: &BTreeSet<u32>) -> BTreeSet<u32> {
+    /// whose node is not alive in `mission`, that have been silent for
+    /// the peer timeout, or that have been absent at every step for the
+    /// peer timeout or for [`ABSENT_STEPS`] steps. The last catches a peer whose round messages still
+    /// arrive now and then (it is a neighbour of somebody by stale
+    /// positions) but whose group summary never does: the two groups of a
+    /// split that drifted out of r_com of each other would otherwise fly
+    /// on as one swarm that cannot agree, and converge on the same goal.
+    /// Lists the mission's nodes only when `absent` is non-empty (a
+    /// directory scan).
+    pub fn suspects(&mut self, mission: &str, absent: &BTreeSet<u32>) -> BTreeSet<u32> {
+        let now = Instant::now();
+        self.absent_since.retain(|i, _| absent.contains(i));
+        for i in absent {
+            self.absent_since.entry(*i).or_insert((now, 0)).1 += 1;
+        }
         if absent.is_empty() {
             return BTreeSet::new();
         }
@@ -109,7 +143,11 @@ impl PeerWatch {
                     .last_heard
                     .get(i)
                     .is_none_or(|t| t.elapsed() >= self.timeout);
-                gone || silent
+                let away = self
+                    .absent_since
+                    .get(i)
+                    .is_some_and(|(t, k)| t.elapsed() >= self.timeout || *k >= ABSENT_STEPS);
+                gone || silent || away
             })
             .collect()
     }

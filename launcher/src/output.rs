@@ -65,7 +65,11 @@ impl Flight {
                 ..
             } => {
                 self.collisions = self.collisions.max(collisions);
-                self.world_steps.push((step, t, positions));
+                // Steps simulated while the children stop are not part of
+                // the flight (how many there are is a race).
+                if !self.ended {
+                    self.world_steps.push((step, t, positions));
+                }
             }
             WorldEvent::Collision {
                 t,
@@ -98,6 +102,11 @@ impl Flight {
     pub fn agent(&mut self, e: AgentEvent) {
         match e {
             AgentEvent::Ready { .. } => {}
+            // A step after the last world step of the flight is not part
+            // of it (the agents are being stopped: one that exits first is
+            // `Dead` to the others, who may still report it lost). The
+            // last step's own records may come after the world's line.
+            AgentEvent::Step(s) if self.ended && Some(s.step) > self.last_step() => {}
             AgentEvent::Step(s) => {
                 let at = s
                     .events
@@ -153,6 +162,14 @@ impl Flight {
     /// The outcome is decided (see `ended`).
     pub fn end(&mut self) {
         self.ended = true;
+        if let Some(last) = self.last_step() {
+            self.agent_steps.retain(|&(step, _), _| step <= last);
+            self.drop_reports.retain(|&(_, step, _, _)| step <= last);
+        }
+    }
+
+    fn last_step(&self) -> Option<u64> {
+        self.world_steps.last().map(|w| w.0)
     }
 
     /// Records an injected fault (`agent`: the agent it hit).

@@ -224,11 +224,12 @@ fn forest_loses_a_whole_group_member_by_member() {
         .map(|l| l["dropped_step"].as_u64().unwrap())
         .max()
         .unwrap();
+    // (The three may split again later around a trunk, as any team can.)
     let after: Vec<Value> = agent_steps(&run)
         .into_iter()
-        .filter(|r| r["step"].as_u64().unwrap() > last_drop)
+        .filter(|r| r["step"].as_u64().unwrap() == last_drop + 1)
         .collect();
-    assert!(!after.is_empty());
+    assert_eq!(after.len(), 3, "{after:?}");
     for r in &after {
         assert_eq!(r["split"], false, "{r}");
         assert_eq!(r["members"], serde_json::json!([0, 1, 2]), "{r}");
