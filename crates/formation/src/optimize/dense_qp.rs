@@ -533,27 +533,11 @@ impl<'a, 'b> Solver<'a, 'b> {
                 }
             }
         }
-        // Scan positions follow `index`: per position `[a, b, ‖a‖₂, ‖a‖₁]`.
+        // Scan positions follow `index`; the normals are stored by column
+        // (`cols[c · total + k]`) so that pricing a block is a few
+        // contiguous multiply-adds.
         let total = min + 2 * meq + nb;
         let n = self.n;
-        let stride = n + 3;
-        let mut tab = vec![0.0; total * stride];
-        for (k, t) in tab.chunks_exact_mut(stride).enumerate() {
-            let row = if k < min {
-                Row::In(k)
-            } else if k < min + meq {
-                Row::EqHi(k - min)
-            } else if k < min + 2 * meq {
-                Row::EqLo(k - min - meq)
-            } else {
-                Row::Bound(k - min - 2 * meq)
-            };
-            let (a, b) = self.normal(row);
-            t[..n].copy_from_slice(&a[..n]);
-            t[n] = b;
-            t[n + 1] = dot(&a, &a, n).sqrt();
-            t[n + 2] = a[..n].iter().map(|v| v.abs()).sum();
-        }
         let row_at = |k: usize| {
             if k < min {
                 Row::In(k)
@@ -565,52 +549,70 @@ impl<'a, 'b> Solver<'a, 'b> {
                 Row::Bound(k - min - 2 * meq)
             }
         };
+        let mut cols = vec![0.0; n * total];
+        let mut rhs = vec![0.0; total];
+        let mut norm2 = vec![0.0; total];
+        let mut norm1 = vec![0.0; total];
+        for k in 0..total {
+            let (a, b) = self.normal(row_at(k));
+            for c in 0..n {
+                cols[c * total + k] = a[c];
+            }
+            rhs[k] = b;
+            norm2[k] = dot(&a, &a, n).sqrt();
+            norm1[k] = a[..n].iter().map(|v| v.abs()).sum();
+        }
         let mut is_active = vec![false; total];
+        let mut sbuf = vec![0.0; WINDOW.min(total)];
         // Partial pricing: the most violated row (or, elastic mode, the most
-        // strictly satisfied elastic row, by distance `|s| / ‖a‖`) among the
-        // next `WINDOW` rows from a cyclic cursor; any violated row is a
-        // valid choice for the dual method, and a full cycle without one
-        // proves optimality. With at most `WINDOW` rows this is the classic
-        // most-violated rule; with thousands of rows (elastic mode at large
-        // n) it keeps each addition from costing a full scan.
+        // strictly satisfied elastic row, by distance `|s| / ‖a‖`) in the
+        // next block of `WINDOW` rows from a cyclic cursor that holds one;
+        // any violated row is a valid choice for the dual method, and a full
+        // cycle without one proves optimality. With at most `WINDOW` rows
+        // this is the classic most-violated rule; with thousands of rows
+        // (elastic mode at large n) it keeps each addition from costing a
+        // full scan.
         let mut cursor = 0;
         loop {
             let mut best = None;
             let mut best_v = 0.0;
             let mut seen = 0;
-            let mut window = 0;
             let dmax = self.d[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            while seen < total && (best.is_none() || window < WINDOW) {
-                let k = cursor;
-                cursor = if cursor + 1 == total { 0 } else { cursor + 1 };
-                seen += 1;
-                window += 1;
-                if is_active[k] || (!elastic && k >= min && k < min + 2 * meq) {
-                    continue;
+            while seen < total && best.is_none() {
+                let start = cursor;
+                let end = (start + WINDOW).min(total);
+                let sb = &mut sbuf[..end - start];
+                for (sv, b) in sb.iter_mut().zip(&rhs[start..end]) {
+                    *sv = -b;
                 }
-                let t = &tab[k * stride..(k + 1) * stride];
-                let mut sk = -t[n];
-                for (ai, di) in t[..n].iter().zip(&self.d) {
-                    sk += ai * di;
-                }
-                let tol = FEAS_TOL * (1.0 + t[n].abs() + t[n + 2] * dmax);
-                let norm = t[n + 1];
-                let (excess, reversed) = if self.elastic[k] {
-                    (-sk, true)
-                } else {
-                    (sk, false)
-                };
-                if excess > tol {
-                    let v = if norm > 0.0 {
-                        excess / norm
-                    } else {
-                        f64::INFINITY
-                    };
-                    if best.is_none() || v > best_v {
-                        best = Some((row_at(k), reversed));
-                        best_v = v;
+                for c in 0..n {
+                    let dc = self.d[c];
+                    let col = &cols[c * total + start..c * total + end];
+                    for (sv, a) in sb.iter_mut().zip(col) {
+                        *sv += a * dc;
                     }
                 }
+                for (j, &sk) in sb.iter().enumerate() {
+                    let k = start + j;
+                    if is_active[k] || (!elastic && k >= min && k < min + 2 * meq) {
+                        continue;
+                    }
+                    let tol = FEAS_TOL * (1.0 + rhs[k].abs() + norm1[k] * dmax);
+                    let excess = if self.elastic[k] { -sk } else { sk };
+                    if excess > tol {
+                        let v = if norm2[k] > 0.0 {
+                            excess / norm2[k]
+                        } else {
+                            f64::INFINITY
+                        };
+                        if best.is_none() || v > best_v {
+                            best = Some((row_at(k), self.elastic[k]));
+                            best_v = v;
+                        }
+                    }
+                }
+                seen += end - start;
+                cursor = if end == total { 0 } else { end };
             }
             let Some((row, reversed)) = best else {
                 return DenseStatus::Solved;
