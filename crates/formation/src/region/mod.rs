@@ -8,6 +8,7 @@ mod iris;
 mod mvie;
 mod polytope;
 mod rows;
+mod seidel;
 mod separate;
 mod union;
 

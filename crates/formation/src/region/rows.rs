@@ -63,10 +63,27 @@ const LP_ACCURACY: Accuracy = Accuracy {
 /// 3. row `i` is dropped when the LP `max aᵢᵀ x  s.t.  aⱼᵀ x ≤ bⱼ (j ≠ i kept),
 ///    aᵢᵀ x ≤ bᵢ + 1` attains at most `bᵢ + tol` (clarabel).
 ///
+/// Most rows of a merged region are facets (≈ 19 of 21 in the forest), so
+/// step 3 first looks for a witness that needs no LP: from the Chebyshev
+/// centre `x₀` of the rows (one LP for all), the ray `x₀ + t aᵢ` meets
+/// the other kept rows first at `t* = min_{j: aⱼᵀaᵢ > 0} (bⱼ − aⱼᵀx₀) /
+/// aⱼᵀaᵢ`; when `aᵢᵀx₀ + t* > bᵢ + tol`, points of the ray just before
+/// `t*` satisfy every other kept row and violate row `i` by more than
+/// `tol`, so the LP's maximum is above `bᵢ + tol` and the row is kept
+/// without solving it. Rows without such a witness get the LP.
+///
 /// The result is in the canonical order (input order does not matter).
 /// An empty (infeasible) polytope is returned after steps 1-2 only.
 /// A non-finite or negative `tol` is treated as 0.
 pub fn remove_redundant<const D: usize>(p: &Polytope<D>, tol: f64) -> Polytope<D> {
+    remove_redundant_with(p, tol, true).0
+}
+
+fn remove_redundant_with<const D: usize>(
+    p: &Polytope<D>,
+    tol: f64,
+    witnesses: bool,
+) -> (Polytope<D>, usize) {
     let tol = if tol.is_finite() && tol > 0.0 {
         tol
     } else {
@@ -98,12 +115,32 @@ pub fn remove_redundant<const D: usize>(p: &Polytope<D>, tol: f64) -> Polytope<D
             }
         }
     }
-    // Step 3: LP per row, in canonical order.
+    // Step 3: LP per row, in canonical order, unless a ray witness keeps it.
+    let mut lps = 0;
+    let centre = if witnesses {
+        chebyshev_centre(&valid, &keep)
+    } else {
+        None
+    };
     for i in 0..m {
         if !keep[i] {
             continue;
         }
-        match implied_max(&valid, &keep, i) {
+        if let Some(x0) = &centre
+            && ray_witness(&valid, &keep, i, x0, tol)
+        {
+            continue;
+        }
+        lps += 1;
+        let outcome = match &centre {
+            Some(x0) if D <= 3 => match implied_max_seidel(&valid, &keep, i, x0) {
+                Some(v) => LpOutcome::Max(v),
+                // Infeasible by Seidel's test: let clarabel decide.
+                None => implied_max(&valid, &keep, i),
+            },
+            _ => implied_max(&valid, &keep, i),
+        };
+        match outcome {
             LpOutcome::Max(v) if v <= valid.b[i] + tol => keep[i] = false,
             LpOutcome::Max(_) => {}
             LpOutcome::Infeasible => break,
@@ -114,12 +151,102 @@ pub fn remove_redundant<const D: usize>(p: &Polytope<D>, tol: f64) -> Polytope<D
         out.a.push(valid.a[i]);
         out.b.push(valid.b[i]);
     }
-    out
+    (out, lps)
 }
 
 enum LpOutcome {
     Max(f64),
     Infeasible,
+}
+
+/// The Chebyshev centre of the kept rows (unit normals): `max r  s.t.
+/// aⱼᵀ x + r ≤ bⱼ, 0 ≤ r ≤ 1`. `None` when the rows leave no interior
+/// (`r ≤ 1e-9`), the LP fails, or the point misses a row by more than
+/// 1e-9 (then every row goes to its own LP, as without witnesses).
+fn chebyshev_centre<const D: usize>(p: &Polytope<D>, keep: &[bool]) -> Option<SVector<f64, D>> {
+    let mut a = Triplets::default();
+    let mut b = Vec::new();
+    for j in (0..p.len()).filter(|&j| keep[j]) {
+        for k in 0..D {
+            a.push(b.len(), k, p.a[j][k]);
+        }
+        a.push(b.len(), D, 1.0);
+        b.push(p.b[j]);
+    }
+    if b.is_empty() {
+        return None;
+    }
+    a.push(b.len(), D, 1.0);
+    b.push(1.0);
+    a.push(b.len(), D, -1.0);
+    b.push(0.0);
+    let mut q = vec![0.0; D + 1];
+    q[D] = -1.0;
+    let cones = [NonnegativeConeT(b.len())];
+    let sol = conic::solve(D + 1, Triplets::default(), &q, a, &b, &cones, LP_ACCURACY).ok()?;
+    if !matches!(
+        sol.status,
+        SolverStatus::Solved | SolverStatus::AlmostSolved
+    ) {
+        return None;
+    }
+    let x = SVector::<f64, D>::from_fn(|k, _| sol.x[k]);
+    let r = sol.x[D];
+    let inside = (0..p.len())
+        .filter(|&j| keep[j])
+        .all(|j| p.a[j].dot(&x) <= p.b[j] + 1e-9);
+    (r > 1e-9 && x.iter().all(|v| v.is_finite()) && inside).then_some(x)
+}
+
+/// Whether the ray from `x0` along `aᵢ` gets past `bᵢ + tol` before the
+/// other kept rows stop it (see [`remove_redundant`]): a proof that row
+/// `i` is not implied by them. A conservative margin of 1e-12 (relative)
+/// keeps borderline rows for the LP.
+fn ray_witness<const D: usize>(
+    p: &Polytope<D>,
+    keep: &[bool],
+    i: usize,
+    x0: &SVector<f64, D>,
+    tol: f64,
+) -> bool {
+    let ai = &p.a[i];
+    let need = p.b[i] + tol - ai.dot(x0);
+    if need.is_nan() || need <= 0.0 {
+        return false;
+    }
+    let mut reach = f64::INFINITY;
+    for j in (0..p.len()).filter(|&j| keep[j] && j != i) {
+        let c = p.a[j].dot(ai);
+        if c > 1e-12 {
+            reach = reach.min((p.b[j] - p.a[j].dot(x0)) / c);
+        }
+    }
+    reach > need + 1e-12 * (1.0 + need.abs())
+}
+
+/// [`implied_max`] by [`super::seidel`] in coordinates centred on `x0`
+/// (a point of the region): `Some(max)`, or `None` when Seidel's LP finds
+/// the rows infeasible.
+fn implied_max_seidel<const D: usize>(
+    p: &Polytope<D>,
+    keep: &[bool],
+    i: usize,
+    x0: &SVector<f64, D>,
+) -> Option<f64> {
+    let shifted = |j: usize| {
+        (
+            p.a[j].iter().copied().collect::<Vec<f64>>(),
+            p.b[j] - p.a[j].dot(x0),
+        )
+    };
+    let mut rows: Vec<(Vec<f64>, f64)> = (0..p.len())
+        .filter(|&j| keep[j] && j != i)
+        .map(shifted)
+        .collect();
+    let (ai, bi) = shifted(i);
+    rows.push((ai.clone(), bi + 1.0));
+    let z = super::seidel::maximize(&ai, &rows)?;
+    Some(ai.iter().zip(&z).map(|(a, z)| a * z).sum::<f64>() + p.a[i].dot(x0))
 }
 
 /// `max aᵢᵀ x` over the kept rows other than `i`, capped by `aᵢᵀ x ≤ bᵢ + 1`.
@@ -253,5 +380,59 @@ mod tests {
         let odd = from_rows(&[[2.0, 0.0, 0.0, 4.0], [f64::NAN, 0.0, 0.0, 1.0], [0.0; 4]]);
         assert_eq!(odd.a, vec![Vector3::new(1.0, 0.0, 0.0)]);
         assert_eq!(odd.b, vec![2.0]);
+    }
+
+    /// The ray witnesses only skip LPs: on random polytopes (facets
+    /// tangent to the unit sphere, rows tangent to larger spheres that
+    /// may or may not cut, near-parallel copies, a box) the kept rows are
+    /// exactly those of the LP for every row, and some rows go each way.
+    #[test]
+    fn witnesses_keep_exactly_what_the_lps_keep() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (mut kept, mut dropped) = (0, 0);
+        let mut lps = (0, 0);
+        for _ in 0..200 {
+            let mut p = Polytope::from_box(&Vector3::repeat(-3.0), &Vector3::repeat(3.0));
+            let unit = |rng: &mut rand_chacha::ChaCha8Rng| loop {
+                let v = Vector3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                );
+                if v.norm() > 0.1 && v.norm() < 1.0 {
+                    return v.normalize();
+                }
+            };
+            let facets = rng.random_range(4..30);
+            for _ in 0..facets {
+                let a = unit(&mut rng);
+                let r = rng.random_range(0.8..2.5);
+                p.push(a, r);
+                if rng.random_bool(0.2) {
+                    // A near-parallel copy, looser by more than tol.
+                    let b = (a + unit(&mut rng) * 1e-3).normalize();
+                    p.push(b, r + rng.random_range(0.0..1e-3));
+                }
+            }
+            let (fast, fast_lps) = remove_redundant_with(&p, 1e-9, true);
+            let (slow, slow_lps) = remove_redundant_with(&p, 1e-9, false);
+            assert_eq!(fast, slow);
+            kept += fast.len();
+            dropped += p.len() - fast.len();
+            lps.0 += fast_lps;
+            lps.1 += slow_lps;
+        }
+        assert!(
+            kept > 1000 && dropped > 1000,
+            "kept {kept}, dropped {dropped}"
+        );
+        // The witnesses settle over half of the kept rows here (a facet far
+        // from the centre can hide behind a nearer one along its normal),
+        // so at least a quarter of the LPs go.
+        assert!(
+            4 * lps.0 < 3 * lps.1,
+            "{lps:?}, kept {kept}, dropped {dropped}"
+        );
     }
 }
