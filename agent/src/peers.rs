@@ -15,6 +15,9 @@ use std::time::{Duration, Instant};
 /// The agents of `ids` whose node in `mission` is alive (all of them
 /// when the nodes cannot be listed: never give up on a peer for that).
 pub fn alive_agents(mission: &str, ids: &BTreeSet<u32>) -> BTreeSet<u32> {
+    if ids.is_empty() {
+        return BTreeSet::new();
+    }
     match alive(mission) {
         Some(a) => ids.intersection(&a).copied().collect(),
         None => ids.clone(),
