@@ -47,6 +47,9 @@ use std::time::{Duration, Instant};
 const SWARM: u32 = u32::MAX;
 /// How long the first sense message and the start barrier may take.
 const STARTUP: Duration = Duration::from_secs(60);
+/// When a round's silent neighbours are checked for dead processes (a
+/// killed member then costs this instead of `round_timeout_ms` per round).
+const EARLY_CHECK: Duration = Duration::from_millis(20);
 /// Most rows a single IRIS region contributes (a cap for hostile input).
 const MAX_ROWS_PER_AGENT: usize = 256;
 
@@ -427,7 +430,11 @@ impl Agent<'_> {
             Duration::from_millis(self.s.comms.peer_timeout_ms).saturating_sub(round_timeout);
         let mission = self.mission.clone();
         let peers = &self.peers;
+        let gone_mission = mission.clone();
         let probe = move |silent: &BTreeSet<u32>| peers.worth_waiting_for(&mission, silent);
+        let gone = move |silent: &BTreeSet<u32>| {
+            crate::peers::alive_agents(&gone_mission, silent).is_empty()
+        };
         let ctx = RoundCtx::new(
             header,
             membership,
@@ -436,7 +443,8 @@ impl Agent<'_> {
             &self.clock,
         )
         .map_err(|e| anyhow!("{e}"))?
-        .with_patience(patience, &probe);
+        .with_patience(patience, &probe)
+        .with_early_check(EARLY_CHECK, &gone);
         let report = run_exchange(&mut self.link, &ctx, machine, &mut self.inbox)
             .map_err(|e| anyhow!("{e}"))?;
         let heard: Vec<u32> = ctx

@@ -94,7 +94,16 @@ pub struct RoundCtx<'a> {
     /// process is running); `None`: nobody is waited for beyond
     /// `round_timeout`.
     pub probe: Option<&'a LivenessProbe<'a>>,
+    /// After this much of a round, the silent neighbours are checked once
+    /// with `gone`; when they are all gone the round ends at once instead
+    /// of at `round_timeout` (a dead member cannot answer, and the graph and
+    /// the number of rounds stay as agreed). `None`: no early check.
+    pub early_check: Option<(Duration, &'a GoneProbe<'a>)>,
 }
+
+/// Whether every one of the given neighbours is gone for good (its
+/// process dead): [`RoundCtx::early_check`].
+pub type GoneProbe<'a> = dyn Fn(&BTreeSet<u32>) -> bool + 'a;
 
 impl<'a> RoundCtx<'a> {
     /// Context from the agreed membership: neighbours `M_i` and
@@ -120,7 +129,15 @@ impl<'a> RoundCtx<'a> {
             clock,
             patience: Duration::ZERO,
             probe: None,
+            early_check: None,
         })
+    }
+
+    /// Ends a round `after` its start when every neighbour still silent
+    /// is `gone` (see [`RoundCtx::early_check`]).
+    pub fn with_early_check(mut self, after: Duration, gone: &'a GoneProbe<'a>) -> Self {
+        self.early_check = Some((after, gone));
+        self
     }
 
     /// Waits up to `patience` more for silent neighbours that `probe`
@@ -349,6 +366,32 @@ pub fn run_exchange<L: Link, M: Protocol>(
         }
         let mut deadline = t0.saturating_add(timeout_us);
         let hard = deadline.saturating_add(patience_us);
+        if let Some((after, gone)) = ctx.early_check {
+            let early = t0
+                .saturating_add(u64::try_from(after.as_micros()).unwrap_or(u64::MAX))
+                .min(deadline);
+            while !complete(&parts) {
+                let now = ctx.clock.now_us();
+                if now >= early {
+                    break;
+                }
+                match link.recv(Duration::from_micros(early - now))? {
+                    None => break,
+                    Some(env) => handle(env, ctx, round, machine, &mut parts, inbox, &mut report),
+                }
+            }
+            if !complete(&parts) {
+                let silent: BTreeSet<u32> = ctx
+                    .neighbours
+                    .iter()
+                    .copied()
+                    .filter(|j| !done(&parts, j))
+                    .collect();
+                if gone(&silent) {
+                    deadline = ctx.clock.now_us();
+                }
+            }
+        }
         loop {
             while !complete(&parts) {
                 let now = ctx.clock.now_us();

@@ -894,6 +894,59 @@ fn patience_waits_for_slow_alive_neighbours_only() {
     }
 }
 
+/// The early check ends a round whose silent neighbours are all gone long
+/// before `round_timeout`, asking about exactly the silent ones; when they
+/// are not gone the round runs to its timeout as before.
+#[test]
+fn early_check_ends_the_round_for_dead_neighbours_only() {
+    use std::cell::RefCell;
+    let members: Vec<_> = (0..3).map(|i| (i, [i as f64 * 0.5, 0.0, 0.0])).collect();
+    let group = Membership::new(members.clone());
+    for dead in [true, false] {
+        let mut links = Hub::endpoints(&ids(&members), usize::MAX);
+        let _silent = links.pop().unwrap();
+        let mut talker = links.pop().unwrap();
+        let mut me = links.pop().unwrap();
+        let e = Envelope {
+            sender: 1,
+            position: [0.5, 0.0, 0.0],
+            ..env(1, 1, Payload::Costs(vec![row_at(1)]))
+        };
+        talker.send(&e).unwrap();
+        let asked: RefCell<Vec<BTreeSet<u32>>> = RefCell::new(Vec::new());
+        let gone = |silent: &BTreeSet<u32>| {
+            asked.borrow_mut().push(silent.clone());
+            dead
+        };
+        let clock = crate::SystemClock::new();
+        let timeout = if dead {
+            Duration::from_secs(30)
+        } else {
+            Duration::from_millis(20)
+        };
+        let ctx = RoundCtx::new(
+            header(0, [0.0; 3], Phase::Costs),
+            &group,
+            100.0,
+            timeout,
+            &clock,
+        )
+        .unwrap()
+        .with_early_check(Duration::from_millis(1), &gone);
+        let mut m = MaxMerge::new(row_at(0), M, group.ids(), Dissemination::Delta).unwrap();
+        let r = run_exchange(&mut me, &ctx, &mut m, &mut Inbox::default()).unwrap();
+        assert_eq!(m.rows().keys().copied().collect::<Vec<_>>(), vec![0, 1]);
+        assert_eq!(r.missing, BTreeSet::from([2]));
+        assert_eq!(*asked.borrow(), vec![BTreeSet::from([2])]);
+        let took = Duration::from_micros(r.round_us[0]);
+        if dead {
+            assert!(took < timeout, "{took:?}");
+        } else {
+            assert!(took >= timeout, "{took:?}");
+        }
+    }
+}
+
 /// Envelopes more than one step ahead are dropped, not held: a flood of
 /// them cannot fill the inbox (no genuine peer is two steps ahead).
 #[test]
