@@ -358,9 +358,6 @@ pub fn run_exchange<L: Link, M: Protocol>(
         )?;
 
         let mut parts: BTreeMap<u32, Parts> = BTreeMap::new();
-        let done =
-            |parts: &BTreeMap<u32, Parts>, j: &u32| parts.get(j).is_some_and(Parts::complete);
-        let complete = |parts: &BTreeMap<u32, Parts>| ctx.neighbours.iter().all(|j| done(parts, j));
         for env in inbox.take(h.step, h.phase, round) {
             handle(env, ctx, round, machine, &mut parts, inbox, &mut report);
         }
@@ -370,64 +367,95 @@ pub fn run_exchange<L: Link, M: Protocol>(
             let early = t0
                 .saturating_add(u64::try_from(after.as_micros()).unwrap_or(u64::MAX))
                 .min(deadline);
-            while !complete(&parts) {
-                let now = ctx.clock.now_us();
-                if now >= early {
-                    break;
-                }
-                match link.recv(Duration::from_micros(early - now))? {
-                    None => break,
-                    Some(env) => handle(env, ctx, round, machine, &mut parts, inbox, &mut report),
-                }
-            }
-            if !complete(&parts) {
-                let silent: BTreeSet<u32> = ctx
-                    .neighbours
-                    .iter()
-                    .copied()
-                    .filter(|j| !done(&parts, j))
-                    .collect();
-                if gone(&silent) {
-                    deadline = ctx.clock.now_us();
-                }
+            let mut round_io = RoundIo {
+                link: &mut *link,
+                machine: &mut *machine,
+                inbox: &mut *inbox,
+                report: &mut report,
+            };
+            round_io.collect_until(ctx, round, &mut parts, early)?;
+            let silent = silent_neighbours(ctx, &parts);
+            if !silent.is_empty() && gone(&silent) {
+                deadline = ctx.clock.now_us();
             }
         }
         loop {
-            while !complete(&parts) {
-                let now = ctx.clock.now_us();
-                if now >= deadline {
-                    break;
-                }
-                match link.recv(Duration::from_micros(deadline - now))? {
-                    None => break,
-                    Some(env) => handle(env, ctx, round, machine, &mut parts, inbox, &mut report),
-                }
-            }
+            let mut round_io = RoundIo {
+                link: &mut *link,
+                machine: &mut *machine,
+                inbox: &mut *inbox,
+                report: &mut report,
+            };
+            round_io.collect_until(ctx, round, &mut parts, deadline)?;
             let Some(probe) = ctx.probe else { break };
-            if complete(&parts) {
-                break;
-            }
+            let silent = silent_neighbours(ctx, &parts);
             let now = ctx.clock.now_us();
-            if now >= hard {
-                break;
-            }
-            let silent: BTreeSet<u32> = ctx
-                .neighbours
-                .iter()
-                .copied()
-                .filter(|j| !done(&parts, j))
-                .collect();
-            if probe(&silent).is_empty() {
+            if silent.is_empty() || now >= hard || probe(&silent).is_empty() {
                 break;
             }
             deadline = now.saturating_add(timeout_us).min(hard);
         }
-        let silent = ctx.neighbours.iter().filter(|j| !done(&parts, j));
-        report.missing.extend(silent);
+        report.missing.extend(silent_neighbours(ctx, &parts));
         report.round_us.push(ctx.clock.now_us().saturating_sub(t0));
     }
     inbox.finish(h.step, h.phase, &mut report);
     Ok(report)
+}
+
+/// Whether every neighbour's parts of the current round are in.
+fn all_in(ctx: &RoundCtx<'_>, parts: &BTreeMap<u32, Parts>) -> bool {
+    ctx.neighbours
+        .iter()
+        .all(|j| parts.get(j).is_some_and(Parts::complete))
+}
+
+/// The neighbours whose parts of the current round are not all in.
+fn silent_neighbours(ctx: &RoundCtx<'_>, parts: &BTreeMap<u32, Parts>) -> BTreeSet<u32> {
+    ctx.neighbours
+        .iter()
+        .copied()
+        .filter(|j| !parts.get(j).is_some_and(Parts::complete))
+        .collect()
+}
+
+/// What receiving in a round works on.
+struct RoundIo<'r, L, M> {
+    link: &'r mut L,
+    machine: &'r mut M,
+    inbox: &'r mut Inbox,
+    report: &'r mut ExchangeReport,
+}
+
+impl<L: Link, M: Protocol> RoundIo<'_, L, M> {
+    /// Receives and handles envelopes until every neighbour's parts of
+    /// `round` are in or the clock reaches `until` (µs).
+    fn collect_until(
+        &mut self,
+        ctx: &RoundCtx<'_>,
+        round: u32,
+        parts: &mut BTreeMap<u32, Parts>,
+        until: u64,
+    ) -> Result<(), ConsensusError> {
+        while !all_in(ctx, parts) {
+            let now = ctx.clock.now_us();
+            if now >= until {
+                break;
+            }
+            match self.link.recv(Duration::from_micros(until - now))? {
+                None => break,
+                Some(env) => handle(
+                    env,
+                    ctx,
+                    round,
+                    self.machine,
+                    parts,
+                    self.inbox,
+                    self.report,
+                ),
+            }
+        }
+        Ok(())
+    }
 }
 
 fn send_round<L: Link>(
