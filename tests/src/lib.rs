@@ -103,24 +103,42 @@ pub fn launch(test: &str, config: &str, extra: &[&str]) -> Run {
     }
 }
 
-/// No process of this mission is running and no iceoryx2 file names it.
-pub fn assert_no_leftovers(mission: &str) {
+/// The iceoryx2 files (shared memory, node and service files) that name
+/// `mission`.
+pub fn mission_files(mission: &str) -> Vec<PathBuf> {
     let mut left = Vec::new();
     for dir in ["/dev/shm", "/tmp/iceoryx2"] {
         walk(Path::new(dir), mission, &mut left);
     }
-    assert!(
-        left.is_empty(),
-        "leftover iceoryx2 files of {mission}: {left:?}"
-    );
-    let procs = std::fs::read_dir("/proc").expect("/proc");
+    left
+}
+
+/// Running (not zombie) processes whose command line names `mission`.
+pub fn mission_processes(mission: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    let Ok(procs) = std::fs::read_dir("/proc") else {
+        return found;
+    };
     for p in procs.flatten() {
         if let Ok(cmd) = std::fs::read(p.path().join("cmdline")) {
             let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
             if cmd.contains(&format!("--mission-id {mission} ")) {
-                panic!("leftover process of {mission}: {cmd}");
+                found.push(cmd);
             }
         }
+    }
+    found
+}
+
+/// No process of this mission is running and no iceoryx2 file names it.
+pub fn assert_no_leftovers(mission: &str) {
+    let left = mission_files(mission);
+    assert!(
+        left.is_empty(),
+        "leftover iceoryx2 files of {mission}: {left:?}"
+    );
+    if let Some(cmd) = mission_processes(mission).first() {
+        panic!("leftover process of {mission}: {cmd}");
     }
 }
 

@@ -423,6 +423,66 @@ fn summary(out: &std::path::Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
+/// A mission killed with its whole process group (launcher, worldsim and
+/// agents: SIGKILL, nobody cleans up) leaves stale iceoryx2 files of dead
+/// nodes. A second `launcher run` of the same id is not refused: it
+/// removes them, flies, and leaves nothing behind.
+#[test]
+fn a_dead_missions_stale_files_are_cleaned_by_the_next_run() {
+    use std::os::unix::process::CommandExt;
+    let _t = turn();
+    let id = mission_id("stale");
+    let out = std::env::temp_dir().join(format!("formation-e2e-{id}"));
+    let mut first = Command::new(bin_dir().join("launcher"))
+        .arg("run")
+        .arg(root().join(THREE))
+        .args(["--mission-id", &id, "--progress", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    let mut err = BufReader::new(first.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    while !String::from_utf8_lossy(&seen).contains("step ") {
+        let mut chunk = Vec::new();
+        assert!(
+            err.read_until(b'\r', &mut chunk).unwrap() > 0,
+            "first mission ended early: {}",
+            String::from_utf8_lossy(&seen)
+        );
+        seen.extend_from_slice(&chunk);
+    }
+    let group = format!("-{}", first.id());
+    let kill = Command::new("kill")
+        .args(["-KILL", "--", &group])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    first.wait().unwrap();
+    // The orphaned children die from the same signal; wait until they are
+    // gone (bounded), so that the second run sees dead nodes only.
+    let gone_by = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while !swarm_tests::mission_processes(&id).is_empty() {
+        assert!(
+            std::time::Instant::now() < gone_by,
+            "killed processes linger"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(
+        !swarm_tests::mission_files(&id).is_empty(),
+        "the kill left no stale file to clean"
+    );
+    let (second, out2) = spawn("stale", THREE, &id);
+    let done = second.wait_with_output().unwrap();
+    let msg = String::from_utf8_lossy(&done.stderr);
+    assert!(done.status.success(), "{msg}");
+    assert_eq!(summary(&out2)["outcome"], "reached_goal");
+    assert_no_leftovers(&id);
+}
+
 #[test]
 fn two_concurrent_missions_do_not_see_each_other() {
     let _t = turn();
