@@ -121,6 +121,8 @@ struct Agent<'a> {
     goal: Vector3<f64>,
     /// Every agent's offset in the start formation from its centre.
     slots: BTreeMap<u32, Vector3<f64>>,
+    /// CPU time spent inside this step's consensus exchanges (µs).
+    exchange_cpu_us: u64,
 }
 
 /// What [`Agent::sense`] got.
@@ -189,6 +191,7 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         peers: PeerWatch::new(0..n as u32, Duration::from_millis(s.comms.peer_timeout_ms)),
         goal: Vector3::from(s.mission.goal),
         slots: start_slots(&s.start_positions()),
+        exchange_cpu_us: 0,
     };
     let reason = match a.run() {
         Ok(r) => r,
@@ -445,8 +448,10 @@ impl Agent<'_> {
         .map_err(|e| anyhow!("{e}"))?
         .with_patience(patience, &probe)
         .with_early_check(EARLY_CHECK, &gone);
+        let cpu0 = crate::bench::cpu_us();
         let report = run_exchange(&mut self.link, &ctx, machine, &mut self.inbox)
             .map_err(|e| anyhow!("{e}"))?;
+        self.exchange_cpu_us += crate::bench::cpu_us().saturating_sub(cpu0);
         let heard: Vec<u32> = ctx
             .neighbours
             .difference(&report.missing)
@@ -470,6 +475,8 @@ impl Agent<'_> {
         force_reassign: bool,
     ) -> Result<(Swarm, Option<FormationState>, bool)> {
         let wall = Instant::now();
+        let cpu0 = crate::bench::cpu_us();
+        self.exchange_cpu_us = 0;
         let group = swarm.group_of(self.id);
         self.p.goal = self.group_goal(swarm, &group);
         self.peers.begin_step(step);
@@ -534,6 +541,10 @@ impl Agent<'_> {
             },
             hyperplanes: merged.len(),
             planning_ms: cx.busy.as_secs_f64() * 1e3,
+            planning_cpu_ms: crate::bench::cpu_us()
+                .saturating_sub(cpu0)
+                .saturating_sub(self.exchange_cpu_us) as f64
+                / 1e3,
             stage_ms: cx.stage_ms,
             step_wall_ms: wall.elapsed().as_secs_f64() * 1e3,
             round_us: cx.round_us,

@@ -335,6 +335,7 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
     };
     let all: Vec<&AgentStep> = flight.agent_steps.values().collect();
     let planning: Vec<f64> = all.iter().map(|r| r.planning_ms).collect();
+    let planning_cpu: Vec<f64> = all.iter().map(|r| r.planning_cpu_ms).collect();
     let wall: Vec<f64> = all.iter().map(|r| r.step_wall_ms).collect();
     let rounds: Vec<f64> = all
         .iter()
@@ -378,6 +379,7 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
             .map(|r| u64::from(r.disagreements))
             .sum(),
         planning_ms: Stats::of(&planning),
+        planning_cpu_ms: Stats::of(&planning_cpu),
         step_wall_ms: Stats::of(&wall),
         consensus_round_us: Stats::of(&rounds),
         delta_t_m: dt,

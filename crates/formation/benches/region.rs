@@ -4,7 +4,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use formation::nalgebra::{Vector2, Vector3};
-use formation::region::{IrisSettings, MvieSettings, Obstacles, Polytope, iris, mvie};
+use formation::region::{
+    IrisSettings, MvieSettings, Obstacles, Polytope, iris, mvie, remove_redundant,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
@@ -141,6 +143,19 @@ fn benches(c: &mut Criterion) {
     );
     c.bench_function("iris_3d_forest_scan", |b| {
         b.iter(|| iris(black_box(&seed3), &obs3, &bounds3, &s).unwrap())
+    });
+    // The union of Alg. 3.4 before eq. 3-12's redundancy removal: the
+    // 30-facet polytope, its box, and 10 rows implied by it (looser copies).
+    let mut merged = polytope_30();
+    for (a, b) in polytope_30().a.iter().zip(polytope_30().b.iter()).take(10) {
+        merged.push(*a, b + 0.3);
+    }
+    let bx = Polytope::from_box(&Vector3::repeat(-3.0), &Vector3::repeat(3.0));
+    for (a, b) in bx.a.iter().zip(&bx.b) {
+        merged.push(*a, *b);
+    }
+    c.bench_function("remove_redundant_46_rows", |b| {
+        b.iter(|| remove_redundant(black_box(&merged), 1e-9))
     });
 }
 

@@ -79,6 +79,11 @@ pub struct AgentStep {
     pub hyperplanes: usize,
     /// Own planning time for the step, consensus waits excluded (ms).
     pub planning_ms: f64,
+    /// The same work's CPU time on the agent's thread (ms): without the
+    /// preemption by the other processes sharing the cores, i.e. what the
+    /// step costs on a UAV's own computer.
+    #[serde(default)]
+    pub planning_cpu_ms: f64,
     /// Own time per stage (ms): direction costs, IRIS region, SQP + LBAP.
     #[serde(default)]
     pub stage_ms: [f64; 3],

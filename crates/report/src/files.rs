@@ -61,6 +61,10 @@ pub struct Summary {
     pub disagreements: u64,
     /// Per-agent planning time per step (ms).
     pub planning_ms: Stats,
+    /// Per-agent planning CPU time per step (ms; the agent thread's CPU
+    /// clock over the same work as `planning_ms`).
+    #[serde(default)]
+    pub planning_cpu_ms: Stats,
     /// Per-agent wall time per step (ms).
     pub step_wall_ms: Stats,
     /// Consensus round wall time (µs).

@@ -1108,6 +1108,7 @@ pub(crate) mod tests {
                     shape: "polygon".into(),
                     hyperplanes: 6,
                     planning_ms: 1.0 + f64::from(id),
+                    planning_cpu_ms: 0.9 + f64::from(id),
                     stage_ms: [0.1, 0.4, 0.5],
                     step_wall_ms: 4.0,
                     round_us: vec![100, 200],

@@ -160,10 +160,35 @@ enum LpOutcome {
 }
 
 /// The Chebyshev centre of the kept rows (unit normals): `max r  s.t.
-/// aⱼᵀ x + r ≤ bⱼ, 0 ≤ r ≤ 1`. `None` when the rows leave no interior
+/// aⱼᵀ x + r ≤ bⱼ, 0 ≤ r ≤ 1` (Seidel's LP in `D + 1 ≤ 4` variables,
+/// clarabel when that fails). `None` when the rows leave no interior
 /// (`r ≤ 1e-9`), the LP fails, or the point misses a row by more than
 /// 1e-9 (then every row goes to its own LP, as without witnesses).
 fn chebyshev_centre<const D: usize>(p: &Polytope<D>, keep: &[bool]) -> Option<SVector<f64, D>> {
+    let inside = |x: &SVector<f64, D>, r: f64| {
+        r > 1e-9
+            && x.iter().all(|v| v.is_finite())
+            && (0..p.len())
+                .filter(|&j| keep[j])
+                .all(|j| p.a[j].dot(x) <= p.b[j] + 1e-9)
+    };
+    // Seidel's LP in D + 1 variables (x, r) first; clarabel when it fails.
+    if D <= 3 {
+        let mut rows: Vec<(Vec<f64>, f64)> = (0..p.len())
+            .filter(|&j| keep[j])
+            .map(|j| (p.a[j].iter().copied().chain([1.0]).collect(), p.b[j]))
+            .collect();
+        let unit_r = |sign: f64| (0..=D).map(|k| if k == D { sign } else { 0.0 }).collect();
+        rows.push((unit_r(1.0), 1.0));
+        rows.push((unit_r(-1.0), 0.0));
+        let c: Vec<f64> = unit_r(1.0);
+        if let Some(z) = super::seidel::maximize(&c, &rows) {
+            let x = SVector::<f64, D>::from_fn(|k, _| z[k]);
+            if inside(&x, z[D]) {
+                return Some(x);
+            }
+        }
+    }
     let mut a = Triplets::default();
     let mut b = Vec::new();
     for j in (0..p.len()).filter(|&j| keep[j]) {
@@ -191,11 +216,7 @@ fn chebyshev_centre<const D: usize>(p: &Polytope<D>, keep: &[bool]) -> Option<SV
         return None;
     }
     let x = SVector::<f64, D>::from_fn(|k, _| sol.x[k]);
-    let r = sol.x[D];
-    let inside = (0..p.len())
-        .filter(|&j| keep[j])
-        .all(|j| p.a[j].dot(&x) <= p.b[j] + 1e-9);
-    (r > 1e-9 && x.iter().all(|v| v.is_finite()) && inside).then_some(x)
+    inside(&x, sol.x[D]).then_some(x)
 }
 
 /// Whether the ray from `x0` along `aᵢ` gets past `bᵢ + tol` before the

@@ -1,5 +1,6 @@
 //! A small exact LP for the redundancy test of [`super::rows`]: Seidel's
-//! incremental algorithm in `d ≤ 3` variables.
+//! incremental algorithm in a few variables (3 for the redundancy LPs, 4
+//! for the Chebyshev centre).
 //!
 //! `max cᵀz  s.t.  aⱼᵀ z ≤ bⱼ,  |z_k| ≤ M` (the box keeps it bounded; the
 //! callers centre `z` on a point of the region and `M` is far larger than
@@ -19,13 +20,45 @@
 pub(super) const BOX: f64 = 1e3;
 /// Feasibility slack of a row test.
 const EPS: f64 = 1e-11;
+/// Most variables.
+const MAX_D: usize = 4;
+
+/// A row `aᵀz ≤ b` in at most [`MAX_D`] variables (unused entries 0).
+type Row = ([f64; MAX_D], f64);
 
 /// `max cᵀz` over `rows` (`(a, b)`: `aᵀz ≤ b`) and the box, `None` when
-/// infeasible. `c.len() == a.len() ≤ 3` for every row.
+/// infeasible or when there are more than four variables.
+/// `c.len() == a.len()` for every row.
 pub(super) fn maximize(c: &[f64], rows: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> {
     let d = c.len();
+    if d > MAX_D || rows.iter().any(|r| r.0.len() != d) {
+        return None;
+    }
+    let pack = |v: &[f64]| {
+        let mut a = [0.0; MAX_D];
+        a[..v.len()].copy_from_slice(v);
+        a
+    };
+    // Scrambled once here; the subproblems keep the order they inherit.
+    let rows: Vec<Row> = scrambled(rows.len())
+        .into_iter()
+        .map(|i| (pack(&rows[i].0), rows[i].1))
+        .collect();
+    let mut scratch: Vec<Vec<Row>> = (0..d).map(|_| Vec::with_capacity(rows.len() + 2)).collect();
+    solve(d, &pack(c), &rows, &mut scratch).map(|z| z[..d].to_vec())
+}
+
+/// Seidel's LP in `d` variables, rows taken in the given order;
+/// `scratch[k]` holds the rows of the `k`-variable subproblems (one
+/// buffer per level, reused).
+fn solve(
+    d: usize,
+    c: &[f64; MAX_D],
+    rows: &[Row],
+    scratch: &mut [Vec<Row>],
+) -> Option<[f64; MAX_D]> {
     if d == 0 {
-        return rows.iter().all(|r| r.1 >= -EPS).then(Vec::new);
+        return rows.iter().all(|r| r.1 >= -EPS).then_some([0.0; MAX_D]);
     }
     if d == 1 {
         let (mut lo, mut hi) = (-BOX, BOX);
@@ -41,17 +74,17 @@ pub(super) fn maximize(c: &[f64], rows: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> 
         if lo > hi + EPS {
             return None;
         }
-        return Some(vec![if c[0] >= 0.0 { hi.max(lo) } else { lo.min(hi) }]);
+        let mut z = [0.0; MAX_D];
+        z[0] = if c[0] >= 0.0 { hi.max(lo) } else { lo.min(hi) };
+        return Some(z);
     }
-    let mut v: Vec<f64> = c
-        .iter()
-        .map(|ck| if *ck >= 0.0 { BOX } else { -BOX })
-        .collect();
-    let n = rows.len();
-    let order = scrambled(n);
-    for (pos, &k) in order.iter().enumerate() {
-        let (a, b) = &rows[k];
-        let lhs: f64 = a.iter().zip(&v).map(|(x, y)| x * y).sum();
+    let mut v = [0.0; MAX_D];
+    for k in 0..d {
+        v[k] = if c[k] >= 0.0 { BOX } else { -BOX };
+    }
+    let (sub, deeper) = scratch.split_last_mut()?;
+    for (pos, &(a, b)) in rows.iter().enumerate() {
+        let lhs: f64 = (0..d).map(|q| a[q] * v[q]).sum();
         if lhs <= b + EPS * (1.0 + b.abs()) {
             continue;
         }
@@ -63,41 +96,31 @@ pub(super) fn maximize(c: &[f64], rows: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> 
             // 0ᵀz ≤ b with b < 0 (up to EPS): infeasible.
             return None;
         }
-        let reduce = |u: &[f64]| -> Vec<f64> {
-            (0..d)
-                .filter(|&q| q != p)
-                .map(|q| u[q] - u[p] * a[q] / a[p])
-                .collect()
+        let reduce = |u: &[f64; MAX_D]| {
+            let mut r = [0.0; MAX_D];
+            for (i, q) in (0..d).filter(|&q| q != p).enumerate() {
+                r[i] = u[q] - u[p] * a[q] / a[p];
+            }
+            r
         };
         let c2 = reduce(c);
-        let mut sub: Vec<(Vec<f64>, f64)> = order[..pos]
-            .iter()
-            .map(|&j| {
-                let (aj, bj) = &rows[j];
-                (reduce(aj), bj - aj[p] * b / a[p])
-            })
-            .collect();
-        // |z_p| ≤ BOX as rows in the other variables.
-        let unit: Vec<f64> = (0..d).map(|q| if q == p { 1.0 } else { 0.0 }).collect();
-        sub.push((reduce(&unit), BOX - b / a[p]));
-        let neg: Vec<f64> = unit.iter().map(|x| -x).collect();
-        sub.push((reduce(&neg), BOX + b / a[p]));
-        let y = maximize(&c2, &sub)?;
-        let mut z = Vec::with_capacity(d);
-        let mut it = y.iter();
-        let rest: f64 = (0..d)
-            .filter(|&q| q != p)
-            .zip(y.iter())
-            .map(|(q, yq)| a[q] * yq)
-            .sum();
-        for q in 0..d {
-            z.push(if q == p {
-                (b - rest) / a[p]
-            } else {
-                *it.next().unwrap_or(&0.0)
-            });
+        sub.clear();
+        for (aj, bj) in &rows[..pos] {
+            sub.push((reduce(aj), bj - aj[p] * b / a[p]));
         }
-        v = z;
+        // |z_p| ≤ BOX as rows in the other variables.
+        let mut unit = [0.0; MAX_D];
+        unit[p] = 1.0;
+        sub.push((reduce(&unit), BOX - b / a[p]));
+        unit[p] = -1.0;
+        sub.push((reduce(&unit), BOX + b / a[p]));
+        let y = solve(d - 1, &c2, sub, deeper)?;
+        let mut rest = 0.0;
+        for (i, q) in (0..d).filter(|&q| q != p).enumerate() {
+            v[q] = y[i];
+            rest += a[q] * y[i];
+        }
+        v[p] = (b - rest) / a[p];
     }
     Some(v)
 }
