@@ -251,10 +251,14 @@ fn three_uavs_down_to_one() {
 
 /// Partition: the ring of `faults-partition.toml` (r_com keeps only the
 /// hexagon's sides) is cut into {1, 2} and {4, 5} by killing 0 and 3.
-/// Each component drops the other (alive, out of reach), goes on as its
-/// own group(s), and nobody is left waiting: all four survivors fly to
-/// the end, to separate points (each component aims at its share of the
-/// start formation moved to the goal), with no collision.
+/// Each side drops the other's members while they are alive (`apart`),
+/// goes on as its own group(s), and nobody is left waiting: all four
+/// survivors fly to the end, to separate points (each component aims at
+/// its share of the start formation moved to the goal), with no
+/// collision. Not asserted: the step at which each side drops the dead
+/// and the other side (the sides cannot agree on it, and when a kill
+/// lands in a step decides what each side has heard), and decision
+/// digests during that transition.
 #[test]
 fn partition_each_component_goes_on() {
     let _t = turn();
@@ -263,13 +267,18 @@ fn partition_each_component_goes_on() {
         "tests/configs/faults-partition.toml",
         &["--kill", "0@step:3", "--kill", "3@step:3"],
     );
-    assert_survived(&run, &[0, 3], Fault::Kill);
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal", "{s}");
+    assert_eq!(s["collisions"], 0, "{s}");
+    // Only the killed ones are lost (the others kept reporting).
+    assert_eq!(s["agents_lost"], serde_json::json!([0, 3]), "{s}");
+    for loss in s["agents_lost_at"].as_array().unwrap() {
+        assert!(loss["dropped_step"].as_u64().is_some(), "{s}");
+    }
     let steps = agent_steps(&run);
     let left: BTreeSet<u64> = BTreeSet::from([1, 2]);
     let right: BTreeSet<u64> = BTreeSet::from([4, 5]);
-    let dropped = run.summary["agents_lost_at"][0]["dropped_step"]
-        .as_u64()
-        .unwrap();
     let last = steps
         .iter()
         .map(|r| r["step"].as_u64().unwrap())
@@ -286,21 +295,32 @@ fn partition_each_component_goes_on() {
             mine + 1 >= last,
             "agent {id} stopped at step {mine} of {last}"
         );
-        let side = if left.contains(&id) { &left } else { &right };
-        for r in own.iter().filter(|r| r["step"].as_u64().unwrap() > dropped) {
+        let (side, other) = if left.contains(&id) {
+            (&left, &right)
+        } else {
+            (&right, &left)
+        };
+        // Once the cut has settled (the last ten steps), nobody groups
+        // across it.
+        for r in own
+            .iter()
+            .filter(|r| r["step"].as_u64().unwrap() + 10 > last)
+        {
             for m in r["members"].as_array().unwrap() {
                 assert!(side.contains(&m.as_u64().unwrap()), "{r}");
             }
         }
-        let other = if left.contains(&id) {
-            "apart {4, 5}"
-        } else {
-            "apart {1, 2}"
-        };
+        // Every member of the other side was dropped while alive.
+        let apart: BTreeSet<u64> = own
+            .iter()
+            .flat_map(|r| r["events"].as_array().unwrap().iter())
+            .filter_map(|e| e.as_str()?.strip_prefix("apart "))
+            .flat_map(|e| lost_ids(&format!("lost {e}")))
+            .map(u64::from)
+            .collect();
         assert!(
-            own.iter()
-                .any(|r| r["events"].as_array().unwrap().iter().any(|e| e == other)),
-            "agent {id} never dropped the other component"
+            apart.is_superset(other),
+            "agent {id} dropped {apart:?} alive, not all of {other:?}"
         );
     }
     // The components end apart, not on one point: their goal shares are
