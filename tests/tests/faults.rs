@@ -377,7 +377,11 @@ fn sigstop_two_seconds_then_sigcont() {
     assert!(ms >= PEER_TIMEOUT_MS * 0.9, "dropped after {ms} ms");
     let log = std::fs::read_to_string(run.out.join("logs/agent-2.log")).unwrap();
     assert!(log.contains("kept out"), "{log}");
-    assert!(loss["exited_step"].as_u64().unwrap() >= loss["dropped_step"].as_u64().unwrap());
+    // It exits after the drop (or after the goal: the mission may end
+    // before it is reaped, then it has no exit step).
+    if let Some(exited) = loss["exited_step"].as_u64() {
+        assert!(exited >= loss["dropped_step"].as_u64().unwrap(), "{loss}");
+    }
     // Its envelopes for old steps were dropped by the others.
     assert!(run.summary["rejected_messages"]["Stale"].as_u64().unwrap() > 0);
 }
