@@ -391,8 +391,18 @@ impl Agent<'_> {
         let mut step = 0u64;
         let budget = Duration::from_millis(self.s.comms.peer_timeout_ms);
         loop {
-            let (next_swarm, next_formation, reassign) =
-                self.step(step, &msg, &swarm, formation.as_ref(), force_reassign)?;
+            let Some((next_swarm, next_formation, reassign)) =
+                self.step(step, &msg, &swarm, formation.as_ref(), force_reassign)?
+            else {
+                if stop_requested() {
+                    return Ok("stopped".into());
+                }
+                return Ok(format!(
+                    "kept out: agent {} was stopped and continued (SIGCONT) in step {step}; \
+                     the swarm drops a peer silent for {} ms",
+                    self.id, self.s.comms.peer_timeout_ms
+                ));
+            };
             if !next_swarm.live.contains(&self.id) {
                 return Ok(format!(
                     "kept out: the swarm dropped agent {} at step {step} (it was silent for {} ms)",
@@ -465,7 +475,11 @@ impl Agent<'_> {
         Ok(report)
     }
 
-    /// One planning step; returns the swarm and formation for the next.
+    /// One planning step; returns the swarm and formation for the next,
+    /// or `None` when this agent was stopped and continued (SIGSTOP /
+    /// SIGCONT) during it: the others have dropped it by now (or will,
+    /// as a silent peer), and what it decided alone with stale rounds must
+    /// not be commanded or reported (documented "kept out").
     fn step(
         &mut self,
         step: u64,
@@ -473,7 +487,7 @@ impl Agent<'_> {
         swarm: &Swarm,
         prev: Option<&FormationState>,
         force_reassign: bool,
-    ) -> Result<(Swarm, Option<FormationState>, bool)> {
+    ) -> Result<Option<(Swarm, Option<FormationState>, bool)>> {
         let wall = Instant::now();
         let cpu0 = crate::bench::cpu_us();
         self.exchange_cpu_us = 0;
@@ -515,6 +529,9 @@ impl Agent<'_> {
         cx.stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
         let disagree = self.decision(&mut cx, &fd, prev, &present)?;
         let lost = self.membership_change(&mut cx, swarm, &present, &others)?;
+        if bus::signals::continued() && !stop_requested() {
+            return Ok(None);
+        }
         let apart = crate::peers::alive_agents(&self.mission, &lost);
         if !apart.is_empty() {
             cx.events.push(format!("apart {apart:?}"));
@@ -554,7 +571,7 @@ impl Agent<'_> {
             region: region::to_rows(&merged),
         })));
         let next_formation = if reassign { None } else { Some(fd.state) };
-        Ok((next, next_formation, reassign))
+        Ok(Some((next, next_formation, reassign)))
     }
 
     /// Steps 1-2: the own scan minus the bodies of the members present in

@@ -128,11 +128,15 @@ impl Children {
                 && let Some(pid) = child.id()
             {
                 // SAFETY: kill(2) with a pid we spawned and have not reaped
-                // yet. SIGCONT first: a stopped child (fault injection)
-                // would hold SIGTERM pending until the grace period ends.
+                // yet. SIGCONT too: a stopped child (fault injection) would
+                // hold SIGTERM pending until the grace period ends. SIGTERM
+                // first, so that an agent that sees the SIGCONT also sees the
+                // stop request and does not take itself for a resumed,
+                // kept-out agent (pending signals are delivered lowest
+                // number first).
                 unsafe {
-                    libc::kill(pid as i32, libc::SIGCONT);
                     libc::kill(pid as i32, libc::SIGTERM);
+                    libc::kill(pid as i32, libc::SIGCONT);
                 }
             }
         }

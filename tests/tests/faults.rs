@@ -364,24 +364,30 @@ fn all_agents_lost_is_a_failed_mission_with_a_summary() {
 }
 
 /// Documented behaviour: a peer silent for peer_timeout_ms is dropped;
-/// when it resumes it finds the simulator ahead and exits ("kept out"),
-/// its UAV hovering as an obstacle. The mission goes on and completes.
+/// when it resumes it knows it was stopped (SIGCONT) or finds the
+/// simulator ahead, and exits ("kept out") without commanding or
+/// reporting the step it was stopped in; its UAV hovers as an obstacle.
+/// The mission goes on and completes.
 #[test]
 fn sigstop_two_seconds_then_sigcont() {
     let _t = turn();
-    let run = launch("stop2", FOREST, &["--stop", "2@step:4:for=2"]);
+    let run = launch("stop2", FOREST, &["--stop", "2@step:1:for=2"]);
     assert_survived(&run, &[2], Fault::Stop);
     let loss = &run.summary["agents_lost_at"][0];
     // Dropped after the heartbeat deadline, not before.
     let ms = loss["fault_to_drop_ms"].as_f64().unwrap();
     assert!(ms >= PEER_TIMEOUT_MS * 0.9, "dropped after {ms} ms");
+    // Stopped at step 1, so that the 2 s end well before the goal (the
+    // forest flies in about 3 s of wall time here).
+    assert!(
+        run.stderr.contains("fault: continue agent-2"),
+        "the mission ended before the SIGCONT: {}",
+        run.stderr
+    );
     let log = std::fs::read_to_string(run.out.join("logs/agent-2.log")).unwrap();
     assert!(log.contains("kept out"), "{log}");
-    // It exits after the drop (or after the goal: the mission may end
-    // before it is reaped, then it has no exit step).
-    if let Some(exited) = loss["exited_step"].as_u64() {
-        assert!(exited >= loss["dropped_step"].as_u64().unwrap(), "{loss}");
-    }
+    // (When it exits relative to the drop is a race: it may notice its
+    // SIGCONT and leave before the others' drop step, or after the goal.)
     // Its envelopes for old steps were dropped by the others.
     assert!(run.summary["rejected_messages"]["Stale"].as_u64().unwrap() > 0);
 }
