@@ -363,16 +363,16 @@ pub fn run_exchange<L: Link, M: Protocol>(
         }
         let mut deadline = t0.saturating_add(timeout_us);
         let hard = deadline.saturating_add(patience_us);
+        let mut round_io = RoundIo {
+            link: &mut *link,
+            machine: &mut *machine,
+            inbox: &mut *inbox,
+            report: &mut report,
+        };
         if let Some((after, gone)) = ctx.early_check {
             let early = t0
                 .saturating_add(u64::try_from(after.as_micros()).unwrap_or(u64::MAX))
                 .min(deadline);
-            let mut round_io = RoundIo {
-                link: &mut *link,
-                machine: &mut *machine,
-                inbox: &mut *inbox,
-                report: &mut report,
-            };
             round_io.collect_until(ctx, round, &mut parts, early)?;
             let silent = silent_neighbours(ctx, &parts);
             if !silent.is_empty() && gone(&silent) {
@@ -380,12 +380,6 @@ pub fn run_exchange<L: Link, M: Protocol>(
             }
         }
         loop {
-            let mut round_io = RoundIo {
-                link: &mut *link,
-                machine: &mut *machine,
-                inbox: &mut *inbox,
-                report: &mut report,
-            };
             round_io.collect_until(ctx, round, &mut parts, deadline)?;
             let Some(probe) = ctx.probe else { break };
             let silent = silent_neighbours(ctx, &parts);

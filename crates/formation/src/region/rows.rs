@@ -9,6 +9,7 @@ use clarabel::solver::SupportedConeT::NonnegativeConeT;
 use nalgebra::SVector;
 
 use super::conic::{self, Accuracy, Triplets};
+use super::seidel;
 use super::{Polytope, Row3};
 
 /// Lexicographic order on `[a₀, …, a_{D−1}, b]` (`f64::total_cmp`), the
@@ -173,16 +174,16 @@ fn chebyshev_centre<const D: usize>(p: &Polytope<D>, keep: &[bool]) -> Option<SV
                 .all(|j| p.a[j].dot(x) <= p.b[j] + 1e-9)
     };
     // Seidel's LP in D + 1 variables (x, r) first; clarabel when it fails.
-    if D <= 3 {
-        let mut rows: Vec<(Vec<f64>, f64)> = (0..p.len())
+    if D < seidel::MAX_D {
+        let mut rows: Vec<seidel::Row> = (0..p.len())
             .filter(|&j| keep[j])
-            .map(|j| (p.a[j].iter().copied().chain([1.0]).collect(), p.b[j]))
+            .map(|j| seidel::row(p.a[j].iter().copied().chain([1.0]), p.b[j]))
             .collect();
-        let unit_r = |sign: f64| (0..=D).map(|k| if k == D { sign } else { 0.0 }).collect();
+        let unit_r =
+            |sign: f64| seidel::row((0..=D).map(|k| if k == D { sign } else { 0.0 }), 0.0).0;
         rows.push((unit_r(1.0), 1.0));
         rows.push((unit_r(-1.0), 0.0));
-        let c: Vec<f64> = unit_r(1.0);
-        if let Some(z) = super::seidel::maximize(&c, &rows) {
+        if let Some(z) = seidel::maximize(D + 1, &unit_r(1.0), &rows) {
             let x = SVector::<f64, D>::from_fn(|k, _| z[k]);
             if inside(&x, z[D]) {
                 return Some(x);
@@ -254,19 +255,14 @@ fn implied_max_seidel<const D: usize>(
     i: usize,
     x0: &SVector<f64, D>,
 ) -> Option<f64> {
-    let shifted = |j: usize| {
-        (
-            p.a[j].iter().copied().collect::<Vec<f64>>(),
-            p.b[j] - p.a[j].dot(x0),
-        )
-    };
-    let mut rows: Vec<(Vec<f64>, f64)> = (0..p.len())
+    let shifted = |j: usize| seidel::row(p.a[j].iter().copied(), p.b[j] - p.a[j].dot(x0));
+    let mut rows: Vec<seidel::Row> = (0..p.len())
         .filter(|&j| keep[j] && j != i)
         .map(shifted)
         .collect();
     let (ai, bi) = shifted(i);
-    rows.push((ai.clone(), bi + 1.0));
-    let z = super::seidel::maximize(&ai, &rows)?;
+    rows.push((ai, bi + 1.0));
+    let z = seidel::maximize(D, &ai, &rows)?;
     Some(ai.iter().zip(&z).map(|(a, z)| a * z).sum::<f64>() + p.a[i].dot(x0))
 }
 

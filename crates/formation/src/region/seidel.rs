@@ -21,31 +21,31 @@ pub(super) const BOX: f64 = 1e3;
 /// Feasibility slack of a row test.
 const EPS: f64 = 1e-11;
 /// Most variables.
-const MAX_D: usize = 4;
+pub(super) const MAX_D: usize = 4;
 
 /// A row `aᵀz ≤ b` in at most [`MAX_D`] variables (unused entries 0).
-type Row = ([f64; MAX_D], f64);
+pub(super) type Row = ([f64; MAX_D], f64);
 
-/// `max cᵀz` over `rows` (`(a, b)`: `aᵀz ≤ b`) and the box, `None` when
-/// infeasible or when there are more than four variables.
-/// `c.len() == a.len()` for every row.
-pub(super) fn maximize(c: &[f64], rows: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> {
-    let d = c.len();
-    if d > MAX_D || rows.iter().any(|r| r.0.len() != d) {
+/// The row `aᵀz ≤ b` (`a.len() ≤ MAX_D`; longer `a` is cut).
+pub(super) fn row(a: impl IntoIterator<Item = f64>, b: f64) -> Row {
+    let mut r = [0.0; MAX_D];
+    for (x, v) in r.iter_mut().zip(a) {
+        *x = v;
+    }
+    (r, b)
+}
+
+/// `max cᵀz` over `rows` and the box in the first `d ≤ MAX_D` variables
+/// (the other entries of `c` and the rows are ignored), `None` when
+/// infeasible or `d > MAX_D`.
+pub(super) fn maximize(d: usize, c: &[f64; MAX_D], rows: &[Row]) -> Option<[f64; MAX_D]> {
+    if d > MAX_D {
         return None;
     }
-    let pack = |v: &[f64]| {
-        let mut a = [0.0; MAX_D];
-        a[..v.len()].copy_from_slice(v);
-        a
-    };
     // Scrambled once here; the subproblems keep the order they inherit.
-    let rows: Vec<Row> = scrambled(rows.len())
-        .into_iter()
-        .map(|i| (pack(&rows[i].0), rows[i].1))
-        .collect();
+    let rows: Vec<Row> = scrambled(rows.len()).into_iter().map(|i| rows[i]).collect();
     let mut scratch: Vec<Vec<Row>> = (0..d).map(|_| Vec::with_capacity(rows.len() + 2)).collect();
-    solve(d, &pack(c), &rows, &mut scratch).map(|z| z[..d].to_vec())
+    solve(d, c, &rows, &mut scratch)
 }
 
 /// Seidel's LP in `d` variables, rows taken in the given order;
@@ -137,6 +137,16 @@ fn scrambled(n: usize) -> Vec<usize> {
 mod tests {
     use super::*;
     use nalgebra::{Matrix3, Vector3};
+
+    /// [`maximize`] on `Vec` rows, the optimum's first `c.len()` entries.
+    fn max_vec(c: &[f64], rows: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> {
+        let rows: Vec<Row> = rows
+            .iter()
+            .map(|(a, b)| row(a.iter().copied(), *b))
+            .collect();
+        let (cr, _) = row(c.iter().copied(), 0.0);
+        maximize(c.len(), &cr, &rows).map(|z| z[..c.len()].to_vec())
+    }
     use rand::{Rng, SeedableRng};
 
     /// Brute force in 3-D: every vertex from three planes (rows and box
@@ -202,7 +212,7 @@ mod tests {
                 rows.push((vec![a.x, a.y, a.z], b));
             }
             let c = [c.x, c.y, c.z];
-            match (maximize(&c, &rows), brute(&c, &rows)) {
+            match (max_vec(&c, &rows), brute(&c, &rows)) {
                 (Some(z), Some(v)) => {
                     let got: f64 = c.iter().zip(&z).map(|(a, b)| a * b).sum();
                     assert!((got - v).abs() <= 1e-7 * (1.0 + v.abs()), "{got} vs {v}");
@@ -226,16 +236,16 @@ mod tests {
     fn one_and_two_variables() {
         // max x s.t. x ≤ 2, −x ≤ 1.
         assert_eq!(
-            maximize(&[1.0], &[(vec![1.0], 2.0), (vec![-1.0], 1.0)]),
+            max_vec(&[1.0], &[(vec![1.0], 2.0), (vec![-1.0], 1.0)]),
             Some(vec![2.0])
         );
         // x ≤ −1 and x ≥ 1: infeasible.
         assert_eq!(
-            maximize(&[1.0], &[(vec![1.0], -1.0), (vec![-1.0], -1.0)]),
+            max_vec(&[1.0], &[(vec![1.0], -1.0), (vec![-1.0], -1.0)]),
             None
         );
         // max x + y s.t. x + 2y ≤ 4, 3x + y ≤ 6: vertex (1.6, 1.2), value 2.8.
-        let z = maximize(&[1.0, 1.0], &[(vec![1.0, 2.0], 4.0), (vec![3.0, 1.0], 6.0)]).unwrap();
+        let z = max_vec(&[1.0, 1.0], &[(vec![1.0, 2.0], 4.0), (vec![3.0, 1.0], 6.0)]).unwrap();
         assert!(
             (z[0] - 1.6).abs() < 1e-9 && (z[1] - 1.2).abs() < 1e-9,
             "{z:?}"
