@@ -441,13 +441,9 @@ impl Agent<'_> {
         let round_timeout = Duration::from_millis(self.s.comms.round_timeout_ms);
         let patience =
             Duration::from_millis(self.s.comms.peer_timeout_ms).saturating_sub(round_timeout);
-        let mission = self.mission.clone();
-        let peers = &self.peers;
-        let gone_mission = mission.clone();
-        let probe = move |silent: &BTreeSet<u32>| peers.worth_waiting_for(&mission, silent);
-        let gone = move |silent: &BTreeSet<u32>| {
-            crate::peers::alive_agents(&gone_mission, silent).is_empty()
-        };
+        let (mission, peers) = (&self.mission, &self.peers);
+        let probe = |silent: &BTreeSet<u32>| peers.worth_waiting_for(mission, silent);
+        let gone = |silent: &BTreeSet<u32>| crate::peers::alive_agents(mission, silent).is_empty();
         let ctx = RoundCtx::new(
             header,
             membership,
@@ -488,6 +484,12 @@ impl Agent<'_> {
         prev: Option<&FormationState>,
         force_reassign: bool,
     ) -> Result<Option<(Swarm, Option<FormationState>, bool)>> {
+        // Continued at the sense wait: leave before any round with the
+        // stale view (the check after the membership exchange below is for
+        // a stop in the middle of the step).
+        if bus::signals::continued() && !stop_requested() {
+            return Ok(None);
+        }
         let wall = Instant::now();
         let cpu0 = crate::bench::cpu_us();
         self.exchange_cpu_us = 0;
