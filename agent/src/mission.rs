@@ -701,12 +701,14 @@ impl Agent<'_> {
         // (the flood checks that), which is the group id unless that member
         // is missing this step.
         let own_id = members.first().map(|m| m.id).unwrap_or(cx.me);
+        let sees_other = self.sees_other_group(swarm, &cx.group, members, prev);
         let own = GroupSummary {
             group: own_id,
             members: members.iter().map(|m| m.id).collect(),
             center: dir.center.into(),
             heading: dir.heading,
             positions: members.iter().map(|m| m.position.into()).collect(),
+            sees_other,
         };
         let all: BTreeMap<u32, [f64; 3]> = swarm
             .positions
@@ -735,12 +737,18 @@ impl Agent<'_> {
             let state = |s: &GroupSummary| GroupState {
                 center: Vector2::new(s.center[0], s.center[1]),
                 heading: s.heading,
+                sees_other: s.sees_other,
             };
             let total: f64 = g.iter().map(|s| s.members.len() as f64).sum();
             let overall = g.iter().fold(Vector2::zeros(), |c, s| {
                 c + Vector2::new(s.center[0], s.center[1]) * (s.members.len() as f64 / total)
             });
-            let d = split_merge::merge_distance(self.p.s_pref, &outline(g[0]), &outline(g[1]));
+            let d = split_merge::merge_range(
+                self.p.s_pref,
+                self.p.direction.r_det,
+                &outline(g[0]),
+                &outline(g[1]),
+            );
             merge = split_merge::merge_decision(
                 &[state(g[0]), state(g[1])],
                 &overall,
@@ -750,6 +758,40 @@ impl Agent<'_> {
         }
         cx.busy += t.elapsed();
         Ok((merge, others))
+    }
+
+    /// Whether the own group sees the other one through free space
+    /// ([`split_merge::sees_group`]): from the obstacle rows agreed in this
+    /// step's Alg. 3.1 and the other group's positions agreed at the last
+    /// step, so every member computes the same answer.
+    fn sees_other_group(
+        &self,
+        swarm: &Swarm,
+        group: &BTreeSet<u32>,
+        members: &[Member],
+        prev: Option<&FormationState>,
+    ) -> bool {
+        let other: Vec<Vector2<f64>> = swarm
+            .positions
+            .iter()
+            .filter(|(i, _)| swarm.live.contains(i) && !group.contains(i))
+            .map(|(_, p)| Vector2::new(p[0], p[1]))
+            .collect();
+        if other.is_empty() {
+            return false;
+        }
+        let center = other.iter().sum::<Vector2<f64>>() / other.len() as f64;
+        let outline = GroupOutline {
+            kind: prev.map(|f| f.kind).unwrap_or(self.p.preferred),
+            members: other.len(),
+            size: self.p.s_pref,
+        };
+        let reach = outline.circumradius() + self.s.vehicle.radius;
+        let rows: Vec<(Vector2<f64>, &[f64])> = members
+            .iter()
+            .map(|m| (m.position.xy(), m.obstacle.as_slice()))
+            .collect();
+        split_merge::sees_group(&rows, &self.p.headings, &center, reach, &self.p.direction)
     }
 
     /// Step 5: own region (Alg. 3.4 line 2) and the hyperplane union over

@@ -89,12 +89,36 @@ fn forest_splits_merges_and_reaches_the_goal() {
     );
 }
 
+/// Urban (Fig. 4.15): split around building A, merge in the cross street,
+/// split around B, merge before the gap — and no merge while a building
+/// is between the groups (configs/urban.toml: A spans Y 18–40, B 52–70).
 #[test]
-fn urban_reaches_the_goal_with_a_split_and_a_merge() {
+fn urban_splits_and_merges_twice() {
     let run = launch("urban", "configs/urban.toml", &[]);
     assert_safe_arrival(&run);
-    assert!(f(&run, "splits") >= 1.0, "{}", run.summary);
-    assert!(f(&run, "merges") >= 1.0, "{}", run.summary);
+    assert_efficient(&run, "configs/urban.toml", 1.6);
+    assert_eq!(f(&run, "splits"), 2.0, "{}", run.summary);
+    assert_eq!(f(&run, "merges"), 2.0, "{}", run.summary);
+    let steps = run.steps();
+    let groups_at = |s: &str| steps.iter().filter(|r| r["step"] == s).count();
+    let mut merged_at: Vec<f64> = Vec::new();
+    let mut last = 1;
+    let mut order: Vec<&String> = steps.iter().map(|r| &r["step"]).collect();
+    order.dedup();
+    for s in order {
+        let now = groups_at(s);
+        if last == 2 && now == 1 {
+            let row = steps.iter().find(|r| &r["step"] == s).unwrap();
+            merged_at.push(row["waypoint_y"].parse().unwrap());
+        }
+        last = now;
+    }
+    assert_eq!(merged_at.len(), 2, "merge steps in steps.csv");
+    for y in &merged_at {
+        let beside = (18.0..40.0).contains(y) || (52.0..70.0).contains(y);
+        assert!(!beside, "merged beside a building at Y {y}: {merged_at:?}");
+    }
+    assert!(merged_at[0] < 52.0 && merged_at[1] > 70.0, "{merged_at:?}");
 }
 
 /// The thesis flew only 6 UAVs; the method is for any n. 24 UAVs are 25
@@ -220,10 +244,7 @@ fn rounds(run: &Run) -> std::collections::BTreeMap<(u64, u64), usize> {
 /// graph diameter is ≥ 2 and the costs and hyperplanes travel hop by hop.
 /// The mission must take exactly the decisions it takes with full
 /// connectivity, in at least twice the rounds.
-///
-/// (The forest cannot show this with 6 UAVs: its hexagon is 2.8 m across,
-/// while the two groups are up to 3.7 m apart around the split trunk, so
-/// any r_com giving d ≥ 2 partitions the swarm while split: see README.)
+/// (The forest shows it while split only: see the next test.)
 #[test]
 fn multi_hop_takes_the_same_decisions_as_full_connectivity() {
     let dir = std::env::temp_dir().join(format!("formation-e2e-hop-{}", std::process::id()));
@@ -248,6 +269,62 @@ fn multi_hop_takes_the_same_decisions_as_full_connectivity() {
     assert_eq!(ra.keys().collect::<Vec<_>>(), rb.keys().collect::<Vec<_>>());
     for (k, n) in &ra {
         assert!(rb[k] >= 2 * n, "step/agent {k:?}: {} rounds vs {n}", rb[k]);
+    }
+}
+
+/// Multi-hop in the forest: with r_com = 3.9 m the hexagon (2.8 m across)
+/// is one hop, but around the split trunk the two groups' nearest UAVs are
+/// 3.71 m apart (the longest edge of the swarm's minimum spanning tree in
+/// the full-connectivity run) and their far UAVs out of range, so the
+/// swarm-wide exchanges of the split (merge test, membership) take two or
+/// more rounds, hop by hop, while the graph stays connected. The mission
+/// must take exactly the decisions it takes with full connectivity.
+/// (A smaller r_com cuts the graph around the trunk: that is the
+/// partition of the fault tests, where decisions differ by design.)
+#[test]
+fn forest_multi_hop_takes_the_same_decisions_as_full_connectivity() {
+    let dir = std::env::temp_dir().join(format!("formation-e2e-fhop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(swarm_tests::root().join("configs/forest.toml")).unwrap();
+    let full_line = "r_com = 100.0";
+    assert!(
+        text.contains(full_line),
+        "forest.toml flies with full connectivity"
+    );
+    let hop = dir.join("forest-hop.toml");
+    std::fs::write(&hop, text.replace(full_line, "r_com = 3.9")).unwrap();
+    let full = launch("fhop_full", "configs/forest.toml", &[]);
+    let multi = launch("fhop_multi", hop.to_str().unwrap(), &[]);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_safe_arrival(&full);
+    assert_safe_arrival(&multi);
+    let (a, b) = (decisions(&full), decisions(&multi));
+    assert!(!a.is_empty());
+    assert_eq!(a, b, "multi-hop decisions differ from full connectivity");
+    let (ra, rb) = (rounds(&full), rounds(&multi));
+    assert_eq!(ra.keys().collect::<Vec<_>>(), rb.keys().collect::<Vec<_>>());
+    let split_steps: std::collections::BTreeSet<u64> = full
+        .steps()
+        .iter()
+        .filter(|r| r["split"] == "1")
+        .map(|r| r["step"].parse().unwrap())
+        .collect();
+    assert!(!split_steps.is_empty(), "the forest splits");
+    // Hop by hop: more rounds than with full connectivity in most split
+    // steps, for every agent; never fewer anywhere.
+    let mut hop_steps = 0;
+    for s in &split_steps {
+        if (0..6u64).all(|id| rb[&(*s, id)] > ra[&(*s, id)]) {
+            hop_steps += 1;
+        }
+    }
+    assert!(
+        2 * hop_steps >= split_steps.len(),
+        "{hop_steps} of {} split steps ran extra rounds",
+        split_steps.len()
+    );
+    for (k, n) in &ra {
+        assert!(rb[k] >= *n, "step/agent {k:?}: {} rounds vs {n}", rb[k]);
     }
 }
 

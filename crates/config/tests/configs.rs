@@ -239,7 +239,7 @@ fn urban_has_table_4_3_parameters_and_designed_streets() {
             "y = {y}"
         );
     }
-    for y in [16.5, 45.0, 74.0, 88.0] {
+    for y in [16.5, 45.0, 51.0, 74.0, 88.0] {
         assert!(close(&free_x(&s, y, z), &[(0.0, 35.0)]), "open at y = {y}");
     }
     let gap = free_x(&s, 81.0, z);

@@ -55,6 +55,10 @@ pub struct GroupSummary {
     /// Position of each member (same order as `members`, m), so that after
     /// a merge every agent knows where the other group's bodies are.
     pub positions: Vec<[f64; 3]>,
+    /// The group sees the other group through free space (the merge test's
+    /// line of sight, `formation::split_merge::sees_group`), from data the
+    /// group agreed on.
+    pub sees_other: bool,
 }
 
 /// The payload of one envelope.

@@ -56,10 +56,12 @@ fn main() {
             GroupState {
                 center: Vector2::new(-d / 2.0, 0.0),
                 heading: Some(80f64.to_radians()),
+                sees_other: true,
             },
             GroupState {
                 center: Vector2::new(d / 2.0, 0.0),
                 heading: Some(100f64.to_radians()),
+                sees_other: true,
             },
         ];
         let merge = merge_decision(

@@ -16,11 +16,23 @@
 //! its size: the circles that enclose the two groups are less than `s_pref`
 //! apart. At that distance every UAV of one group is at least `s_pref`
 //! (`≥ s_lower`) from every UAV of the other (triangle inequality).
+//!
+//! Passing the obstacle. That threshold alone never merged the urban
+//! groups: two triangles around a 4 m building fly 6.7 m apart, and their
+//! headings to a goal 50 m away close that gap by 4 cm a step, so they flew
+//! past the cross street split. The first condition of §3.4 ("teams should
+//! not be separated too much") is therefore read as "within sensing range
+//! and in sight of each other": the groups may merge when `d_G` is below
+//! [`merge_range`] `= max(merge_distance, R_det)` *and* each group sees the
+//! other through free space ([`sees_group`], from the obstacle rows the
+//! group agreed on in Alg. 3.1). Beside the building the rays towards the
+//! other group hit the building, so nobody merges there; past its end the
+//! cross street is in sight and the groups merge, as in Fig. 4.15.
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::direction::wrap_angle;
+use crate::direction::{DirectionParams, angular_distance, wrap_angle};
 use crate::shape::{ShapeKind, offsets};
 
 /// `|σ| ≤ ZERO` counts as `σ = 0` (robot on the centre–goal line), m².
@@ -169,21 +181,90 @@ pub fn merge_distance(s_pref: f64, first: &GroupOutline, second: &GroupOutline) 
     s_pref + first.circumradius() + second.circumradius()
 }
 
-/// One group as seen by the merge test: centre (XY, m) and agreed heading
-/// `θ*_G` (rad; `None` when the group holds).
+/// The largest `d_G` at which two groups may merge (m): the closest safe
+/// distance [`merge_distance`], or the detection radius `R_det` when that
+/// is larger — within it [`sees_group`] can tell that the space between
+/// the groups is free (see the module docs).
+pub fn merge_range(s_pref: f64, r_det: f64, first: &GroupOutline, second: &GroupOutline) -> f64 {
+    let d = merge_distance(s_pref, first, second);
+    if d.is_nan() { d } else { d.max(r_det) }
+}
+
+/// Whether a group sees the other group, and not an obstacle, towards it:
+/// for every member `i` (XY position `x_i` and its agreed obstacle row
+/// `c_i` of eq. 3-4 over `headings`), take the bin nearest to the bearing
+/// of `other_center` from `x_i`, and the distance at which the other
+/// group's nearest body is expected, `e_i = ‖other_center − x_i‖ − reach`
+/// (`reach`: the other group's circumradius plus a body radius). The
+/// member sees the other group when the row's range `d_θ` in that bin is
+/// not shorter than `e_i`, with `d_θ` read back from eq. 3-4:
+///
+/// ```text
+/// c = 0        nothing within R_det             → seen
+/// c finite     d_θ = R_det − c / w_d             → seen iff d_θ ≥ e_i
+/// c = ∞        d_θ < d_s (step length)           → seen iff e_i < d_s
+/// ```
+///
+/// False for an empty group, a row shorter than `headings`, non-finite
+/// input, or `w_d ≤ 0` with a finite non-zero cost (no range to read).
+pub fn sees_group(
+    members: &[(Vector2<f64>, &[f64])],
+    headings: &[f64],
+    other_center: &Vector2<f64>,
+    reach: f64,
+    p: &DirectionParams,
+) -> bool {
+    if members.is_empty() || headings.is_empty() || !other_center.iter().all(|v| v.is_finite()) {
+        return false;
+    }
+    members.iter().all(|(x, row)| {
+        if row.len() < headings.len() || !x.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        let to = other_center - x;
+        let expected = to.norm() - reach;
+        if expected <= 0.0 {
+            return true;
+        }
+        let bearing = to.y.atan2(to.x);
+        let j = (0..headings.len())
+            .min_by(|&a, &b| {
+                angular_distance(headings[a], bearing)
+                    .total_cmp(&angular_distance(headings[b], bearing))
+            })
+            .unwrap_or(0);
+        let c = row[j];
+        if c == 0.0 {
+            true
+        } else if c.is_infinite() {
+            expected < p.step_length
+        } else if c.is_finite() && p.w_d > 0.0 {
+            p.r_det - c / p.w_d >= expected
+        } else {
+            false
+        }
+    })
+}
+
+/// One group as seen by the merge test: centre (XY, m), agreed heading
+/// `θ*_G` (rad; `None` when the group holds) and whether it sees the other
+/// group through free space ([`sees_group`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GroupState {
     /// Centre of the group (XY, m).
     pub center: Vector2<f64>,
     /// Heading the group agreed on (Alg. 3.1), `None` when it holds.
     pub heading: Option<f64>,
+    /// The group sees the other one, not an obstacle, towards it.
+    pub sees_other: bool,
 }
 
 /// Alg. 3.3 for two groups: `d_G = ‖X_c1 − X_c2‖` (eq. 3-9), `σ_Gk` of each
 /// group centre about the line from `overall_center` to `goal` (eq. 3-7),
 /// and `merge = merge_G1 ∧ merge_G2` (eq. 3-10) with the threshold
-/// `merge_distance` (m, see [`merge_distance`]). False when a group holds,
-/// or when the goal coincides with the overall centre (within 1e-9 m).
+/// `merge_distance` (m, see [`merge_range`]), each group also seeing the
+/// other ([`GroupState::sees_other`]). False when a group holds, or when
+/// the goal coincides with the overall centre (within 1e-9 m).
 pub fn merge_decision(
     groups: &[GroupState; 2],
     overall_center: &Vector2<f64>,
@@ -196,15 +277,16 @@ pub fn merge_decision(
     let alpha = (goal.y - overall_center.y).atan2(goal.x - overall_center.x);
     let d_g = (groups[0].center - groups[1].center).norm();
     groups.iter().all(|g| {
-        g.heading.is_some_and(|h| {
-            merge_condition(
-                sigma(overall_center, goal, &g.center),
-                h,
-                alpha,
-                d_g,
-                merge_distance,
-            )
-        })
+        g.sees_other
+            && g.heading.is_some_and(|h| {
+                merge_condition(
+                    sigma(overall_center, goal, &g.center),
+                    h,
+                    alpha,
+                    d_g,
+                    merge_distance,
+                )
+            })
     })
 }
 
@@ -421,10 +503,12 @@ mod tests {
             GroupState {
                 center: v(-d / 2.0, 0.0),
                 heading: deg(80.0),
+                sees_other: true,
             },
             GroupState {
                 center: v(d / 2.0, 0.0),
                 heading: deg(100.0),
+                sees_other: true,
             },
         ];
         assert!(merge_decision(&groups, &center, &goal, t));
@@ -472,6 +556,107 @@ mod tests {
         assert!(!merge_decision(&hold, &center, &goal, t));
         // Goal at the centre.
         assert!(!merge_decision(&groups, &center, &center, t));
+        // One group does not see the other (an obstacle between them).
+        let hidden = [
+            GroupState {
+                sees_other: false,
+                ..groups[0]
+            },
+            groups[1],
+        ];
+        assert!(!merge_decision(&hidden, &center, &goal, t));
+    }
+
+    #[test]
+    fn merge_range_is_the_detection_radius_or_the_safe_distance() {
+        let safe = merge_distance(1.4, &triangle(), &triangle());
+        assert_eq!(merge_range(1.4, 7.0, &triangle(), &triangle()), 7.0);
+        assert_eq!(merge_range(1.4, 1.0, &triangle(), &triangle()), safe);
+        let bad = GroupOutline {
+            size: -1.0,
+            ..triangle()
+        };
+        assert!(merge_range(1.4, 7.0, &bad, &triangle()).is_nan());
+    }
+
+    /// The obstacle rows of eq. 3-4 that a robot at `at` computes with a
+    /// wall segment (points every 5 cm) and the other group's bodies.
+    fn row_with(at: Vector2<f64>, wall: &[Vector2<f64>], bodies: &[Vector2<f64>]) -> Vec<f64> {
+        use crate::direction::{obstacle_costs, ranges, uniform_headings};
+        let p = params();
+        let mut points: Vec<Vector3<f64>> = Vec::new();
+        if let [a, b] = wall {
+            for k in 0..=200 {
+                let q = a + (b - a) * (k as f64 / 200.0);
+                points.push(Vector3::new(q.x, q.y, 0.0));
+            }
+        }
+        for c in bodies {
+            for k in 0..36 {
+                let phi = (k as f64 * 10.0).to_radians();
+                points.push(Vector3::new(
+                    c.x + 0.1 * phi.cos(),
+                    c.y + 0.1 * phi.sin(),
+                    0.0,
+                ));
+            }
+        }
+        let h = uniform_headings(360);
+        obstacle_costs(&ranges(&points, &Vector3::new(at.x, at.y, 0.0), &h, &p), &p)
+    }
+
+    fn params() -> DirectionParams {
+        DirectionParams {
+            r_det: 7.0,
+            step_length: 1.5,
+            ..DirectionParams::default()
+        }
+    }
+
+    #[test]
+    fn a_group_sees_the_other_unless_a_wall_is_between() {
+        let h = crate::direction::uniform_headings(360);
+        let p = params();
+        // The left group at x = 14 and the right one at x = 21 (centres), a
+        // building face from y = -10 to y = 0 at x = 17.5 between them.
+        let left = [v(13.5, 0.5), v(14.5, 0.5), v(14.0, -0.4)];
+        let right_center = v(21.0, 0.0);
+        let right = [v(20.5, 0.5), v(21.5, 0.5), v(21.0, -0.4)];
+        let reach = triangle().circumradius() + 0.1;
+        let see = |ys: f64, wall_end: f64| {
+            let shifted: Vec<Vector2<f64>> = left.iter().map(|q| q + v(0.0, ys)).collect();
+            let bodies: Vec<Vector2<f64>> = right.iter().map(|q| q + v(0.0, ys)).collect();
+            let wall = [v(17.5, -10.0), v(17.5, wall_end)];
+            let rows: Vec<Vec<f64>> = shifted
+                .iter()
+                .map(|q| row_with(*q, &wall, &bodies))
+                .collect();
+            let members: Vec<(Vector2<f64>, &[f64])> = shifted
+                .iter()
+                .zip(&rows)
+                .map(|(q, r)| (*q, r.as_slice()))
+                .collect();
+            sees_group(&members, &h, &(right_center + v(0.0, ys)), reach, &p)
+        };
+        // Beside the building: the wall is between the groups.
+        assert!(!see(-3.0, 0.0));
+        // Far past its end (every member's ray clears it): in sight.
+        assert!(see(3.0, 0.0));
+        // The same place with the building going on: hidden.
+        assert!(!see(3.0, 10.0));
+        // No wall at all, the other group 7 m away: in sight.
+        let rows: Vec<Vec<f64>> = left.iter().map(|q| row_with(*q, &[], &right)).collect();
+        let members: Vec<(Vector2<f64>, &[f64])> = left
+            .iter()
+            .zip(&rows)
+            .map(|(q, r)| (*q, r.as_slice()))
+            .collect();
+        assert!(sees_group(&members, &h, &right_center, reach, &p));
+        // Degenerate inputs.
+        assert!(!sees_group(&[], &h, &right_center, reach, &p));
+        let short: [(Vector2<f64>, &[f64]); 1] = [(left[0], &rows[0][..10])];
+        assert!(!sees_group(&short, &h, &right_center, reach, &p));
+        assert!(!sees_group(&members, &h, &v(f64::NAN, 0.0), reach, &p));
     }
 
     #[test]
