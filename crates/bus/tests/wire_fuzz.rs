@@ -29,7 +29,7 @@ fn sample(k: u8) -> Envelope {
             center: [1.0, 1.0, 1.0],
             heading: Some(0.5),
             positions: vec![[0.0; 3], [1.0; 3]],
-            sees_other: k % 2 == 0,
+            sees_other: k.is_multiple_of(2),
         }),
         6 => Payload::Lost(vec![3, 4]),
         _ => Payload::Part {
