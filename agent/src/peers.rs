@@ -118,9 +118,14 @@ impl PeerWatch {
     }
 
     /// Of the peers in `absent` (expected but not heard this step), those
-    /// whose node is not alive in `mission`, that have been silent for
-    /// the peer timeout, or that have been absent at every step for the
-    /// peer timeout or for [`ABSENT_STEPS`] steps. The last catches a peer whose round messages still
+    /// whose node is not alive in `mission`, those absent for
+    /// [`ABSENT_STEPS`] steps in a row, and those absent for two steps in
+    /// a row that have been silent (or absent) for the peer timeout. The
+    /// time rule needs two steps: one step with the rows of everybody
+    /// else missing after a stall of this agent or of the machine (24
+    /// agents on 2 cores under outside load stalled for 4 s once) is not
+    /// a loss — two agents dropped the 22 others that way and flew on
+    /// alone. The step rule catches a peer whose round messages still
     /// arrive now and then (it is a neighbour of somebody by stale
     /// positions) but whose group summary never does: the two groups of a
     /// split that drifted out of r_com of each other would otherwise fly
@@ -142,16 +147,41 @@ impl PeerWatch {
             .copied()
             .filter(|i| {
                 let gone = alive.as_ref().is_some_and(|a| !a.contains(i));
+                let (since, steps) = self.absent_since[i];
                 let silent = self
                     .last_heard
                     .get(i)
                     .is_none_or(|t| t.elapsed() >= self.timeout);
-                let away = self
-                    .absent_since
-                    .get(i)
-                    .is_some_and(|(t, k)| t.elapsed() >= self.timeout || *k >= ABSENT_STEPS);
-                gone || silent || away
+                suspect(gone, steps, silent || since.elapsed() >= self.timeout)
             })
             .collect()
+    }
+}
+
+/// The rule of [`PeerWatch::suspects`] for one absent peer: its node is
+/// gone, or it has been absent for `steps` steps in a row — two with the
+/// peer timeout passed (`timed_out`: silent, or absent, that long), or
+/// [`ABSENT_STEPS`] whatever the time.
+fn suspect(gone: bool, steps: u32, timed_out: bool) -> bool {
+    gone || (steps >= 2 && timed_out) || steps >= ABSENT_STEPS
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_step_missing_after_a_stall_is_not_a_loss() {
+        // Silent past the timeout, but only this step: a stall.
+        assert!(!suspect(false, 1, true));
+        // The next step too: hung or gone.
+        assert!(suspect(false, 2, true));
+        // Absent two steps within the timeout: still waiting.
+        assert!(!suspect(false, 2, false));
+        // Absent ABSENT_STEPS steps: suspected whatever the time.
+        assert!(!suspect(false, ABSENT_STEPS - 1, false));
+        assert!(suspect(false, ABSENT_STEPS, false));
+        // A dead node at once.
+        assert!(suspect(true, 1, false));
     }
 }

@@ -77,13 +77,19 @@ fn emit(e: &WorldEvent) {
 }
 
 impl Io {
+    /// Every scan of the step is cast first and only then are they sent,
+    /// back to back: sending each as soon as it was cast gave the first
+    /// agent its scan a whole scan-time per UAV before the last one, and
+    /// that spread was waited out in the first consensus round of every
+    /// step (the cost exchange).
     fn publish(&mut self, sim: &Sim, step: u64, ids: impl Iterator<Item = usize>) -> Result<()> {
         let states = sim.states();
+        let mut out: Vec<SenseMsg> = Vec::new();
         for id in ids {
             sim.scan_into(id, &mut self.scan_buf)
                 .map_err(|e| anyhow!("{e}"))?;
             let st = &states[id];
-            let msg = SenseMsg {
+            out.push(SenseMsg {
                 step,
                 t: sim.time(),
                 id: id as u32,
@@ -94,9 +100,12 @@ impl Io {
                     .iter()
                     .map(|p| [p.x as f32, p.y as f32, p.z as f32])
                     .collect(),
-            };
+            });
+        }
+        for msg in &out {
+            let id = msg.id as usize;
             self.sense[id]
-                .send(&msg)
+                .send(msg)
                 .map_err(|e| anyhow!("sense/{id}: {e}"))?;
         }
         Ok(())
