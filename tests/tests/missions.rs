@@ -233,7 +233,7 @@ fn decisions(run: &Run) -> Vec<Vec<String>> {
 }
 
 /// Consensus rounds each agent ran per step, from agent_steps.jsonl.
-fn rounds(run: &Run) -> std::collections::BTreeMap<(u64, u64), usize> {
+fn rounds(run: &Run) -> Rounds {
     std::fs::read_to_string(run.out.join("agent_steps.jsonl"))
         .unwrap()
         .lines()
@@ -254,18 +254,39 @@ fn rounds(run: &Run) -> std::collections::BTreeMap<(u64, u64), usize> {
 /// (The forest shows it while split only: see the next test.)
 #[test]
 fn multi_hop_takes_the_same_decisions_as_full_connectivity() {
-    let dir = std::env::temp_dir().join(format!("formation-e2e-hop-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     let text =
         std::fs::read_to_string(swarm_tests::root().join("configs/open-field.toml")).unwrap();
     assert!(
         !text.contains("[comms]"),
         "open-field.toml sets [comms] itself"
     );
-    let hop = dir.join("open-field-hop.toml");
-    std::fs::write(&hop, format!("{text}\n[comms]\nr_com = 3.0\n")).unwrap();
-    let full = launch("hop_full", "configs/open-field.toml", &["--uavs", "12"]);
-    let multi = launch("hop_multi", hop.to_str().unwrap(), &["--uavs", "12"]);
+    let hop = format!("{text}\n[comms]\nr_com = 3.0\n");
+    let (_, ra, rb) =
+        same_decisions_over_hops("hop", "configs/open-field.toml", &hop, &["--uavs", "12"]);
+    for (k, n) in &ra {
+        assert!(rb[k] >= 2 * n, "step/agent {k:?}: {} rounds vs {n}", rb[k]);
+    }
+}
+
+/// Consensus rounds per (step, agent).
+type Rounds = std::collections::BTreeMap<(u64, u64), usize>;
+
+/// Flies `config` as it is and as `hop_text` (the same scenario with a
+/// smaller r_com), both safely to the goal with the very same decisions;
+/// returns the full-connectivity run and both runs' rounds per step and
+/// agent (same keys).
+fn same_decisions_over_hops(
+    tag: &str,
+    config: &str,
+    hop_text: &str,
+    args: &[&str],
+) -> (Run, Rounds, Rounds) {
+    let dir = std::env::temp_dir().join(format!("formation-e2e-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let hop = dir.join("hop.toml");
+    std::fs::write(&hop, hop_text).unwrap();
+    let full = launch(&format!("{tag}_full"), config, args);
+    let multi = launch(&format!("{tag}_multi"), hop.to_str().unwrap(), args);
     let _ = std::fs::remove_dir_all(&dir);
     assert_safe_arrival(&full);
     assert_safe_arrival(&multi);
@@ -274,9 +295,7 @@ fn multi_hop_takes_the_same_decisions_as_full_connectivity() {
     assert_eq!(a, b, "multi-hop decisions differ from full connectivity");
     let (ra, rb) = (rounds(&full), rounds(&multi));
     assert_eq!(ra.keys().collect::<Vec<_>>(), rb.keys().collect::<Vec<_>>());
-    for (k, n) in &ra {
-        assert!(rb[k] >= 2 * n, "step/agent {k:?}: {} rounds vs {n}", rb[k]);
-    }
+    (full, ra, rb)
 }
 
 /// Multi-hop in the forest: with r_com = 3.9 m the hexagon (2.8 m across)
@@ -290,26 +309,14 @@ fn multi_hop_takes_the_same_decisions_as_full_connectivity() {
 /// partition of the fault tests, where decisions differ by design.)
 #[test]
 fn forest_multi_hop_takes_the_same_decisions_as_full_connectivity() {
-    let dir = std::env::temp_dir().join(format!("formation-e2e-fhop-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(swarm_tests::root().join("configs/forest.toml")).unwrap();
     let full_line = "r_com = 100.0";
     assert!(
         text.contains(full_line),
         "forest.toml flies with full connectivity"
     );
-    let hop = dir.join("forest-hop.toml");
-    std::fs::write(&hop, text.replace(full_line, "r_com = 3.9")).unwrap();
-    let full = launch("fhop_full", "configs/forest.toml", &[]);
-    let multi = launch("fhop_multi", hop.to_str().unwrap(), &[]);
-    let _ = std::fs::remove_dir_all(&dir);
-    assert_safe_arrival(&full);
-    assert_safe_arrival(&multi);
-    let (a, b) = (decisions(&full), decisions(&multi));
-    assert!(!a.is_empty());
-    assert_eq!(a, b, "multi-hop decisions differ from full connectivity");
-    let (ra, rb) = (rounds(&full), rounds(&multi));
-    assert_eq!(ra.keys().collect::<Vec<_>>(), rb.keys().collect::<Vec<_>>());
+    let hop = text.replace(full_line, "r_com = 3.9");
+    let (full, ra, rb) = same_decisions_over_hops("fhop", "configs/forest.toml", &hop, &[]);
     let split_steps: std::collections::BTreeSet<u64> = full
         .steps()
         .iter()
