@@ -281,6 +281,7 @@ fn barrier<L: Link>(
                 sender: me,
                 group: 0,
                 position: [0.0; 3],
+                sent_us: 0,
                 payload: Payload::Hello {
                     heard: heard.keys().copied().collect(),
                 },
@@ -572,6 +573,7 @@ fn ping_env(mission: u64, me: u32, step: u64, row: &CostRow) -> Envelope {
         sender: me,
         group: 0,
         position: row.position,
+        sent_us: 0,
         payload: Payload::Costs(vec![row.clone()]),
     }
 }

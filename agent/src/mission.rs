@@ -123,6 +123,8 @@ struct Agent<'a> {
     slots: BTreeMap<u32, Vector3<f64>>,
     /// CPU time spent inside this step's consensus exchanges (µs).
     exchange_cpu_us: u64,
+    /// This step's round latencies (µs, `ExchangeReport::latency_us`).
+    latency_us: Vec<u64>,
 }
 
 /// What [`Agent::sense`] got.
@@ -192,6 +194,7 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         goal: Vector3::from(s.mission.goal),
         slots: start_slots(&s.start_positions()),
         exchange_cpu_us: 0,
+        latency_us: Vec::new(),
     };
     let reason = match a.run() {
         Ok(r) => r,
@@ -311,6 +314,7 @@ impl Agent<'_> {
             sender: self.id,
             group,
             position,
+            sent_us: 0,
             payload,
         }
     }
@@ -465,6 +469,7 @@ impl Agent<'_> {
             .collect();
         drop(ctx);
         round_us.extend(&report.round_us);
+        self.latency_us.extend(&report.latency_us);
         self.count(&report);
         self.peers.heard(heard);
         self.peers.missed(report.missing.iter().copied());
@@ -493,6 +498,7 @@ impl Agent<'_> {
         let wall = Instant::now();
         let cpu0 = crate::bench::cpu_us();
         self.exchange_cpu_us = 0;
+        self.latency_us.clear();
         let group = swarm.group_of(self.id);
         self.p.goal = self.group_goal(swarm, &group);
         self.peers.begin_step(step);
@@ -567,6 +573,7 @@ impl Agent<'_> {
             stage_ms: cx.stage_ms,
             step_wall_ms: wall.elapsed().as_secs_f64() * 1e3,
             round_us: cx.round_us,
+            round_latency_us: std::mem::take(&mut self.latency_us),
             disagreements: u32::from(disagree),
             events: cx.events,
             target,

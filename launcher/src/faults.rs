@@ -237,6 +237,7 @@ fn hostile(kind: &str, mission: u64, world_step: u64, rng: &mut u64) -> Vec<u8> 
         sender,
         group: 0,
         position,
+        sent_us: 0,
         payload,
     };
     let row = |robot: u32, position: [f64; 3]| CostRow {

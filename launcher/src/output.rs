@@ -341,6 +341,10 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
         .iter()
         .flat_map(|r| r.round_us.iter().map(|&u| u as f64))
         .collect();
+    let latency: Vec<f64> = all
+        .iter()
+        .flat_map(|r| r.round_latency_us.iter().map(|&u| u as f64))
+        .collect();
     let centres: Vec<([f64; 3], f64, f64)> = rows
         .iter()
         .map(|r| (r.waypoint, r.size, r.rotation))
@@ -382,6 +386,7 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
         planning_cpu_ms: Stats::of(&planning_cpu),
         step_wall_ms: Stats::of(&wall),
         consensus_round_us: Stats::of(&rounds),
+        consensus_latency_us: Stats::of(&latency),
         delta_t_m: dt,
         delta_s_m: ds,
         delta_r_rad: dr,

@@ -20,6 +20,7 @@ fn envelope(mission: &str, sender: u32, step: u64) -> Envelope {
         sender,
         group: 0,
         position: [0.0; 3],
+        sent_us: 0,
         payload: Payload::Decision(step),
     }
 }

@@ -223,6 +223,7 @@ mod tests {
             sender,
             group: 0,
             position: [1.0, 2.0, 3.0],
+            sent_us: 0,
             payload: Payload::Decision(step * 31 + u64::from(sender)),
         }
     }

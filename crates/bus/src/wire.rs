@@ -131,6 +131,7 @@ pub fn encode_envelope(env: &Envelope) -> Result<Vec<u8>, EncodeError> {
     put_varint(&mut out, u64::from(env.sender));
     put_varint(&mut out, u64::from(env.group));
     put_f64s(&mut out, &env.position);
+    put_varint(&mut out, env.sent_us);
     put_payload(&mut out, &env.payload);
     if out.len() > MAX_ENCODED_LEN {
         return Err(EncodeError::TooLarge {
@@ -315,6 +316,7 @@ impl Reader<'_> {
         let sender = self.u32()?;
         let group = self.u32()?;
         let position = self.f64s()?;
+        let sent_us = self.u64()?;
         let payload = self.payload(true)?;
         Some(Envelope {
             version,
@@ -325,6 +327,7 @@ impl Reader<'_> {
             sender,
             group,
             position,
+            sent_us,
             payload,
         })
     }
@@ -534,6 +537,7 @@ mod tests {
                 sender: ints[(k + 1) % ints.len()].min(u64::from(u32::MAX)) as u32,
                 group: 251,
                 position: [0.5, -1.0, 1e300],
+                sent_us: v,
                 payload,
             });
         }

@@ -100,6 +100,7 @@ fn env(
         sender,
         group: 0,
         position: [f64::from(sender), 0.5, 1.5],
+        sent_us: 0,
         payload,
     }
 }
@@ -171,6 +172,7 @@ fn barrier(mb: &mut Mailbox, mission: &str, me: u32, n: u32) {
         match mb.take(|e| e.phase == Phase::Hello) {
             Some(Envelope {
                 sender,
+                sent_us: 0,
                 payload: Payload::Hello { heard: theirs },
                 ..
             }) => {

@@ -47,6 +47,7 @@ fn sample(k: u8) -> Envelope {
         sender: 2,
         group: 0,
         position: [0.5, -0.5, 1.5],
+        sent_us: 1_797_290_908_739_524,
         payload,
     }
 }

@@ -8,6 +8,15 @@ use std::time::Instant;
 pub trait Clock {
     /// Microseconds since an arbitrary fixed origin; never decreases.
     fn now_us(&self) -> u64;
+
+    /// The host's wall clock (µs since the Unix epoch), shared by the
+    /// processes of one host, or `None` (the default) when there is none.
+    /// Only stamped on envelopes and compared by receivers for the round
+    /// latency ([`crate::ExchangeReport::latency_us`]); deadlines use
+    /// [`Clock::now_us`].
+    fn wall_us(&self) -> Option<u64> {
+        None
+    }
 }
 
 /// The host's monotonic clock ([`Instant`]), origin at construction.
@@ -34,6 +43,13 @@ impl Default for SystemClock {
 impl Clock for SystemClock {
     fn now_us(&self) -> u64 {
         u64::try_from(self.origin.elapsed().as_micros()).unwrap_or(u64::MAX)
+    }
+
+    fn wall_us(&self) -> Option<u64> {
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .ok()?;
+        u64::try_from(t.as_micros()).ok()
     }
 }
 

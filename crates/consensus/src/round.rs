@@ -157,8 +157,17 @@ pub struct ExchangeReport {
     /// Rounds run (`d`).
     pub rounds: u32,
     /// Time per round by the injected clock (µs): from the round's first
-    /// send to its completion.
+    /// send to its completion. It includes waiting for neighbours that
+    /// are still computing (on a loaded host, the spread of their
+    /// planning).
     pub round_us: Vec<u64>,
+    /// Per round that completed with every neighbour, when both sides
+    /// have a wall clock ([`Clock::wall_us`]): µs from the *latest* send
+    /// of the round among this agent and its neighbours to its completion
+    /// here — the part of the round that is communication, not waiting
+    /// for a neighbour (or this agent) to get there. Meaningful on one
+    /// host (the clocks are the same).
+    pub latency_us: Vec<u64>,
     /// Neighbours whose message of some round did not (completely) arrive
     /// before the timeout.
     pub missing: BTreeSet<u32>,
@@ -301,6 +310,8 @@ impl Default for Inbox {
 struct Parts {
     count: u16,
     got: BTreeSet<u16>,
+    /// Latest `sent_us` of the parts (0: unknown).
+    sent_us: u64,
 }
 
 impl Parts {
@@ -349,10 +360,11 @@ pub fn run_exchange<L: Link, M: Protocol>(
 
     for round in 1..=ctx.rounds {
         let t0 = ctx.clock.now_us();
+        let sent_us = ctx.clock.wall_us().unwrap_or(0);
         send_round(
             link,
             &h,
-            round,
+            (round, sent_us),
             machine.outgoing(round, budget),
             &mut report,
         )?;
@@ -389,7 +401,19 @@ pub fn run_exchange<L: Link, M: Protocol>(
             }
             deadline = now.saturating_add(timeout_us).min(hard);
         }
-        report.missing.extend(silent_neighbours(ctx, &parts));
+        let silent = silent_neighbours(ctx, &parts);
+        if silent.is_empty()
+            && let Some(now) = ctx.clock.wall_us()
+            && sent_us > 0
+            && parts.values().all(|p| p.sent_us > 0)
+        {
+            // The round could not complete before its last participant
+            // sent, this agent included (a late agent finds its
+            // neighbours' messages waiting).
+            let last = parts.values().map(|p| p.sent_us).fold(sent_us, u64::max);
+            report.latency_us.push(now.saturating_sub(last));
+        }
+        report.missing.extend(silent);
         report.round_us.push(ctx.clock.now_us().saturating_sub(t0));
     }
     inbox.finish(h.step, h.phase, &mut report);
@@ -452,10 +476,12 @@ impl<L: Link, M: Protocol> RoundIo<'_, L, M> {
     }
 }
 
+/// Broadcasts one round's payloads; `(round, sent_us)`: the round and the
+/// wall-clock stamp of its envelopes.
 fn send_round<L: Link>(
     link: &mut L,
     h: &Header,
-    round: u32,
+    (round, sent_us): (u32, u64),
     payloads: Vec<Payload>,
     report: &mut ExchangeReport,
 ) -> Result<(), ConsensusError> {
@@ -486,6 +512,7 @@ fn send_round<L: Link>(
             sender: h.me,
             group: h.group,
             position: h.position,
+            sent_us,
             payload,
         };
         report.bytes_sent += envelope_len_bound(&env) as u64;
@@ -575,6 +602,8 @@ fn handle<M: Protocol>(
     let p = parts.entry(env.sender).or_insert_with(|| Parts {
         count,
         got: BTreeSet::new(),
+        sent_us: 0,
     });
     p.got.insert(index);
+    p.sent_us = p.sent_us.max(env.sent_us);
 }

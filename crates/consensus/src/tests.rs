@@ -458,6 +458,7 @@ fn env(sender: u32, round: u32, payload: Payload) -> Envelope {
         sender,
         group: 0,
         position: [sender as f64, 0.0, 0.0],
+        sent_us: 0,
         payload,
     }
 }
@@ -716,6 +717,57 @@ fn digest_flood_names_the_disagreeing_agent_everywhere() {
         assert_eq!(t.disagreeing, BTreeSet::from([3]));
         assert!(t.missing.is_empty());
     }
+}
+
+/// A tick clock whose wall clock reads the values of `walls` in turn.
+struct WallTick {
+    tick: TickClock,
+    walls: std::sync::Mutex<std::collections::VecDeque<u64>>,
+}
+
+impl crate::Clock for WallTick {
+    fn now_us(&self) -> u64 {
+        self.tick.now_us()
+    }
+    fn wall_us(&self) -> Option<u64> {
+        self.walls.lock().unwrap().pop_front()
+    }
+}
+
+#[test]
+fn round_latency_counts_from_the_latest_send_of_the_round() {
+    let [mut a1, mut b1, mut a2, mut b2] = genuine();
+    (a1.sent_us, b1.sent_us) = (9_000, 9_400);
+    (a2.sent_us, b2.sent_us) = (10_300, 10_250);
+    let members = line(3);
+    let membership = Membership::new(members.clone());
+    // Wall readings: round 1 stamp, round 1 completion, round 2 stamp,
+    // round 2 completion.
+    let clock = WallTick {
+        tick: TickClock::new(1),
+        walls: std::sync::Mutex::new([9_500, 10_000, 10_100, 10_700].into()),
+    };
+    let ctx = RoundCtx::new(
+        header(1, [1.0, 0.0, 0.0], Phase::Costs),
+        &membership,
+        1.5,
+        LONG,
+        &clock,
+    )
+    .unwrap();
+    let mut link = ScriptLink::new(vec![b1, a1, a2, b2]);
+    let mut m = MaxMerge::new(row_at(1), M, ids(&members), Dissemination::Delta).unwrap();
+    let r = run_exchange(&mut link, &ctx, &mut m, &mut Inbox::default()).unwrap();
+    // Round 1: the own send (9 500) was the latest; round 2: agent 0's
+    // (10 300).
+    assert_eq!(r.latency_us, vec![500, 400]);
+    let stamps: Vec<u64> = link.sent.iter().map(|e| e.sent_us).collect();
+    assert_eq!(stamps, vec![9_500, 10_100]);
+    // No wall clock here: nothing stamped, nothing measured.
+    let [a1, b1, a2, b2] = genuine();
+    let (_, r, link) = run_middle(vec![a1, b1, a2, b2], &mut Inbox::default());
+    assert!(r.latency_us.is_empty());
+    assert!(link.sent.iter().all(|e| e.sent_us == 0));
 }
 
 #[test]

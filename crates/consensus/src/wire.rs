@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Bumped on every incompatible change of [`Envelope`] or [`Payload`].
-pub const PROTOCOL_VERSION: u16 = 3;
+pub const PROTOCOL_VERSION: u16 = 4;
 
 /// Which exchange of a planning step a message belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -163,6 +163,11 @@ pub struct Envelope {
     pub group: u32,
     /// Sender position (world frame, m).
     pub position: [f64; 3],
+    /// The sender's wall clock when it sent the envelope (µs since the
+    /// Unix epoch, [`crate::Clock::wall_us`]; 0 when it has none). Only
+    /// for the round latency measured on one host; never trusted for
+    /// anything else.
+    pub sent_us: u64,
     /// The message.
     pub payload: Payload,
 }

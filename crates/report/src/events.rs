@@ -91,6 +91,10 @@ pub struct AgentStep {
     pub step_wall_ms: f64,
     /// Wall time of each consensus round of the step (µs).
     pub round_us: Vec<u64>,
+    /// Per round that completed with every neighbour: µs from the latest
+    /// neighbour's send to completion (`consensus::ExchangeReport::latency_us`).
+    #[serde(default)]
+    pub round_latency_us: Vec<u64>,
     /// Digest mismatches seen in this step's decision exchange.
     pub disagreements: u32,
     /// The step's events: `split`, `merge`, `switch`, `reassign`, `hold`, `infeasible`.

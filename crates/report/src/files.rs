@@ -67,8 +67,13 @@ pub struct Summary {
     pub planning_cpu_ms: Stats,
     /// Per-agent wall time per step (ms).
     pub step_wall_ms: Stats,
-    /// Consensus round wall time (µs).
+    /// Consensus round wall time (µs), including waiting for neighbours
+    /// that are still computing.
     pub consensus_round_us: Stats,
+    /// Consensus round latency (µs): from the latest neighbour's send of a
+    /// round to its completion, per round that completed with everyone.
+    #[serde(default)]
+    pub consensus_latency_us: Stats,
     /// Chapter 5 δ_t (m).
     pub delta_t_m: f64,
     /// Chapter 5 δ_s (m).

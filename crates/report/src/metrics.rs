@@ -2,11 +2,15 @@
 
 use serde::{Deserialize, Serialize};
 
-/// `{mean, p99, max}` of a sample set (DESIGN §8 timing fields).
+/// `{mean, median, p99, max}` of a sample set (DESIGN §8 timing fields,
+/// plus the median the speed goals are stated in).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
     /// Arithmetic mean.
     pub mean: f64,
+    /// Median (nearest rank; absent in files written before it was added).
+    #[serde(default)]
+    pub median: f64,
     /// 99th percentile (nearest rank).
     pub p99: f64,
     /// Maximum.
@@ -24,6 +28,7 @@ impl Stats {
         let mean = v.iter().sum::<f64>() / v.len() as f64;
         Self {
             mean,
+            median: percentile_sorted(&v, 0.5),
             p99: percentile_sorted(&v, 0.99),
             max: v[v.len() - 1],
         }
@@ -105,6 +110,7 @@ mod tests {
         assert_eq!(s.p99, 99.0);
         assert_eq!(s.max, 100.0);
         assert_eq!(median(&v), 50.0);
+        assert_eq!(s.median, 50.0);
         assert_eq!(Stats::of(&[]), Stats::default());
     }
 

@@ -1112,6 +1112,7 @@ pub(crate) mod tests {
                     stage_ms: [0.1, 0.4, 0.5],
                     step_wall_ms: 4.0,
                     round_us: vec![100, 200],
+                    round_latency_us: vec![20, 30],
                     disagreements: 0,
                     events,
                     target: [tx, wy, 1.5],
