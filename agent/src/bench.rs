@@ -350,6 +350,7 @@ fn digest_rows(h: Fnv1a, rows: &BTreeMap<u32, CostRow>) -> Fnv1a {
 /// What one run (transport × dissemination) measured on this agent.
 struct RunStats {
     round_us: Vec<u64>,
+    latency_us: Vec<u64>,
     costs_round_us: Vec<u64>,
     region_round_us: Vec<u64>,
     step_us: Vec<u64>,
@@ -380,6 +381,7 @@ fn run_steps<L: Link>(
     barrier(link, me, n, mission, base_step, &mut inbox)?;
     let mut st = RunStats {
         round_us: Vec::new(),
+        latency_us: Vec::new(),
         costs_round_us: Vec::new(),
         region_round_us: Vec::new(),
         step_us: Vec::new(),
@@ -437,6 +439,8 @@ fn run_steps<L: Link>(
         if s > WARMUP {
             let both = |f: fn(&ExchangeReport) -> u64| f(&rc) + f(&rr);
             st.round_us.extend(rc.round_us.iter().chain(&rr.round_us));
+            st.latency_us
+                .extend(rc.latency_us.iter().chain(&rr.latency_us));
             st.costs_round_us.extend(&rc.round_us);
             st.region_round_us.extend(&rr.round_us);
             st.step_us.push(elapsed.as_micros() as u64);
@@ -458,6 +462,7 @@ fn stats_json(transport: &str, mode: Dissemination, st: &RunStats, costs_only: b
         "mode": format!("{mode:?}").to_lowercase(),
         "rounds_per_step": st.rounds_per_step,
         "round_us": st.round_us,
+        "latency_us": st.latency_us,
         "costs_round_us": st.costs_round_us,
         "region_round_us": st.region_round_us,
         "step_us": st.step_us,

@@ -522,6 +522,11 @@ fn summarize(
         "socket_over_iceoryx2_round": med(&sround) / med(&round),
         "round_over_hop": med(&round) / hop,
         "full_round_us": fround,
+        // From each round's last send to its completion (one host, one
+        // clock): the round without waiting for a late neighbour.
+        "latency_us": quantiles(&gather(agents, iox, "latency_us")),
+        "socket_latency_us": quantiles(&gather(agents, sock, "latency_us")),
+        "alg31_only_latency_us": quantiles(&gather(agents, 3, "latency_us")),
         "costs_round_us": quantiles(&gather(agents, iox, "costs_round_us")),
         "region_round_us": quantiles(&gather(agents, iox, "region_round_us")),
         "socket_costs_round_us": quantiles(&gather(agents, sock, "costs_round_us")),
@@ -547,12 +552,13 @@ fn summarize(
 fn print_row(r: &Value) {
     let q = |k: &str, f: &str| r[k][f].as_f64().unwrap_or(f64::NAN);
     eprintln!(
-        "  N = {}: d = {}, round {:.0}/{:.0}/{:.0} µs (iceoryx2) vs {:.0} µs median (socket), step {:.0} µs, {:.0} B/agent/step (full {:.0}), lost {}, agree {}",
+        "  N = {}: d = {}, round {:.0}/{:.0}/{:.0} µs (iceoryx2; latency {:.0} µs median) vs {:.0} µs median (socket), step {:.0} µs, {:.0} B/agent/step (full {:.0}), lost {}, agree {}",
         r["agents"],
         r["diameter"],
         q("round_us", "median"),
         q("round_us", "p99"),
         q("round_us", "max"),
+        q("latency_us", "median"),
         q("socket_round_us", "median"),
         q("step_us", "median"),
         num(r, "bytes_per_agent_step"),

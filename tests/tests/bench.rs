@@ -120,6 +120,15 @@ fn bench_consensus_complete_graph_agrees_and_counts_bytes_by_the_wire_bounds() {
         }
     }
     assert!(r["hop_us"]["median"].is_number());
+    // Every round completed (lost 0 below), and a round's latency (from
+    // its last send) is a part of its wall time: up to the two clocks'
+    // difference (wall vs monotonic, a few µs).
+    let median = |k: &str| f(&r[k], "median");
+    let (lat, round) = (median("latency_us"), median("round_us"));
+    assert!(
+        lat.is_finite() && lat <= round + 50.0,
+        "latency {lat} vs round {round}: {r}"
+    );
     assert_eq!(r["agents"], 4);
     // r_com 100 m over a 2 × 2 lattice of 1 m: complete graph.
     assert_eq!(r["diameter"], 1);
