@@ -779,6 +779,7 @@ mod plan {
                     id: ids[i],
                     position: pos[i],
                     obstacle,
+                    velocity: Vector3::zeros(),
                 });
             }
             // Direction decision on the agreed matrix: every agent.

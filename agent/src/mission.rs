@@ -125,6 +125,9 @@ struct Agent<'a> {
     exchange_cpu_us: u64,
     /// This step's round latencies (µs, `ExchangeReport::latency_us`).
     latency_us: Vec<u64>,
+    /// Simulated time of the previous step's sense message (s): the
+    /// members' velocities are their agreed positions' change since then.
+    prev_t: Option<f64>,
 }
 
 /// What [`Agent::sense`] got.
@@ -151,6 +154,9 @@ struct StepCtx {
     stage_ms: [f64; 3],
     /// Positions agreed at the previous step (the group's last centre).
     before: BTreeMap<u32, [f64; 3]>,
+    /// Simulated seconds since the step `before` was agreed at (`None` at
+    /// the first step).
+    since_before: Option<f64>,
     /// This step's obstacle points (scan without the members' bodies), for
     /// the path check of the command.
     obstacles: Vec<Vector3<f64>>,
@@ -195,6 +201,7 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         slots: start_slots(&s.start_positions()),
         exchange_cpu_us: 0,
         latency_us: Vec::new(),
+        prev_t: None,
     };
     let reason = match a.run() {
         Ok(r) => r,
@@ -513,6 +520,7 @@ impl Agent<'_> {
             events: Vec::new(),
             stage_ms: [0.0; 3],
             before: swarm.positions.clone(),
+            since_before: self.prev_t.map(|t| msg.t - t).filter(|dt| *dt > 0.0),
             obstacles: Vec::new(),
         };
         let bins = self.direction_costs(&mut cx, msg, swarm);
@@ -580,6 +588,7 @@ impl Agent<'_> {
             region: region::to_rows(&merged),
         })));
         let next_formation = if reassign { None } else { Some(fd.state) };
+        self.prev_t = Some(msg.t);
         Ok(Some((next, next_formation, reassign)))
     }
 
@@ -679,10 +688,16 @@ impl Agent<'_> {
                         *x = c;
                     }
                 }
+                let position = v3(r.position);
+                let velocity = match (cx.before.get(&r.robot), cx.since_before) {
+                    (Some(b), Some(dt)) => (position - v3(*b)) / dt,
+                    _ => Vector3::zeros(),
+                };
                 Member {
                     id: r.robot,
-                    position: v3(r.position),
+                    position,
                     obstacle: row,
+                    velocity,
                 }
             })
             .collect();

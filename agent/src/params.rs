@@ -44,6 +44,8 @@ pub fn planner(s: &Scenario) -> PlannerParams {
         iris: IrisSettings::default(),
         world_min: Vector3::from(s.world.min),
         world_max: Vector3::from(s.world.max),
+        // worldsim flies every UAV with the controller's defaults.
+        brake_accel: sim::quadrotor::ControllerParams::default().a_max_xy,
     }
 }
 

@@ -56,6 +56,10 @@ pub struct PlannerParams {
     pub world_min: Vector3<f64>,
     /// World bounds (m).
     pub world_max: Vector3<f64>,
+    /// The horizontal deceleration the UAVs brake with (m/s²): the
+    /// assignment (§3.7) starts each member from where it can stop,
+    /// [`Member::stopping_point`].
+    pub brake_accel: f64,
 }
 
 impl PlannerParams {
@@ -90,6 +94,7 @@ impl PlannerParams {
             iris: IrisSettings::default(),
             world_min,
             world_max,
+            brake_accel: 4.0,
         }
     }
 }
@@ -103,6 +108,27 @@ pub struct Member {
     pub position: Vector3<f64>,
     /// Obstacle part of its eq. 3-4 row (one value per heading).
     pub obstacle: Vec<f64>,
+    /// Velocity (m/s) as the group knows it (from the agreed positions of
+    /// two steps); zero when unknown.
+    pub velocity: Vector3<f64>,
+}
+
+impl Member {
+    /// Where the UAV comes to rest if it brakes now at `brake_accel`
+    /// (m/s²): `x + v‖v‖ / (2a)` (horizontal velocity only; the position
+    /// itself for `a ≤ 0` or non-finite input). The assignment starts from
+    /// there: the thesis's UAVs track waypoints exactly, ours carry their
+    /// speed, and a path that begins by reversing a 1.6 m/s motion begins
+    /// 0.3 m further along it.
+    pub fn stopping_point(&self, brake_accel: f64) -> Vector3<f64> {
+        let v = Vector3::new(self.velocity.x, self.velocity.y, 0.0);
+        let lead = v * (v.norm() / (2.0 * brake_accel));
+        if brake_accel > 0.0 && lead.iter().all(|c| c.is_finite()) {
+            self.position + lead
+        } else {
+            self.position
+        }
+    }
 }
 
 /// The half-width the formation's footprint can be brought down to across
@@ -539,7 +565,7 @@ pub fn formation_step(
     let same_members = prev.is_some_and(|s| s.members == ids);
     let reassign = force_reassign || !same_members || prev.is_none_or(|s| s.kind != sol.kind);
     let vertex_of = if reassign {
-        let from: Vec<Vector3<f64>> = ms.iter().map(|m| m.position).collect();
+        let from: Vec<Vector3<f64>> = ms.iter().map(|m| m.stopping_point(p.brake_accel)).collect();
         let cost = assign::distance_matrix(&from, &sol.vertices);
         match assign::bottleneck_assignment(&cost) {
             Ok(Assignment {
@@ -648,6 +674,33 @@ mod tests {
         }
     }
 
+    #[test]
+    fn stopping_point_leads_along_the_horizontal_velocity() {
+        let m = |v: Vector3<f64>| Member {
+            id: 0,
+            position: Vector3::new(1.0, 2.0, 3.0),
+            obstacle: Vec::new(),
+            velocity: v,
+        };
+        // 1.6 m/s along +x braking at 4 m/s²: 1.6² / 8 = 0.32 m further.
+        let p = m(Vector3::new(1.6, 0.0, 0.5)).stopping_point(4.0);
+        assert!((p - Vector3::new(1.32, 2.0, 3.0)).norm() < 1e-12);
+        // Along a diagonal: ‖v‖² / 2a in the direction of v.
+        let v = Vector3::new(-0.6, 0.8, 0.0);
+        let p = m(v).stopping_point(2.0);
+        assert!((p - (Vector3::new(1.0, 2.0, 3.0) + v * 0.25)).norm() < 1e-12);
+        // At rest, no brake, or nonsense: the position.
+        assert_eq!(
+            m(Vector3::zeros()).stopping_point(4.0),
+            Vector3::new(1.0, 2.0, 3.0)
+        );
+        assert_eq!(m(v).stopping_point(0.0), Vector3::new(1.0, 2.0, 3.0));
+        assert_eq!(
+            m(Vector3::new(f64::NAN, 0.0, 0.0)).stopping_point(4.0),
+            Vector3::new(1.0, 2.0, 3.0)
+        );
+    }
+
     /// Six robots in a hexagon at the origin, a corridor |x| ≤ 1.6 ahead
     /// (too narrow for the hexagon at s_pref), obstacle rows from a wall of
     /// points on the right.
@@ -667,6 +720,7 @@ mod tests {
                     id: i as u32 * 3 + 1,
                     position: *q,
                     obstacle: direction::obstacle_costs(&r, &p.direction),
+                    velocity: Vector3::zeros(),
                 }
             })
             .collect();
