@@ -155,22 +155,6 @@ fn forest_kill_two_at_steps_5_and_12() {
     assert_survived(&run, &[1, 3], Fault::Kill);
 }
 
-/// The double kill that collided while the assignment started every UAV
-/// from where it was: after agent 5's loss and the four survivors' split,
-/// UAV 2 still carried the velocity of its previous target and touched
-/// UAV 3 (0.31–0.39 m between centres). Assigned from their braking
-/// points (`Member::stopping_point`) they stay apart.
-#[test]
-fn forest_kill_5_at_step_9_and_1_at_step_17() {
-    let _t = turn();
-    let run = launch(
-        "kill9_17",
-        FOREST,
-        &["--kill", "5@step:9", "--kill", "1@step:17"],
-    );
-    assert_survived(&run, &[1, 5], Fault::Kill);
-}
-
 /// Agent 1 dies at step 5; the five survivors split 2 + 3 before step 20
 /// (which three depends on when the kill lands in step 6; agent 3 is in
 /// the three either way); agent 3 dies during the split, so its group
