@@ -125,6 +125,9 @@ struct Agent<'a> {
     exchange_cpu_us: u64,
     /// This step's round latencies (µs, `ExchangeReport::latency_us`).
     latency_us: Vec<u64>,
+    /// The last step's command was a path-hold (the straight flight to
+    /// the target crossed an obstacle's clearance).
+    path_held: bool,
     /// Simulated time of the previous step's sense message (s): the
     /// members' velocities are their agreed positions' change since then.
     prev_t: Option<f64>,
@@ -202,6 +205,7 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         exchange_cpu_us: 0,
         latency_us: Vec::new(),
         prev_t: None,
+        path_held: false,
     };
     let reason = match a.run() {
         Ok(r) => r,
@@ -851,7 +855,17 @@ impl Agent<'_> {
             .collect();
         let prev_center = (before.len() == members.len() && !before.is_empty())
             .then(|| before.iter().sum::<Vector3<f64>>() / before.len() as f64);
-        let seed = step::iris_seed(dir, prev_center.as_ref(), &self.p);
+        // A UAV flying alone whose last flight was blocked (path-hold)
+        // seeds its region at its own position: the convex region then
+        // holds both it and its target, so the straight flight between
+        // them is clear. Seeded at the waypoint it held behind a trunk at
+        // every step. (Alone only: a group's seed must be the same on
+        // every member, and path-holds are each member's own.)
+        let seed = if members.len() == 1 && self.path_held {
+            v3(cx.pos)
+        } else {
+            step::iris_seed(dir, prev_center.as_ref(), &self.p)
+        };
         // A keep-out cube around the seed would make IRIS fail (and the
         // fallback box below knows no obstacle): such a body is left to
         // its lidar points.
@@ -992,6 +1006,7 @@ impl Agent<'_> {
             cx.events.push("path-hold".into());
             target = None;
         }
+        self.path_held = target.is_none() && !fd.targets.is_empty();
         let cmd = CommandMsg {
             step: cx.step,
             id: cx.me,
