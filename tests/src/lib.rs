@@ -51,6 +51,39 @@ pub struct Run {
     pub stderr: String,
 }
 
+/// A passed test's output directory goes with its `Run`; a failed one's
+/// (the thread is panicking) stays in the temp dir for a look.
+impl Drop for Run {
+    fn drop(&mut self) {
+        remove_unless_panicking(&self.out);
+    }
+}
+
+/// Removes `dir` unless the current thread is panicking (a failing test's
+/// output stays for a look).
+pub fn remove_unless_panicking(dir: &Path) {
+    if !std::thread::panicking() {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
+/// An output directory a test made itself (not through [`launch`]):
+/// removed when this guard goes, unless the test is failing.
+pub struct OutDir(pub PathBuf);
+
+impl Drop for OutDir {
+    fn drop(&mut self) {
+        remove_unless_panicking(&self.0);
+    }
+}
+
+impl std::ops::Deref for OutDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
 impl Run {
     /// steps.csv as rows of (header → value) maps.
     pub fn steps(&self) -> Vec<std::collections::BTreeMap<String, String>> {

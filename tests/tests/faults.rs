@@ -434,7 +434,7 @@ fn garbage_flood_is_dropped_and_counted() {
     assert!(judged > 0, "{rej}");
 }
 
-fn spawn(test: &str, config: &str, id: &str) -> (std::process::Child, std::path::PathBuf) {
+fn spawn(test: &str, config: &str, id: &str) -> (std::process::Child, swarm_tests::OutDir) {
     let out = std::env::temp_dir().join(format!("formation-e2e-{id}"));
     let _ = std::fs::remove_dir_all(&out);
     let child = Command::new(bin_dir().join("launcher"))
@@ -446,7 +446,7 @@ fn spawn(test: &str, config: &str, id: &str) -> (std::process::Child, std::path:
         .stderr(Stdio::piped())
         .spawn()
         .unwrap_or_else(|e| panic!("{test}: launcher: {e}"));
-    (child, out)
+    (child, swarm_tests::OutDir(out))
 }
 
 fn summary(out: &std::path::Path) -> Value {
@@ -463,6 +463,7 @@ fn a_dead_missions_stale_files_are_cleaned_by_the_next_run() {
     let _t = turn();
     let id = mission_id("stale");
     let out = std::env::temp_dir().join(format!("formation-e2e-{id}"));
+    let _out = swarm_tests::OutDir(out.clone());
     let mut first = Command::new(bin_dir().join("launcher"))
         .arg("run")
         .arg(root().join(THREE))
@@ -553,11 +554,13 @@ fn duplicate_mission_id_is_refused_while_the_first_flies() {
             break;
         }
     }
+    let second_out =
+        swarm_tests::OutDir(std::env::temp_dir().join(format!("formation-e2e-{id}-second")));
     let second = Command::new(bin_dir().join("launcher"))
         .arg("run")
         .arg(root().join(THREE))
         .args(["--mission-id", &id, "--out"])
-        .arg(std::env::temp_dir().join(format!("formation-e2e-{id}-second")))
+        .arg(&second_out.0)
         .output()
         .unwrap();
     let msg = String::from_utf8_lossy(&second.stderr);

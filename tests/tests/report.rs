@@ -329,6 +329,7 @@ fn sweep_over_three_values_gives_three_rows_matching_the_runs() {
     let prefix = format!("t-sweep-{}", std::process::id());
     let out = std::env::temp_dir().join(format!("formation-e2e-{prefix}"));
     let _ = std::fs::remove_dir_all(&out);
+    let _out = swarm_tests::OutDir(out.clone());
     let output = Command::new(bin_dir().join("launcher"))
         .arg("sweep")
         .arg(root().join(SCENARIO))
