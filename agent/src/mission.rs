@@ -123,8 +123,6 @@ struct Agent<'a> {
     slots: BTreeMap<u32, Vector3<f64>>,
     /// CPU time spent inside this step's consensus exchanges (µs).
     exchange_cpu_us: u64,
-    /// This step's round latencies (µs, `ExchangeReport::latency_us`).
-    latency_us: Vec<u64>,
     /// The last step's command was a path-hold (the straight flight to
     /// the target crossed an obstacle's clearance).
     path_held: bool,
@@ -144,6 +142,15 @@ enum Sensed {
     Behind(u64),
 }
 
+/// What the step's consensus rounds measured (µs): wall time of every
+/// round, and the latency of every complete one
+/// (`ExchangeReport::{round_us, latency_us}`).
+#[derive(Default)]
+struct Rounds {
+    wall_us: Vec<u64>,
+    latency_us: Vec<u64>,
+}
+
 /// Per-step scratch: who, where, and what the phases measured.
 struct StepCtx {
     step: u64,
@@ -152,7 +159,7 @@ struct StepCtx {
     group: BTreeSet<u32>,
     gid: u32,
     busy: Duration,
-    round_us: Vec<u64>,
+    rounds: Rounds,
     events: Vec<String>,
     stage_ms: [f64; 3],
     /// Positions agreed at the previous step (the group's last centre).
@@ -203,7 +210,6 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         goal: Vector3::from(s.mission.goal),
         slots: start_slots(&s.start_positions()),
         exchange_cpu_us: 0,
-        latency_us: Vec::new(),
         prev_t: None,
         path_held: false,
     };
@@ -448,7 +454,7 @@ impl Agent<'_> {
         header: Header,
         membership: &Membership,
         machine: &mut M,
-        round_us: &mut Vec<u64>,
+        rounds: &mut Rounds,
     ) -> Result<consensus::ExchangeReport> {
         // A silent neighbour whose process runs is slow, not gone: wait for
         // it up to peer_timeout_ms in all (rows must not go missing because
@@ -479,8 +485,8 @@ impl Agent<'_> {
             .copied()
             .collect();
         drop(ctx);
-        round_us.extend(&report.round_us);
-        self.latency_us.extend(&report.latency_us);
+        rounds.wall_us.extend(&report.round_us);
+        rounds.latency_us.extend(&report.latency_us);
         self.count(&report);
         self.peers.heard(heard);
         self.peers.missed(report.missing.iter().copied());
@@ -509,7 +515,6 @@ impl Agent<'_> {
         let wall = Instant::now();
         let cpu0 = crate::bench::cpu_us();
         self.exchange_cpu_us = 0;
-        self.latency_us.clear();
         let group = swarm.group_of(self.id);
         self.p.goal = self.group_goal(swarm, &group);
         self.peers.begin_step(step);
@@ -520,7 +525,7 @@ impl Agent<'_> {
             gid: *group.first().unwrap_or(&self.id),
             group,
             busy: Duration::ZERO,
-            round_us: Vec::new(),
+            rounds: Rounds::default(),
             events: Vec::new(),
             stage_ms: [0.0; 3],
             before: swarm.positions.clone(),
@@ -584,8 +589,8 @@ impl Agent<'_> {
                 / 1e3,
             stage_ms: cx.stage_ms,
             step_wall_ms: wall.elapsed().as_secs_f64() * 1e3,
-            round_us: cx.round_us,
-            round_latency_us: std::mem::take(&mut self.latency_us),
+            round_us: cx.rounds.wall_us,
+            round_latency_us: cx.rounds.latency_us,
             disagreements: u32::from(disagree),
             events: cx.events,
             target,
@@ -679,7 +684,7 @@ impl Agent<'_> {
         )
         .map_err(|e| anyhow!("{e}"))?;
         let header = cx.header(self.mission_hash, Phase::Costs, cx.gid);
-        self.exchange(header, &membership, &mut mm, &mut cx.round_us)?;
+        self.exchange(header, &membership, &mut mm, &mut cx.rounds)?;
         let t = Instant::now();
         let m = self.p.headings.len();
         let members = mm
@@ -744,7 +749,7 @@ impl Agent<'_> {
             .collect();
         let mut flood = SummaryFlood::new(own, all.keys().copied().collect());
         let header = cx.header(self.mission_hash, Phase::Groups, SWARM);
-        self.exchange(header, &Membership::new(all), &mut flood, &mut cx.round_us)?;
+        self.exchange(header, &Membership::new(all), &mut flood, &mut cx.rounds)?;
         let t = Instant::now();
         let known = flood.known();
         for g in known.values().filter(|g| g.group != own_id) {
@@ -755,11 +760,7 @@ impl Agent<'_> {
         let mut merge = false;
         if known.len() == 2 {
             let g: Vec<&GroupSummary> = known.values().collect();
-            let outline = |s: &GroupSummary| GroupOutline {
-                kind: prev.map(|f| f.kind).unwrap_or(self.p.preferred),
-                members: s.members.len(),
-                size: self.p.s_pref,
-            };
+            let outline = |s: &GroupSummary| self.merge_outline(prev, s.members.len());
             let state = |s: &GroupSummary| GroupState {
                 center: Vector2::new(s.center[0], s.center[1]),
                 heading: s.heading,
@@ -786,6 +787,16 @@ impl Agent<'_> {
         Ok((merge, others))
     }
 
+    /// The outline the merge test gives a group of `members` UAVs: the
+    /// shape flown last step (the preferred one at first) at s_pref.
+    fn merge_outline(&self, prev: Option<&FormationState>, members: usize) -> GroupOutline {
+        GroupOutline {
+            kind: prev.map(|f| f.kind).unwrap_or(self.p.preferred),
+            members,
+            size: self.p.s_pref,
+        }
+    }
+
     /// Whether the own group sees the other one through free space
     /// ([`split_merge::sees_group`]): from the obstacle rows agreed in this
     /// step's Alg. 3.1 and the other group's positions agreed at the last
@@ -807,12 +818,7 @@ impl Agent<'_> {
             return false;
         }
         let center = other.iter().sum::<Vector2<f64>>() / other.len() as f64;
-        let outline = GroupOutline {
-            kind: prev.map(|f| f.kind).unwrap_or(self.p.preferred),
-            members: other.len(),
-            size: self.p.s_pref,
-        };
-        let reach = outline.circumradius() + self.s.vehicle.radius;
+        let reach = self.merge_outline(prev, other.len()).circumradius() + self.s.vehicle.radius;
         let rows: Vec<(Vector2<f64>, &[f64])> = members
             .iter()
             .map(|m| (m.position.xy(), m.obstacle.as_slice()))
@@ -902,7 +908,7 @@ impl Agent<'_> {
         )
         .map_err(|e| anyhow!("{e}"))?;
         let header = cx.header(self.mission_hash, Phase::Region, cx.gid);
-        self.exchange(header, present, &mut hu, &mut cx.round_us)?;
+        self.exchange(header, present, &mut hu, &mut cx.rounds)?;
         let t = Instant::now();
         let merged = region::remove_redundant(&region::from_rows(hu.rows()), 1e-9);
         cx.busy += t.elapsed();
@@ -939,7 +945,7 @@ impl Agent<'_> {
         let mut df = DigestFlood::new(cx.me, digest, present.ids(), Dissemination::Delta)
             .map_err(|e| anyhow!("{e}"))?;
         let header = cx.header(self.mission_hash, Phase::Decision, cx.gid);
-        self.exchange(header, present, &mut df, &mut cx.round_us)?;
+        self.exchange(header, present, &mut df, &mut cx.rounds)?;
         Ok(df.tally().is_some_and(|t| t.resolved != digest))
     }
 
@@ -976,7 +982,7 @@ impl Agent<'_> {
         let suspects = self.peers.suspects(&self.mission, &absent);
         let mut lf = LossFlood::new(suspects, swarm.live.iter().copied(), Dissemination::Delta);
         let header = cx.header(self.mission_hash, Phase::Membership, cx.gid);
-        self.exchange(header, present, &mut lf, &mut cx.round_us)?;
+        self.exchange(header, present, &mut lf, &mut cx.rounds)?;
         let lost = lf.lost().clone();
         if !lost.is_empty() {
             cx.events.push(format!("lost {lost:?}"));

@@ -469,15 +469,23 @@ fn row_at(i: u32) -> CostRow {
 
 /// Agent 1 in the middle of the line 0 – 1 – 2 (d = 2) against a script.
 fn run_middle(script: Vec<Envelope>, inbox: &mut Inbox) -> (MaxMerge, ExchangeReport, ScriptLink) {
+    run_middle_on(script, inbox, &TickClock::new(1))
+}
+
+/// [`run_middle`] on `clock`.
+fn run_middle_on(
+    script: Vec<Envelope>,
+    inbox: &mut Inbox,
+    clock: &dyn crate::Clock,
+) -> (MaxMerge, ExchangeReport, ScriptLink) {
     let members = line(3);
     let membership = Membership::new(members.clone());
-    let clock = TickClock::new(1);
     let ctx = RoundCtx::new(
         header(1, [1.0, 0.0, 0.0], Phase::Costs),
         &membership,
         1.5,
         LONG,
-        &clock,
+        clock,
     )
     .unwrap();
     assert_eq!(ctx.rounds, 2);
@@ -739,25 +747,13 @@ fn round_latency_counts_from_the_latest_send_of_the_round() {
     let [mut a1, mut b1, mut a2, mut b2] = genuine();
     (a1.sent_us, b1.sent_us) = (9_000, 9_400);
     (a2.sent_us, b2.sent_us) = (10_300, 10_250);
-    let members = line(3);
-    let membership = Membership::new(members.clone());
     // Wall readings: round 1 stamp, round 1 completion, round 2 stamp,
     // round 2 completion.
     let clock = WallTick {
         tick: TickClock::new(1),
         walls: std::sync::Mutex::new([9_500, 10_000, 10_100, 10_700].into()),
     };
-    let ctx = RoundCtx::new(
-        header(1, [1.0, 0.0, 0.0], Phase::Costs),
-        &membership,
-        1.5,
-        LONG,
-        &clock,
-    )
-    .unwrap();
-    let mut link = ScriptLink::new(vec![b1, a1, a2, b2]);
-    let mut m = MaxMerge::new(row_at(1), M, ids(&members), Dissemination::Delta).unwrap();
-    let r = run_exchange(&mut link, &ctx, &mut m, &mut Inbox::default()).unwrap();
+    let (_, r, link) = run_middle_on(vec![b1, a1, a2, b2], &mut Inbox::default(), &clock);
     // Round 1: the own send (9 500) was the latest; round 2: agent 0's
     // (10 300).
     assert_eq!(r.latency_us, vec![500, 400]);
