@@ -9,6 +9,7 @@
 
 pub mod assign;
 pub mod direction;
+pub mod guide;
 pub mod optimize;
 pub mod region;
 pub mod safety;
