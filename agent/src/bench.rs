@@ -781,7 +781,7 @@ mod plan {
             let mut dir = None;
             for tc in t_costs.iter_mut() {
                 let t = Instant::now();
-                dir = Some(step::direction_step(&members, false, &p));
+                dir = Some(step::direction_step(&members, false, None, &p));
                 *tc += t.elapsed();
             }
             let dir = dir.context("no agents")?;
@@ -808,6 +808,7 @@ mod plan {
                 members: ids.clone(),
                 vertex_of: (0..n).collect(),
                 frame: formation::shape::Frame::from_heading(dir.alpha),
+                assigned: formation::shape::Frame::from_heading(dir.alpha),
             });
             let fd = step::formation_step(&members, &dir, &merged, Some(&held), false, &p);
             let t_sqp = t.elapsed();

@@ -21,7 +21,7 @@ use crate::peers::PeerWatch;
 use crate::scan::obstacle_points;
 use crate::setpoint::{Period, PeriodEnd, SetpointLoop};
 use crate::vehicle::{Sensed, Vehicle};
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use bus::liveness::Role as NodeRole;
 use bus::port::{MissionNode, ServiceSettings};
 use bus::signals::stop_requested;
@@ -33,6 +33,7 @@ use consensus::{
     Inbox, Link, LossFlood, MaxMerge, Membership, PROTOCOL_VERSION, Payload, Phase, RoundCtx,
     SummaryFlood, SystemClock, run_exchange,
 };
+use formation::guide::Mode;
 use formation::nalgebra::{Vector2, Vector3};
 use formation::region::{self, Polytope};
 use formation::shape::ShapeKind;
@@ -134,6 +135,30 @@ struct Agent<'a> {
     /// Simulated time of the previous step's sense message (s): the
     /// members' velocities are their agreed positions' change since then.
     prev_t: Option<f64>,
+    /// The own group's memory across steps (issue 14): its previous agreed
+    /// heading (the turning term of eq. 3-4) and its coarse map, progress
+    /// monitor and guide path. Fed only agreed data, so the same on every
+    /// member; a merge starts it afresh.
+    memory: GroupMemory,
+}
+
+/// See [`Agent::memory`].
+struct GroupMemory {
+    heading: Option<f64>,
+    escape: formation::guide::Escape,
+    /// The last aim point in escape (the frame of the next step's rows).
+    aim: Option<Vector3<f64>>,
+}
+
+impl GroupMemory {
+    fn new(s: &Scenario, p: &PlannerParams) -> Result<Self> {
+        Ok(Self {
+            heading: None,
+            escape: formation::guide::Escape::new(params::escape(s), p)
+                .context("the coarse map of the dead-end escape")?,
+            aim: None,
+        })
+    }
 }
 
 /// What the step's consensus rounds measured (µs): wall time of every
@@ -220,9 +245,10 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         SwarmLink::with_node(&node, id).map_err(|e| anyhow!("opening the swarm bus: {e}"))?;
     let vehicle = Vehicle::open(&node, id)?;
     let setpoints = SetpointLoop::open(s, &node, id, params::safety(s))?;
+    let planner = params::planner(s);
     let mut a = Agent {
         s,
-        p: params::planner(s),
+        p: planner.clone(),
         id,
         mission: mission.to_string(),
         mission_hash: bus::mission::mission_hash(mission),
@@ -239,6 +265,7 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         prev_t: None,
         path_held: false,
         last_region: Vec::new(),
+        memory: GroupMemory::new(s, &planner)?,
     };
     let exit = match a.run() {
         Ok(r) => r,
@@ -536,7 +563,10 @@ impl Agent<'_> {
         let cpu0 = crate::bench::cpu_us();
         self.exchange_cpu_us = 0;
         let group = swarm.group_of(self.id);
-        self.p.goal = self.group_goal(swarm, &group);
+        let goal = self.group_goal(swarm, &group);
+        // The rows of this step are framed towards where the group aimed
+        // last step (the goal, or the guide's aim point in escape).
+        self.p.goal = self.memory.aim.unwrap_or(goal);
         self.peers.begin_step(step);
         let mut cx = StepCtx {
             step,
@@ -557,7 +587,11 @@ impl Agent<'_> {
         let ids: Vec<u32> = members.iter().map(|m| m.id).collect();
         let present = Membership::new(members.iter().map(|m| (m.id, m.position.into())));
         let t = Instant::now();
-        let dir = step::direction_step(&members, !swarm.split(), &self.p);
+        let aim = self.memory.escape.plan(step, &members, &goal, &self.p);
+        self.aim_events(&mut cx, &aim);
+        self.p.goal = aim.point;
+        self.memory.aim = (aim.mode == Mode::Escape).then_some(aim.point);
+        let dir = step::direction_step(&members, !swarm.split(), self.memory.heading, &self.p);
         cx.busy += t.elapsed();
         let (merge, others) = self.merge_test(&mut cx, swarm, &members, &dir, prev)?;
         let mut keep_out: Vec<[f64; 3]> = others.values().copied().collect();
@@ -568,11 +602,15 @@ impl Agent<'_> {
             }
         }
         let merged = self.region(&mut cx, msg, swarm, &members, &keep_out, &dir, &present)?;
+        self.memory
+            .escape
+            .visited(step, &merged, &dir.center, &self.p);
         let t = Instant::now();
         let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
         cx.busy += t.elapsed();
         cx.stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
-        let disagree = self.decision(&mut cx, &fd, prev, &present)?;
+        let (disagree, any_disagreement) =
+            self.decision(&mut cx, &fd, prev, &present, aim.digest())?;
         let lost = self.membership_change(&mut cx, swarm, &present, &others)?;
         if bus::signals::continued() && !stop_requested() {
             return Ok(None);
@@ -588,6 +626,14 @@ impl Agent<'_> {
         let (mut next, reassign) =
             next_swarm(&mut cx, swarm, &members, &fd, &dir, merge, &others, &lost);
         next.apart.extend(apart);
+        self.memory.heading = dir.heading.or(self.memory.heading);
+        if (merge && dir.split.is_none()) || any_disagreement {
+            // The two groups' memories differ (a merge), or some member's
+            // memory or decision differed from the others' (it missed a
+            // row, say): start afresh, the same on every member that saw
+            // the same digests.
+            self.memory = GroupMemory::new(self.s, &self.p)?;
+        }
 
         emit(&AgentEvent::Step(Box::new(AgentStep {
             id: cx.me,
@@ -627,6 +673,23 @@ impl Agent<'_> {
             reassign,
             target: command,
         }))
+    }
+
+    /// The escape's events of this step: it began, it guides, it ended.
+    fn aim_events(&self, cx: &mut StepCtx, aim: &formation::guide::Aim) {
+        use report::events::StepEvent;
+        if let Some(since) = aim.entered_since {
+            cx.events.push(StepEvent::EscapeBegan { since });
+        }
+        if aim.mode == Mode::Escape {
+            cx.events.push(StepEvent::Guide {
+                aim: aim.point.into(),
+                path_m: aim.path.as_ref().map(|p| p.length),
+            });
+        }
+        if aim.left {
+            cx.events.push(StepEvent::EscapeEnded);
+        }
     }
 
     /// Steps 1-2: the own scan minus the bodies of the members present in
@@ -955,15 +1018,17 @@ impl Agent<'_> {
         Ok(merged)
     }
 
-    /// Decision digest of steps 6-7, flooded over the members present;
-    /// true when the resolved digest is not the own one.
+    /// Decision digest of steps 6-7 (with the group memory's digest),
+    /// flooded over the members present: whether the resolved digest is
+    /// not the own one, and whether any member's differed.
     fn decision(
         &mut self,
         cx: &mut StepCtx,
         fd: &FormationDecision,
         prev: Option<&FormationState>,
         present: &Membership,
-    ) -> Result<bool> {
+        memory_digest: u64,
+    ) -> Result<(bool, bool)> {
         if fd.infeasible {
             cx.events.push(report::events::StepEvent::Hold);
         }
@@ -978,6 +1043,9 @@ impl Agent<'_> {
             ShapeKind::Lattice => 1,
         });
         h = h.f64(fd.size).f64(fd.rotation).f64s(fd.center.as_slice());
+        // The group's memory (escape mode, aim, guide path) is checked
+        // with the decision it led to.
+        h = h.u64(memory_digest);
         for (id, t) in &fd.targets {
             h = h.u64(u64::from(*id)).f64s(t.as_slice());
         }
@@ -986,7 +1054,11 @@ impl Agent<'_> {
             .map_err(|e| anyhow!("{e}"))?;
         let header = cx.header(self.mission_hash, Phase::Decision, cx.gid);
         self.exchange(header, present, &mut df, &mut cx.rounds)?;
-        Ok(df.tally().is_some_and(|t| t.resolved != digest))
+        let tally = df.tally();
+        Ok((
+            tally.as_ref().is_some_and(|t| t.resolved != digest),
+            tally.is_some_and(|t| !t.disagreeing.is_empty()),
+        ))
     }
 
     /// Membership change: the live agents this agent expected but did not

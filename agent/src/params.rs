@@ -18,6 +18,7 @@ pub fn planner(s: &Scenario) -> PlannerParams {
         direction: DirectionParams {
             w_a: s.weights.w_a,
             w_d: s.weights.w_d,
+            w_h: s.weights.w_h,
             r_det: s.sensing.r_det,
             step_length: s.planner.step_length,
             // The vertical extent of the flat formation (body + margin):
@@ -48,6 +49,19 @@ pub fn planner(s: &Scenario) -> PlannerParams {
         brake_accel: controller(s).a_max_xy,
         assign_slack: s.safety.assign_slack,
         transition_separation: s.safety.d_sep(s.vehicle.radius),
+    }
+}
+
+/// The dead-end escape's settings (`planner.progress_m`,
+/// `planner.progress_steps`, `planner.map_cell`).
+pub fn escape(s: &Scenario) -> formation::guide::EscapeSettings {
+    formation::guide::EscapeSettings {
+        progress: formation::guide::ProgressSettings {
+            progress_m: s.planner.progress_m,
+            progress_steps: s.planner.progress_steps,
+        },
+        cell: s.planner.map_cell,
+        ..Default::default()
     }
 }
 

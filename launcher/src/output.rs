@@ -137,6 +137,21 @@ impl Flight {
         }
     }
 
+    /// The shortest guide path (m) an agent reported at the latest step
+    /// any agent reported, when a group is escaping a dead end
+    /// (`StepEvent::Guide`).
+    pub fn guide_remaining(&self) -> Option<f64> {
+        let (&(last, _), _) = self.agent_steps.last_key_value()?;
+        self.agent_steps
+            .range((last, 0)..=(last, u32::MAX))
+            .flat_map(|(_, s)| s.events.iter())
+            .filter_map(|e| match e {
+                StepEvent::Guide { path_m, .. } => *path_m,
+                _ => None,
+            })
+            .min_by(f64::total_cmp)
+    }
+
     pub fn lost(&mut self, id: u32) {
         let step = self.world_steps.last().map(|s| s.0).unwrap_or(0);
         self.lost.entry(id).or_insert(step);

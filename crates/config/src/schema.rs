@@ -157,6 +157,10 @@ pub struct Weights {
     pub w_s: f64,
     /// w_r: rotation cost (eq. 3-17). Default 0.45.
     pub w_r: f64,
+    /// w_h: heading continuity, the cost per radian of turning away from
+    /// the group's previous heading, added to eq. 3-4 (a departure from
+    /// the thesis, docs/design-notes.md). 0 is the thesis. Default 1.
+    pub w_h: f64,
 }
 
 impl Default for Weights {
@@ -167,6 +171,7 @@ impl Default for Weights {
             w_t: 1.0,
             w_s: 0.5,
             w_r: 0.45,
+            w_h: 1.0,
         }
     }
 }
@@ -183,6 +188,14 @@ pub struct Planner {
     pub angles: u32,
     /// Whether the team may split and merge (Alg. 3.2 / 3.3). Default true.
     pub split_merge: bool,
+    /// Dead-end escape: a group whose distance to the goal has not shrunk
+    /// by `progress_m` (m) in `progress_steps` steps follows a guide path
+    /// over its coarse map (docs/design-notes.md). Default 0.5 m.
+    pub progress_m: f64,
+    /// See `progress_m`; 0 turns the escape off (the thesis). Default 10.
+    pub progress_steps: u32,
+    /// Cell size of the coarse map of the escape, m. Default 0.5.
+    pub map_cell: f64,
 }
 
 impl Default for Planner {
@@ -191,6 +204,9 @@ impl Default for Planner {
             step_length: 1.1,
             angles: 360,
             split_merge: true,
+            progress_m: 0.5,
+            progress_steps: 10,
+            map_cell: 0.5,
         }
     }
 }

@@ -160,7 +160,8 @@ fn check_weights(s: &Scenario) -> Check {
     non_negative("weights.w_d", w.w_d)?;
     non_negative("weights.w_t", w.w_t)?;
     non_negative("weights.w_s", w.w_s)?;
-    non_negative("weights.w_r", w.w_r)
+    non_negative("weights.w_r", w.w_r)?;
+    non_negative("weights.w_h", w.w_h)
 }
 
 fn check_planner_sensing(s: &Scenario) -> Check {
@@ -177,6 +178,13 @@ fn check_planner_sensing(s: &Scenario) -> Check {
         );
     }
     at_least("planner.angles", p.angles, 4)?;
+    positive("planner.progress_m", p.progress_m)?;
+    if !(p.map_cell >= 0.05 && p.map_cell <= 5.0) {
+        return fail(
+            "planner.map_cell",
+            format!("must be within 0.05 … 5 m, got {:?}", p.map_cell),
+        );
+    }
     at_least("sensing.lidar_channels", se.lidar_channels, 1)?;
     at_least(
         "sensing.lidar_points_per_channel",

@@ -89,9 +89,9 @@ fn bench(c: &mut Criterion) {
             direction::obstacle_costs(&r, &p.direction)
         })
     });
-    let dir = step::direction_step(&members, true, &p);
+    let dir = step::direction_step(&members, true, None, &p);
     g.bench_function("direction_split", |b| {
-        b.iter(|| step::direction_step(black_box(&members), true, &p))
+        b.iter(|| step::direction_step(black_box(&members), true, None, &p))
     });
     g.bench_function("iris", |b| {
         b.iter(|| {
@@ -106,7 +106,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let r = direction::ranges(black_box(own), &positions[0], &p.headings, &p.direction);
             let _row = direction::obstacle_costs(&r, &p.direction);
-            let dir = step::direction_step(&members, true, &p);
+            let dir = step::direction_step(&members, true, None, &p);
             let region = step::own_region(own, &[], 0.7, &positions[0], &dir.waypoint, &p).unwrap();
             step::formation_step(&members, &dir, &region, None, true, &p)
         })

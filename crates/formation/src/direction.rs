@@ -45,6 +45,10 @@ pub struct DirectionParams {
     pub w_a: f64,
     /// `w_d`: weight of the distance factor (1/m).
     pub w_d: f64,
+    /// `w_h`: weight of the turning term `|θ − θ_prev|` (1/rad) that every
+    /// member adds to its row after consensus ([`turning_costs`]); `0` is
+    /// the thesis (no memory of the previous heading).
+    pub w_h: f64,
     /// `R_det`: detection radius (m); a heading with no point within it has
     /// `d_θ = R_det`.
     pub r_det: f64,
@@ -67,6 +71,7 @@ impl Default for DirectionParams {
         Self {
             w_a: 3.0,
             w_d: 4.0,
+            w_h: 0.0,
             r_det: 4.0,
             step_length: 1.1,
             slab_half_height: 0.5,
@@ -269,6 +274,24 @@ pub fn angle_costs(obstacle: &[f64], headings: &[f64], alpha: f64, w_a: f64) -> 
         .zip(headings)
         .map(|(&o, &h)| angular_distance(alpha, h) * w_a + o)
         .collect()
+}
+
+/// Heading continuity (a departure from the thesis, docs/design-notes.md):
+/// `row_j + w_h · |θ_j − θ_prev|` with the wrapped distance of
+/// [`angular_distance`], for every heading of the row. `θ_prev` is the
+/// group's previous agreed heading, so every member adds the same term to
+/// every agreed row and the sum (eq. 3-5) is the same on all of them. With
+/// no previous heading, or `w_h = 0` (the thesis), the row is unchanged;
+/// `∞` stays `∞`.
+pub fn turning_costs(row: &[f64], headings: &[f64], prev: Option<f64>, w_h: f64) -> Vec<f64> {
+    match prev {
+        Some(q) if w_h != 0.0 && w_h.is_finite() && q.is_finite() => row
+            .iter()
+            .zip(headings)
+            .map(|(&c, &h)| c + w_h * angular_distance(h, q))
+            .collect(),
+        _ => row.to_vec(),
+    }
 }
 
 /// Alg. 3.1, step 7: the element-wise maximum of two cost rows (the
@@ -598,6 +621,23 @@ mod tests {
         let c = angle_costs(&[INF, 0.0], &[0.0, 1.0], 0.5, 3.0);
         assert_eq!(c[0], INF);
         assert!((c[1] - 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_turning_term_prices_the_wrapped_turn() {
+        let h = uniform_headings(8); // 0°, 45°, …, 315°
+        let row = [0.0, 1.0, INF, 0.0, 0.0, 0.0, 0.0, 2.0];
+        // Previous heading 350°: 0° is 10° away, 315° is 35°, 180° is 170°.
+        let c = turning_costs(&row, &h, Some(deg(350.0)), 2.0);
+        assert!((c[0] - 2.0 * deg(10.0)).abs() < 1e-12);
+        assert!((c[1] - (1.0 + 2.0 * deg(55.0))).abs() < 1e-12);
+        assert_eq!(c[2], INF);
+        assert!((c[4] - 2.0 * deg(170.0)).abs() < 1e-12);
+        assert!((c[7] - (2.0 + 2.0 * deg(35.0))).abs() < 1e-12);
+        // The thesis: no previous heading, or w_h = 0.
+        assert_eq!(turning_costs(&row, &h, None, 2.0), row.to_vec());
+        assert_eq!(turning_costs(&row, &h, Some(1.0), 0.0), row.to_vec());
+        assert_eq!(turning_costs(&row, &h, Some(f64::NAN), 2.0), row.to_vec());
     }
 
     #[test]

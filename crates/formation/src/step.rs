@@ -268,9 +268,12 @@ pub fn center_of(members: &[Member]) -> Vector3<f64> {
 
 /// Direction half of the step (Alg. 3.1 lines 10–11, eq. 3-5 … 3-8, Alg. 3.2).
 /// `split_allowed`: the group is not split already and splitting is on.
+/// `prev_heading`: the group's previous agreed heading, for the turning
+/// term of [`direction::turning_costs`] (`None`: the thesis's eq. 3-4).
 pub fn direction_step(
     members: &[Member],
     split_allowed: bool,
+    prev_heading: Option<f64>,
     p: &PlannerParams,
 ) -> DirectionDecision {
     let ms = sorted(members);
@@ -278,7 +281,10 @@ pub fn direction_step(
     let alpha = direction::angle_to_goal(&center, &p.goal);
     let rows: Vec<Vec<f64>> = ms
         .iter()
-        .map(|m| direction::angle_costs(&m.obstacle, &p.headings, alpha, p.direction.w_a))
+        .map(|m| {
+            let row = direction::angle_costs(&m.obstacle, &p.headings, alpha, p.direction.w_a);
+            direction::turning_costs(&row, &p.headings, prev_heading, p.direction.w_h)
+        })
         .collect();
     let sum = direction::cost_sum(&rows);
     let heading = direction::best_heading(&sum, &p.headings, alpha).map(|j| p.headings[j]);
@@ -485,7 +491,19 @@ pub struct FormationState {
     pub vertex_of: Vec<usize>,
     /// Last frame (kept when the centre is at the goal).
     pub frame: Frame,
+    /// The frame of the last assignment: the formation is assigned anew
+    /// when its frame has turned by more than [`REASSIGN_TURN`] since.
+    pub assigned: Frame,
 }
+
+/// The turn of the formation's frame (rad) since its last assignment
+/// beyond which it is assigned anew. The vertices turn with the frame
+/// about the centre; kept on their old vertices after a half turn (a group
+/// backing out of a dead end: the frame follows the aim point of the guide
+/// path, `formation::guide`), members would cross the formation to reach
+/// them, and the separation filter would stop them against each other.
+/// A departure from the thesis, whose frame always faces the one goal.
+pub const REASSIGN_TURN: f64 = std::f64::consts::FRAC_PI_4;
 
 /// Result of the formation half (§3.6, §3.7).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -542,6 +560,7 @@ pub fn formation_step(
             members: ids.clone(),
             vertex_of: (0..n).collect(),
             frame,
+            assigned: frame,
         }),
     };
     if n == 0 || dir.heading.is_none() {
@@ -573,7 +592,9 @@ pub fn formation_step(
         return hold(frame);
     };
     let same_members = prev.is_some_and(|s| s.members == ids);
-    let reassign = force_reassign || !same_members || prev.is_none_or(|s| s.kind != sol.kind);
+    let turned = prev.is_some_and(|s| s.assigned.forward.dot(&frame.forward) < REASSIGN_TURN.cos());
+    let reassign =
+        force_reassign || !same_members || turned || prev.is_none_or(|s| s.kind != sol.kind);
     let vertex_of = if reassign {
         let from: Vec<Vector3<f64>> = ms.iter().map(|m| m.stopping_point(p.brake_accel)).collect();
         let cost = assign::distance_matrix(&from, &sol.vertices);
@@ -619,6 +640,11 @@ pub fn formation_step(
             members: ids,
             vertex_of,
             frame,
+            assigned: if reassign {
+                frame
+            } else {
+                prev.map_or(frame, |s| s.assigned)
+            },
         },
     }
 }
@@ -636,6 +662,9 @@ pub struct StepInput {
     pub prev: Option<FormationState>,
     /// Reassign regardless of shape (membership changed, split, merge).
     pub force_reassign: bool,
+    /// The group's previous agreed heading (the turning term).
+    #[serde(default)]
+    pub prev_heading: Option<f64>,
 }
 
 /// The decision of one step.
@@ -649,7 +678,7 @@ pub struct Decision {
 
 /// Both halves of the step for a caller that holds the merged region.
 pub fn plan_step(input: &StepInput, p: &PlannerParams) -> Decision {
-    let direction = direction_step(&input.members, input.split_allowed, p);
+    let direction = direction_step(&input.members, input.split_allowed, input.prev_heading, p);
     let formation = formation_step(
         &input.members,
         &direction,
@@ -740,7 +769,61 @@ mod tests {
             region,
             prev: None,
             force_reassign: true,
+            prev_heading: None,
         }
+    }
+
+    /// Heading continuity: the group's members hold the same agreed rows in
+    /// whatever order they arrived, and the previous heading decides
+    /// between two equally good ways around a trunk ahead, the same on each.
+    #[test]
+    fn the_turning_term_is_applied_identically_by_every_member() {
+        let mut p = params();
+        p.direction.w_h = 1.0;
+        // Goal straight ahead (+y). Every member's row blocks 60° … 120°
+        // and is free elsewhere: 59° and 121° cost the same.
+        let row: Vec<f64> = (0..360)
+            .map(|j| {
+                if (60..=120).contains(&j) {
+                    f64::INFINITY
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let members: Vec<Member> = (0..4u32)
+            .map(|id| Member {
+                id,
+                position: Vector3::new(f64::from(id) - 1.5, 0.0, 1.5),
+                obstacle: row.clone(),
+                velocity: Vector3::zeros(),
+            })
+            .collect();
+        let mut shuffled = members.clone();
+        shuffled.swap(0, 3);
+        shuffled.swap(1, 2);
+        let heading = |m: &[Member], prev: Option<f64>, p: &PlannerParams| {
+            direction_step(m, false, prev, p)
+                .heading
+                .map(|h| h.to_degrees().round())
+        };
+        for prev in [None, Some(130f64.to_radians()), Some(40f64.to_radians())] {
+            let a = direction_step(&members, false, prev, &p);
+            let b = direction_step(&shuffled, false, prev, &p);
+            assert_eq!(a, b, "prev {prev:?}");
+        }
+        // The previous heading 130° (left of the block) keeps the group
+        // left; 40° keeps it right, although the goal lies between.
+        assert_eq!(
+            heading(&members, Some(130f64.to_radians()), &p),
+            Some(121.0)
+        );
+        assert_eq!(heading(&members, Some(40f64.to_radians()), &p), Some(59.0));
+        // Without it the tie goes to the smaller index (59°).
+        assert_eq!(heading(&members, None, &p), Some(59.0));
+        // w_h = 0 is the thesis whatever the previous heading.
+        p.direction.w_h = 0.0;
+        assert_eq!(heading(&members, Some(130f64.to_radians()), &p), Some(59.0));
     }
 
     #[test]

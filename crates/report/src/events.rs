@@ -184,6 +184,23 @@ pub enum StepEvent {
         /// Distinct rows dropped.
         rows: usize,
     },
+    /// The progress monitor found no progress since step `since`: the
+    /// group follows a guide path (dead-end escape, `formation::guide`).
+    EscapeBegan {
+        /// The step of the last progress.
+        since: u64,
+    },
+    /// In escape: the heading cost aims at `aim` on a guide path of
+    /// length `path_m` (`None`: no path was found, it aims at the goal).
+    Guide {
+        /// The aim point (m).
+        aim: [f64; 3],
+        /// Length of the guide path from the group centre (m).
+        path_m: Option<f64>,
+    },
+    /// The escape ended: progress past where it began, and the way to the
+    /// goal clear.
+    EscapeEnded,
 }
 
 /// Why an agent left (`AgentEvent::Exit`).

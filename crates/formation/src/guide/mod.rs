@@ -23,10 +23,12 @@
 //! Everything here is deterministic `f64` and integer arithmetic on inputs
 //! taken in id order; nothing reads a clock or a process.
 
+pub mod escape;
 pub mod map;
 pub mod progress;
 pub mod search;
 
+pub use escape::{Aim, Escape, EscapeSettings};
 pub use map::{CoarseMap, MapError};
 pub use progress::{Mode, ProgressMonitor, ProgressSettings, Transition};
 pub use search::{GuidePath, SearchSettings};

@@ -27,6 +27,11 @@ pub struct SearchSettings {
     pub grown_cost: f64,
     /// Extra cost factor of a trap cell.
     pub trap_cost: f64,
+    /// Discount in `[0, 1)` of the cells of the previous guide path: the
+    /// way once chosen is kept unless another is clearly shorter (without
+    /// it, two equal ways round an obstacle swap as the map grows, and the
+    /// group turns back and forth between them).
+    pub commit: f64,
 }
 
 impl Default for SearchSettings {
@@ -35,6 +40,7 @@ impl Default for SearchSettings {
             clearance: 1.0,
             grown_cost: 20.0,
             trap_cost: 4.0,
+            commit: 0.3,
         }
     }
 }
@@ -46,6 +52,8 @@ pub struct GuidePath {
     pub cells: Vec<(usize, usize)>,
     /// The path's cost (m, weighted).
     pub cost: f64,
+    /// The path's length from the start to the goal cell's centre (m).
+    pub length: f64,
 }
 
 #[derive(PartialEq)]
@@ -87,6 +95,18 @@ impl CoarseMap {
         goal: &Vector2<f64>,
         s: &SearchSettings,
     ) -> Option<GuidePath> {
+        self.search_from(start, goal, s, None)
+    }
+
+    /// [`CoarseMap::search`] with the cells of `previous` discounted by
+    /// [`SearchSettings::commit`].
+    pub fn search_from(
+        &self,
+        start: &Vector2<f64>,
+        goal: &Vector2<f64>,
+        s: &SearchSettings,
+        previous: Option<&GuidePath>,
+    ) -> Option<GuidePath> {
         let (s0, g0) = (self.cell_of(start)?, self.cell_of(goal)?);
         let grown = self.grown(s.clearance);
         let (nx, ny) = self.dims();
@@ -96,9 +116,20 @@ impl CoarseMap {
         if forbidden(gk) {
             return None;
         }
+        let commit = if s.commit.is_finite() {
+            s.commit.clamp(0.0, 0.9)
+        } else {
+            0.0
+        };
+        let mut favoured = vec![false; nx * ny];
+        for c in previous.iter().flat_map(|p| p.cells.iter()) {
+            if c.0 < nx && c.1 < ny {
+                favoured[self.index(*c)] = true;
+            }
+        }
         let weight = |k: usize| {
             let c = (k % nx, k / nx);
-            let mut w = 1.0;
+            let mut w = if favoured[k] { 1.0 - commit } else { 1.0 };
             if grown[k] {
                 w += s.grown_cost;
             }
@@ -110,7 +141,10 @@ impl CoarseMap {
         let h = |(i, j): (usize, usize)| {
             let dx = i.abs_diff(gi.0) as f64;
             let dy = j.abs_diff(gi.1) as f64;
-            (dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)) * self.cell()
+            // Scaled by the smallest weight, so that it never overestimates.
+            (dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy))
+                * self.cell()
+                * (1.0 - commit)
         };
         let n = nx * ny;
         let mut g = vec![f64::INFINITY; n];
@@ -133,7 +167,15 @@ impl CoarseMap {
                     cells.push((c % nx, c / nx));
                 }
                 cells.reverse();
-                return Some(GuidePath { cells, cost: g[gk] });
+                let length = cells
+                    .windows(2)
+                    .map(|w| (self.center(w[1]) - self.center(w[0])).norm())
+                    .sum();
+                return Some(GuidePath {
+                    cells,
+                    cost: g[gk],
+                    length,
+                });
             }
             let (i, j) = ((k % nx) as isize, (k / nx) as isize);
             for (di, dj) in MOVES {
@@ -267,6 +309,7 @@ mod tests {
             clearance: 0.6,
             grown_cost: f64::INFINITY,
             trap_cost: 0.0,
+            commit: 0.0,
         };
         let p = m
             .search(&Vector2::new(2.0, 2.0), &Vector2::new(8.0, 2.0), &s)
@@ -308,6 +351,7 @@ mod tests {
             clearance: 0.6,
             grown_cost: f64::INFINITY,
             trap_cost: 0.0,
+            commit: 0.0,
         };
         let from = Vector2::new(2.0, 2.0);
         let p = m.search(&from, &Vector2::new(8.0, 2.0), &s).unwrap();
@@ -344,6 +388,45 @@ mod tests {
         m.occupy_rect(&Vector2::new(5.0, 8.0), &Vector2::new(2.0, 4.0), 0.0);
         let p = m.search(&from, &to, &s).unwrap();
         assert!(p.cells.iter().any(|c| m.is_trap(*c)));
+    }
+
+    #[test]
+    fn the_way_once_chosen_is_kept() {
+        // A disk in the middle: round it left or right, the same length.
+        let mut m = open(10.0, 10.0);
+        m.occupy_disk(&Vector2::new(5.0, 5.0), 1.5);
+        let (from, to) = (Vector2::new(5.0, 1.0), Vector2::new(5.0, 9.0));
+        let s = SearchSettings::default();
+        let first = m.search(&from, &to, &s).unwrap();
+        let side = |p: &GuidePath| {
+            p.cells
+                .iter()
+                .map(|c| m.center(*c).x - 5.0)
+                .sum::<f64>()
+                .signum()
+        };
+        // The mirror image of the first path as the previous one: kept.
+        let mirror = GuidePath {
+            cells: first.cells.iter().map(|&(i, j)| (19 - i, j)).collect(),
+            ..first.clone()
+        };
+        let kept = m.search_from(&from, &to, &s, Some(&mirror)).unwrap();
+        assert_eq!(side(&kept), side(&mirror));
+        assert_ne!(side(&kept), side(&first));
+        assert!(
+            (kept.length - first.length).abs() < 0.75,
+            "{} {}",
+            kept.length,
+            first.length
+        );
+        // Without the discount it goes the first way again.
+        let free = SearchSettings { commit: 0.0, ..s };
+        assert_eq!(
+            m.search_from(&from, &to, &free, Some(&mirror))
+                .unwrap()
+                .cells,
+            first.cells
+        );
     }
 
     #[test]

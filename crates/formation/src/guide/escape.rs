@@ -1,0 +1,205 @@
+//! The group's memory across steps: the coarse map, the progress monitor
+//! and the guide path, and the point the heading cost aims at this step.
+//!
+//! Every member of a group holds one [`Escape`] and feeds it, in the same
+//! order, the data the group agreed on: the members' rows after the cost
+//! consensus ([`Escape::plan`]) and the merged region after the region
+//! consensus ([`Escape::visited`]). Its state, and so its [`Aim`], is the
+//! same on every member; [`Aim::digest`] goes into the decision digest
+//! that checks it. A split leaves both halves with the parent's memory; a
+//! merge starts a fresh one (the two groups' memories differ).
+
+use super::map::{CoarseMap, MapError};
+use super::progress::{Mode, ProgressMonitor, ProgressSettings, Transition};
+use super::search::{GuidePath, SearchSettings};
+use crate::region::Polytope;
+use crate::step::{self, Member, PlannerParams};
+use nalgebra::{Vector2, Vector3};
+
+/// Settings of the escape.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EscapeSettings {
+    /// When to escape.
+    pub progress: ProgressSettings,
+    /// Map cell (m).
+    pub cell: f64,
+    /// Extra cost inside the clearance, and of traps (see [`SearchSettings`]).
+    pub grown_cost: f64,
+    /// See [`SearchSettings::trap_cost`].
+    pub trap_cost: f64,
+}
+
+impl Default for EscapeSettings {
+    fn default() -> Self {
+        Self {
+            progress: ProgressSettings::default(),
+            cell: 0.5,
+            grown_cost: SearchSettings::default().grown_cost,
+            trap_cost: SearchSettings::default().trap_cost,
+        }
+    }
+}
+
+/// What the heading cost aims at this step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Aim {
+    /// The point α is measured to (eq. 3-4): the goal, or in escape the
+    /// guide path's aim point at the goal's altitude.
+    pub point: Vector3<f64>,
+    /// Direct or escape.
+    pub mode: Mode,
+    /// Escape began at this step, after no progress since this step.
+    pub entered_since: Option<u64>,
+    /// Escape ended at this step.
+    pub left: bool,
+    /// The guide path (in escape, when one exists).
+    pub path: Option<GuidePath>,
+}
+
+impl Aim {
+    /// A digest of the aim (mode, point bits, path cells) for the decision
+    /// check: equal on members that hold the same memory.
+    pub fn digest(&self) -> u64 {
+        // FNV-1a over the fields' bits.
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |x: u64| {
+            for b in x.to_le_bytes() {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        eat(match self.mode {
+            Mode::Direct => 0,
+            Mode::Escape => 1,
+        });
+        for v in self.point.iter() {
+            eat(v.to_bits());
+        }
+        for (i, j) in self.path.iter().flat_map(|p| p.cells.iter()) {
+            eat(*i as u64);
+            eat(*j as u64);
+        }
+        h
+    }
+}
+
+/// The group's memory (see the module documentation).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Escape {
+    settings: EscapeSettings,
+    map: CoarseMap,
+    monitor: ProgressMonitor,
+    /// The guide path of the last step in escape.
+    path: Option<GuidePath>,
+}
+
+impl Escape {
+    /// A memory that has seen nothing, over the world's XY extent.
+    pub fn new(settings: EscapeSettings, p: &PlannerParams) -> Result<Self, MapError> {
+        Ok(Self {
+            settings,
+            map: CoarseMap::new(p.world_min.xy(), p.world_max.xy(), settings.cell)?,
+            monitor: ProgressMonitor::new(settings.progress),
+            path: None,
+        })
+    }
+
+    /// The map.
+    pub fn map(&self) -> &CoarseMap {
+        &self.map
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> Mode {
+        self.monitor.mode()
+    }
+
+    /// The clearance the guide keeps for a group of `n`: the narrowest
+    /// half-width the formation can take ([`step::min_half_width`]) plus
+    /// the body radius and margin by which regions are shrunk.
+    pub fn clearance(n: usize, p: &PlannerParams) -> f64 {
+        step::min_half_width(n, p) + p.shrink
+    }
+
+    /// After the cost consensus of `step`: adds the members' rows to the
+    /// map (in id order), feeds the monitor the distance from the group
+    /// centre to `goal`, and gives the aim of the heading cost.
+    pub fn plan(
+        &mut self,
+        step: u64,
+        members: &[Member],
+        goal: &Vector3<f64>,
+        p: &PlannerParams,
+    ) -> Aim {
+        let mut ms: Vec<&Member> = members.iter().collect();
+        ms.sort_by_key(|m| m.id);
+        for m in &ms {
+            self.map
+                .add_cost_row(&m.position, &m.obstacle, &p.headings, &p.direction);
+        }
+        let center = step::center_of(members);
+        let search = SearchSettings {
+            clearance: Self::clearance(ms.len(), p),
+            grown_cost: self.settings.grown_cost,
+            trap_cost: self.settings.trap_cost,
+            ..SearchSettings::default()
+        };
+        let dist = (goal - center).norm();
+        let map = &self.map;
+        let clear = || map.line_clear(&map.grown(search.clearance), &center.xy(), &goal.xy());
+        let transition = self.monitor.update(step, dist, clear);
+        let entered_since = match transition {
+            Transition::Entered { since } => {
+                self.map
+                    .mark_traps(u32::try_from(since).unwrap_or(u32::MAX));
+                Some(since)
+            }
+            _ => None,
+        };
+        let direct = |mode| Aim {
+            point: *goal,
+            mode,
+            entered_since,
+            left: transition == Transition::Left,
+            path: None,
+        };
+        if self.monitor.mode() == Mode::Direct {
+            self.path = None;
+            return direct(Mode::Direct);
+        }
+        let found = self
+            .map
+            .search_from(&center.xy(), &goal.xy(), &search, self.path.as_ref());
+        self.path.clone_from(&found);
+        let Some(path) = found else {
+            return direct(Mode::Escape);
+        };
+        let aim: Vector2<f64> =
+            self.map
+                .aim(&path, &center.xy(), p.direction.r_det, search.clearance);
+        Aim {
+            point: Vector3::new(aim.x, aim.y, goal.z),
+            mode: Mode::Escape,
+            entered_since,
+            left: false,
+            path: Some(path),
+        }
+    }
+
+    /// After the region consensus of `step`: the merged region is visited
+    /// (and cleared) around the group centre `center`.
+    pub fn visited(
+        &mut self,
+        step: u64,
+        region: &Polytope<3>,
+        center: &Vector3<f64>,
+        p: &PlannerParams,
+    ) {
+        self.map.visit_region(
+            region,
+            center,
+            2.0 * p.direction.r_det,
+            u32::try_from(step).unwrap_or(u32::MAX - 1),
+        );
+    }
+}
