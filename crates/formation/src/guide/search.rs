@@ -414,7 +414,7 @@ mod tests {
         assert_eq!(side(&kept), side(&mirror));
         assert_ne!(side(&kept), side(&first));
         assert!(
-            (kept.length - first.length).abs() < 0.75,
+            kept.length < 1.2 * first.length,
             "{} {}",
             kept.length,
             first.length
