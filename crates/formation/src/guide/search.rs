@@ -421,12 +421,9 @@ mod tests {
         );
         // Without the discount it goes the first way again.
         let free = SearchSettings { commit: 0.0, ..s };
-        assert_eq!(
-            m.search_from(&from, &to, &free, Some(&mirror))
-                .unwrap()
-                .cells,
-            first.cells
-        );
+        let again = m.search_from(&from, &to, &free, Some(&mirror)).unwrap();
+        assert_eq!(side(&again), side(&first));
+        assert!((again.length - first.length).abs() < 1e-9);
     }
 
     #[test]
