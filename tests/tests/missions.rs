@@ -169,15 +169,9 @@ fn open_field_3_6_12_and_24_uavs() {
 /// θ ≥ 0.80 rad at s = 1.0): |rotation| > 0.1 rad somewhere in steps.csv.
 #[test]
 fn corridor_forces_rotation() {
-    // The rotation through the 2.0 m gap is the planner's (§3.6), tested on
-    // the thesis's pipeline: with the separation filter the group dithers
-    // at the gap and deadlocks (docs/safety.md, known limits; without the
-    // filter a start 1 cm off the centre line touches the wall).
-    let run = launch(
-        "rotate",
-        "configs/corridor-rotate.toml",
-        &["--set", "safety.enabled=false"],
-    );
+    // With the separation filter on (it deadlocked at the gap before the
+    // turning term and the escape of issue 14).
+    let run = launch("rotate", "configs/corridor-rotate.toml", &[]);
     assert_safe_arrival(&run);
     let max_rot = run
         .steps()
@@ -186,6 +180,60 @@ fn corridor_forces_rotation() {
         .fold(0.0, f64::max);
     assert!(max_rot > 0.1, "never rotated: max |rotation| {max_rot}");
     assert!(max_rot >= 0.75, "a 2.0 m gap needs θ ≥ 0.80 rad: {max_rot}");
+}
+
+/// The centre of the live UAVs per time stamp of trajectory.csv (x, y).
+fn centres(run: &Run) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(run.out.join("trajectory.csv")).unwrap();
+    let mut by_t: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();
+    for line in text.lines().skip(1) {
+        let c: Vec<&str> = line.split(',').collect();
+        let xy = (c[2].parse().unwrap(), c[3].parse().unwrap());
+        by_t.entry(c[0].to_string()).or_default().push(xy);
+    }
+    by_t.values()
+        .map(|v| {
+            let n = v.len() as f64;
+            (
+                v.iter().map(|p| p.0).sum::<f64>() / n,
+                v.iter().map(|p| p.1).sum::<f64>() / n,
+            )
+        })
+        .collect()
+}
+
+/// A dead end (configs/dead-end.toml): a U-shaped wall across the way, open
+/// towards the start, walls above the ceiling. The team enters the U, backs
+/// out, goes around an arm and arrives without contact. The thesis's
+/// planner holds at the bottom until the deadlock verdict.
+#[test]
+fn a_dead_end_is_backed_out_of() {
+    let run = launch("dead-end", "configs/dead-end.toml", &[]);
+    assert_safe_arrival(&run);
+    let c = centres(&run);
+    // Inside the U: between the arms (x 8.6 .. 21.4), past their open end
+    // (y 11), within 4 m of the bottom (y 20).
+    let inside = |p: &(f64, f64)| p.0 > 8.6 && p.0 < 21.4 && p.1 > 16.0 && p.1 < 20.0;
+    let entered = c.iter().position(inside).expect("never entered the U");
+    // Then back below the arms' open end ...
+    let out = entered
+        + c[entered..]
+            .iter()
+            .position(|p| p.1 < 11.0)
+            .expect("never backed out of the U");
+    // ... then beside an arm (outside the U, level with it) ...
+    let around = out
+        + c[out..]
+            .iter()
+            .position(|p| (p.0 < 8.0 || p.0 > 22.0) && p.1 > 12.0 && p.1 < 20.0)
+            .expect("never went around an arm");
+    // ... and beyond the bottom, to the goal.
+    assert!(
+        c[around..].iter().any(|p| p.1 > 21.0),
+        "never passed the bottom"
+    );
+    let log = std::fs::read_to_string(run.out.join("agent_steps.jsonl")).unwrap();
+    assert!(log.contains("\"escape_began\""), "no escape event");
 }
 
 #[test]
