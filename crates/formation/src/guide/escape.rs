@@ -203,3 +203,104 @@ impl Escape {
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A U of point columns open towards −y: bottom y = 20 (x 12 … 18),
+    /// arms x = 12 and x = 18 (y 11 … 20), within R_det of its axis.
+    fn u_wall() -> Vec<Vector3<f64>> {
+        let mut pts = Vec::new();
+        let mut column = |x: f64, y: f64| {
+            for k in 0..5 {
+                pts.push(Vector3::new(x, y, 1.3 + 0.1 * k as f64));
+            }
+        };
+        for k in 0..=30 {
+            column(12.0 + 0.2 * k as f64, 20.0);
+        }
+        for k in 0..45 {
+            column(12.0, 11.0 + 0.2 * k as f64);
+            column(18.0, 11.0 + 0.2 * k as f64);
+        }
+        pts
+    }
+
+    fn params() -> PlannerParams {
+        let mut p = PlannerParams::table_4_1(
+            Vector3::new(15.0, 36.0, 1.5),
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(30.0, 40.0, 6.0),
+        );
+        p.direction.inflate = 0.3;
+        p
+    }
+
+    fn members(center: &Vector3<f64>, p: &PlannerParams) -> Vec<Member> {
+        let pts = u_wall();
+        let pos: Vec<Vector3<f64>> = [(-1.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, -1.0)]
+            .iter()
+            .map(|(dx, dy)| center + Vector3::new(*dx, *dy, 0.0))
+            .collect();
+        pos.iter()
+            .enumerate()
+            .map(|(id, q)| Member {
+                id: id as u32,
+                position: *q,
+                obstacle: step::direction_costs(&pts, q, &pos, p),
+                velocity: Vector3::zeros(),
+            })
+            .collect()
+    }
+
+    /// A group stuck at the bottom of the U: after `progress_steps` the
+    /// escape begins, and the guide leads back out of the open side. Two
+    /// members that receive the same rows in other orders hold the same
+    /// memory and aim, bit for bit, every step.
+    #[test]
+    fn a_stuck_group_is_guided_out_the_same_on_every_member() {
+        let p = params();
+        let settings = EscapeSettings::default();
+        let mut a = Escape::new(settings, &p).unwrap();
+        let mut b = Escape::new(settings, &p).unwrap();
+        let goal = p.goal;
+        // Approach: the centre moves up the U's axis, then stops at y 17.
+        let mut entered = None;
+        let mut last = None;
+        for step in 0..30u64 {
+            let y = (8.0 + step as f64).min(17.0);
+            let c = Vector3::new(15.0, y, 1.5);
+            let ms = members(&c, &p);
+            let mut shuffled = ms.clone();
+            shuffled.reverse();
+            shuffled.swap(0, 2);
+            let aa = a.plan(step, &ms, &goal, &p);
+            let ab = b.plan(step, &shuffled, &goal, &p);
+            assert_eq!(aa, ab, "step {step}");
+            assert_eq!(aa.digest(), ab.digest());
+            let region = Polytope::from_box(
+                &Vector3::new(c.x - 2.0, c.y - 2.0, 0.0),
+                &Vector3::new(c.x + 2.0, c.y + 2.0, 3.0),
+            );
+            a.visited(step, &region, &c, &p);
+            b.visited(step, &region, &c, &p);
+            assert_eq!(a, b);
+            if aa.entered_since.is_some() {
+                entered = Some(step);
+            }
+            last = Some((c, aa));
+        }
+        // Stopped at step 9 (y 17): no progress of 0.5 m in 10 steps.
+        assert_eq!(entered, Some(19));
+        let (c, aim) = last.unwrap();
+        assert_eq!(aim.mode, Mode::Escape);
+        let path = aim.path.expect("a way out exists");
+        // The way leaves through the open side (below the arms' end) ...
+        assert!(path.cells.iter().any(|q| a.map().center(*q).y < 11.0));
+        // ... and the aim point is behind the group, not towards the goal.
+        assert!(aim.point.y < c.y - 0.5, "{:?}", aim.point);
+        // The way is longer than the straight line by going around an arm.
+        assert!(path.length > (goal - c).xy().norm() + 10.0);
+    }
+}
