@@ -174,9 +174,13 @@ impl Escape {
         let Some(path) = found else {
             return direct(Mode::Escape);
         };
-        let aim: Vector2<f64> =
-            self.map
-                .aim(&path, &center.xy(), p.direction.r_det, search.clearance);
+        let aim: Vector2<f64> = self.map.aim(
+            &path,
+            &center.xy(),
+            p.direction.r_det,
+            p.shrink,
+            2.0 * p.direction.step_length,
+        );
         Aim {
             point: Vector3::new(aim.x, aim.y, goal.z),
             mode: Mode::Escape,

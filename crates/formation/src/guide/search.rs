@@ -239,28 +239,44 @@ impl CoarseMap {
     }
 
     /// The aim point on `path` for a group at `from`: the centre of the
-    /// farthest path cell within `lookahead` (m) of `from` that is in line
-    /// of sight past the cells grown by `clearance`; the second cell of the
-    /// path when none is (or the start cell for a one-cell path).
+    /// farthest path cell within `lookahead` (m, along the path) that is in
+    /// line of sight past the cells grown by `clearance`. When that is
+    /// nearer than `min_ahead` along the path (the group is among grown
+    /// cells, or the path bends at once), the path cell `min_ahead` along
+    /// it: the aim only sets the direction α of eq. 3-4, whose obstacle
+    /// costs keep the heading clear, and an aim next to the centre would
+    /// leave the group where it is. A one-cell path aims at its cell.
     pub fn aim(
         &self,
         path: &GuidePath,
         from: &Vector2<f64>,
         lookahead: f64,
         clearance: f64,
+        min_ahead: f64,
     ) -> Vector2<f64> {
         let blocked = self.grown(clearance);
-        let mut best = self.center(*path.cells.get(1).unwrap_or(&path.cells[0]));
-        for &c in path.cells.iter().skip(1) {
-            let q = self.center(c);
-            if (q - from).norm() > lookahead {
+        let mut along = 0.0;
+        let mut sighted: Option<(f64, Vector2<f64>)> = None;
+        let mut ahead: Option<Vector2<f64>> = None;
+        let mut last = self.center(path.cells[0]);
+        for w in path.cells.windows(2) {
+            let q = self.center(w[1]);
+            along += (q - self.center(w[0])).norm();
+            last = q;
+            if along > lookahead {
                 break;
             }
+            if ahead.is_none() && along >= min_ahead {
+                ahead = Some(q);
+            }
             if self.line_clear(&blocked, from, &q) {
-                best = q;
+                sighted = Some((along, q));
             }
         }
-        best
+        match sighted {
+            Some((d, q)) if d >= min_ahead => q,
+            _ => ahead.unwrap_or(last),
+        }
     }
 }
 
@@ -355,15 +371,37 @@ mod tests {
         };
         let from = Vector2::new(2.0, 2.0);
         let p = m.search(&from, &Vector2::new(8.0, 2.0), &s).unwrap();
-        let aim = m.aim(&p, &from, 6.0, 0.6);
+        let aim = m.aim(&p, &from, 6.0, 0.6, 1.0);
         // In sight of (2, 2), past the grown wall, on the way up.
         assert!(m.line_clear(&m.grown(0.6), &from, &aim));
         assert!(aim.y > 2.5 && aim.x < 5.0, "{aim}");
         // Within the lookahead.
         assert!((aim - from).norm() <= 6.0);
         // A short lookahead gives a nearer point.
-        let near = m.aim(&p, &from, 2.0, 0.6);
-        assert!((near - from).norm() <= 2.0 + 1e-9 && (aim - from).norm() > 2.0);
+        let near = m.aim(&p, &from, 2.0, 0.6, 1.0);
+        assert!((near - from).norm() <= 2.0 + 0.36 && (aim - from).norm() > 2.0);
+        // Nothing in sight far enough: the path cell `min_ahead` along.
+        let along = |q: Vector2<f64>| {
+            let k = p
+                .cells
+                .iter()
+                .position(|c| m.center(*c) == q)
+                .expect("on the path");
+            length(
+                &m,
+                &GuidePath {
+                    cells: p.cells[..=k].to_vec(),
+                    ..p.clone()
+                },
+            )
+        };
+        let far = m.aim(&p, &from, 12.0, 0.6, 9.0);
+        assert!(
+            along(far) >= 9.0 && along(far) < 9.0 + 0.75,
+            "{}",
+            along(far)
+        );
+        assert!(along(aim) < 9.0);
     }
 
     #[test]
