@@ -279,14 +279,19 @@ pub fn direction_step(
     let ms = sorted(members);
     let center = center_of(members);
     let alpha = direction::angle_to_goal(&center, &p.goal);
+    // Eq. 3-4 rows; the group's sum adds the turning term to each, the
+    // members' own preferences (eq. 3-6, the split decision) do not: a
+    // group that keeps its heading must still split at an obstacle that
+    // its members would pass on different sides.
     let rows: Vec<Vec<f64>> = ms
         .iter()
-        .map(|m| {
-            let row = direction::angle_costs(&m.obstacle, &p.headings, alpha, p.direction.w_a);
-            direction::turning_costs(&row, &p.headings, prev_heading, p.direction.w_h)
-        })
+        .map(|m| direction::angle_costs(&m.obstacle, &p.headings, alpha, p.direction.w_a))
         .collect();
-    let sum = direction::cost_sum(&rows);
+    let turned: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|row| direction::turning_costs(row, &p.headings, prev_heading, p.direction.w_h))
+        .collect();
+    let sum = direction::cost_sum(&turned);
     let heading = direction::best_heading(&sum, &p.headings, alpha).map(|j| p.headings[j]);
     let to_goal = Vector2::new(p.goal.x - center.x, p.goal.y - center.y).norm();
     let waypoint = match heading {
