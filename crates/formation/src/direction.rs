@@ -277,19 +277,38 @@ pub fn angle_costs(obstacle: &[f64], headings: &[f64], alpha: f64, w_a: f64) -> 
 }
 
 /// Heading continuity (a departure from the thesis, docs/design-notes.md):
-/// `row_j + w_h · |θ_j − θ_prev|` with the wrapped distance of
-/// [`angular_distance`], for every heading of the row. `θ_prev` is the
-/// group's previous agreed heading, so every member adds the same term to
-/// every agreed row and the sum (eq. 3-5) is the same on all of them. With
-/// no previous heading, or `w_h = 0` (the thesis), the row is unchanged;
-/// `∞` stays `∞`.
-pub fn turning_costs(row: &[f64], headings: &[f64], prev: Option<f64>, w_h: f64) -> Vec<f64> {
+/// `row_j + w_h · δ(θ_j)`, where `δ` is the distance on the circle from
+/// `θ_j` to the arc that runs from the group's previous agreed heading
+/// `θ_prev` to the goal angle `α` (the shorter way): turning back towards
+/// the goal costs nothing, turning further away, or across the goal to the
+/// other side, costs `w_h` per radian. `θ_prev` is agreed, so every member
+/// adds the same term to every agreed row and the sum (eq. 3-5) is the same
+/// on all of them. With no previous heading, or `w_h = 0` (the thesis), the
+/// row is unchanged; `∞` stays `∞`.
+pub fn turning_costs(
+    row: &[f64],
+    headings: &[f64],
+    prev: Option<f64>,
+    alpha: f64,
+    w_h: f64,
+) -> Vec<f64> {
     match prev {
-        Some(q) if w_h != 0.0 && w_h.is_finite() && q.is_finite() => row
-            .iter()
-            .zip(headings)
-            .map(|(&c, &h)| c + w_h * angular_distance(h, q))
-            .collect(),
+        Some(q) if w_h != 0.0 && w_h.is_finite() && q.is_finite() && alpha.is_finite() => {
+            let span = wrap_angle(alpha - q);
+            row.iter()
+                .zip(headings)
+                .map(|(&c, &h)| {
+                    let t = wrap_angle(h - q);
+                    let on_arc = t * span >= 0.0 && t.abs() <= span.abs();
+                    let d = if on_arc {
+                        0.0
+                    } else {
+                        angular_distance(h, q).min(angular_distance(h, alpha))
+                    };
+                    c + w_h * d
+                })
+                .collect()
+        }
         _ => row.to_vec(),
     }
 }
@@ -624,20 +643,32 @@ mod tests {
     }
 
     #[test]
-    fn the_turning_term_prices_the_wrapped_turn() {
+    fn the_turning_term_prices_the_turn_away_from_the_way_back() {
         let h = uniform_headings(8); // 0°, 45°, …, 315°
         let row = [0.0, 1.0, INF, 0.0, 0.0, 0.0, 0.0, 2.0];
-        // Previous heading 350°: 0° is 10° away, 315° is 35°, 180° is 170°.
-        let c = turning_costs(&row, &h, Some(deg(350.0)), 2.0);
-        assert!((c[0] - 2.0 * deg(10.0)).abs() < 1e-12);
-        assert!((c[1] - (1.0 + 2.0 * deg(55.0))).abs() < 1e-12);
+        // Previous heading 350°, goal at 80°: the arc 350° → 80° (through
+        // 0° and 45°) is free; 90° is 10° past the goal, 180° is 100°,
+        // 315° is 35° before the previous heading, 270° is 80°.
+        let c = turning_costs(&row, &h, Some(deg(350.0)), deg(80.0), 2.0);
+        assert_eq!(c[0], 0.0);
+        assert_eq!(c[1], 1.0);
         assert_eq!(c[2], INF);
-        assert!((c[4] - 2.0 * deg(170.0)).abs() < 1e-12);
+        assert!((c[4] - 2.0 * deg(100.0)).abs() < 1e-12);
+        assert!((c[6] - 2.0 * deg(80.0)).abs() < 1e-12);
         assert!((c[7] - (2.0 + 2.0 * deg(35.0))).abs() < 1e-12);
+        let c = turning_costs(&[0.0; 8], &h, Some(deg(350.0)), deg(80.0), 2.0);
+        assert!((c[2] - 2.0 * deg(10.0)).abs() < 1e-12);
+        // The other way round (goal at 300°): 315° is on the arc, 0° not.
+        let c = turning_costs(&[0.0; 8], &h, Some(deg(350.0)), deg(300.0), 1.0);
+        assert_eq!(c[7], 0.0);
+        assert!((c[0] - deg(10.0)).abs() < 1e-12);
         // The thesis: no previous heading, or w_h = 0.
-        assert_eq!(turning_costs(&row, &h, None, 2.0), row.to_vec());
-        assert_eq!(turning_costs(&row, &h, Some(1.0), 0.0), row.to_vec());
-        assert_eq!(turning_costs(&row, &h, Some(f64::NAN), 2.0), row.to_vec());
+        assert_eq!(turning_costs(&row, &h, None, 0.0, 2.0), row.to_vec());
+        assert_eq!(turning_costs(&row, &h, Some(1.0), 0.0, 0.0), row.to_vec());
+        assert_eq!(
+            turning_costs(&row, &h, Some(f64::NAN), 0.0, 2.0),
+            row.to_vec()
+        );
     }
 
     #[test]

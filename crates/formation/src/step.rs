@@ -289,7 +289,7 @@ pub fn direction_step(
         .collect();
     let turned: Vec<Vec<f64>> = rows
         .iter()
-        .map(|row| direction::turning_costs(row, &p.headings, prev_heading, p.direction.w_h))
+        .map(|row| direction::turning_costs(row, &p.headings, prev_heading, alpha, p.direction.w_h))
         .collect();
     let sum = direction::cost_sum(&turned);
     let heading = direction::best_heading(&sum, &p.headings, alpha).map(|j| p.headings[j]);
