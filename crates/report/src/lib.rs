@@ -5,10 +5,12 @@
 //! figures of chapter 4 as SVG ([`plots`], with the plane [`geometry`] of
 //! the cuts, drawn with [`svg`]), the self-contained `report.html`
 //! ([`html`]), the 3-D recording `flight.mcap` ([`recording`]), the
-//! sensitivity analysis of chapter 5 ([`sweep`]), and the processes' logs
-//! on stderr ([`logs`]).
+//! sensitivity analysis of chapter 5 ([`sweep`]), the Monte-Carlo campaign
+//! over random worlds ([`campaign`]), and the processes' logs on stderr
+//! ([`logs`]).
 #![warn(missing_docs)]
 
+pub mod campaign;
 pub mod events;
 pub mod files;
 pub mod geometry;
