@@ -3,6 +3,7 @@
 //!
 //! Exit codes: 0 mission succeeded, 1 mission failed, 2 bad input.
 
+mod batch;
 mod bench;
 mod children;
 mod cli;

@@ -9,14 +9,13 @@
 //! `weights.w_s`, `planner.step_length`, …) and `beta`, which sets
 //! w_a = β · w_d with w_d as configured (Table 5.4: β = w_a / w_d).
 
+use crate::batch::{self, bar};
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use report::files::Summary;
 use report::sweep::{self, SweepRow};
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitCode, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc;
+use std::process::ExitCode;
 use std::time::Instant;
 
 /// `launcher sweep`.
@@ -42,13 +41,10 @@ pub struct SweepArgs {
     pub bin_dir: Option<PathBuf>,
 }
 
-/// One planned run.
+/// One planned run: the value and the mission flown with it.
 struct Job {
     value: String,
-    config: PathBuf,
-    out: PathBuf,
-    log: PathBuf,
-    mission: String,
+    run: batch::Job,
 }
 
 /// Splits `KEY=V1,V2,...`.
@@ -168,88 +164,46 @@ fn prepare(args: &SweepArgs) -> Result<(String, PathBuf, Vec<Job>)> {
             .with_context(|| format!("writing {}", config.display()))?;
         jobs.push(Job {
             value: v.clone(),
-            config,
-            out: out.join("runs").join(&name),
-            log: out.join("logs").join(format!("{name}.log")),
-            mission: format!("{prefix}-{i}"),
+            run: batch::Job {
+                config,
+                out: out.join("runs").join(&name),
+                log: out.join("logs").join(format!("{name}.log")),
+                mission: format!("{prefix}-{i}"),
+            },
         });
     }
     Ok((key, out, jobs))
 }
 
-fn bar(done: usize, total: usize) -> String {
-    let width = 20;
-    let filled = done * width / total.max(1);
-    format!("[{}{}]", "#".repeat(filled), ".".repeat(width - filled))
-}
-
 /// Flies the jobs, `args.jobs` at a time, printing one progress line per
 /// finished run; returns the rows in value order.
 fn fly(args: &SweepArgs, jobs: &[Job]) -> Result<Vec<SweepRow>> {
-    let exe = std::env::current_exe().context("locating the launcher binary")?;
     let total = jobs.len();
-    let next = AtomicUsize::new(0);
-    let (tx, rx) = mpsc::channel::<(usize, std::io::Result<i32>, f64)>();
     let started = Instant::now();
     eprintln!("{} 0/{total} sweep of {}", bar(0, total), args.set);
-    std::thread::scope(|scope| {
-        for _ in 0..args.jobs.min(total) {
-            let tx = tx.clone();
-            let (next, exe) = (&next, &exe);
-            scope.spawn(move || {
-                loop {
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(job) = jobs.get(i) else { break };
-                    let t0 = Instant::now();
-                    let code = run_one(exe, job, args.bin_dir.as_deref());
-                    if tx.send((i, code, t0.elapsed().as_secs_f64())).is_err() {
-                        break;
-                    }
-                }
-            });
-        }
-        drop(tx);
-        let mut done = 0;
-        for (i, code, wall) in rx {
-            done += 1;
-            let job = &jobs[i];
-            let status = match &code {
-                Ok(c) => summary_line(&job.out, *c),
-                Err(e) => format!("could not start: {e}"),
-            };
-            eprintln!(
-                "{} {done}/{total} {}={}: {status} ({wall:.1} s wall, {:.0} s elapsed)",
-                bar(done, total),
-                args.set.split('=').next().unwrap_or(""),
-                job.value,
-                started.elapsed().as_secs_f64()
-            );
-        }
-    });
+    let runs: Vec<batch::Job> = jobs.iter().map(|j| j.run.clone()).collect();
+    batch::fly(&runs, args.jobs, args.bin_dir.as_deref(), &[], |done, d| {
+        let job = &jobs[d.index];
+        let status = match &d.code {
+            Ok(c) => summary_line(&job.run.out, *c),
+            Err(e) => format!("could not start: {e}"),
+        };
+        eprintln!(
+            "{} {done}/{total} {}={}: {status} ({:.1} s wall, {:.0} s elapsed)",
+            bar(done, total),
+            args.set.split('=').next().unwrap_or(""),
+            job.value,
+            d.wall_s,
+            started.elapsed().as_secs_f64()
+        );
+    })?;
     Ok(jobs
         .iter()
         .map(|j| {
-            let summary = read_summary(&j.out);
-            SweepRow::new(&j.value, j.out.clone(), summary.as_ref())
+            let summary = read_summary(&j.run.out);
+            SweepRow::new(&j.value, j.run.out.clone(), summary.as_ref())
         })
         .collect())
-}
-
-fn run_one(exe: &Path, job: &Job, bin_dir: Option<&Path>) -> std::io::Result<i32> {
-    let log = std::fs::File::create(&job.log)?;
-    let mut cmd = Command::new(exe);
-    cmd.arg("run")
-        .arg(&job.config)
-        .arg("--out")
-        .arg(&job.out)
-        .args(["--mission-id", &job.mission])
-        .stdin(Stdio::null())
-        .stdout(log.try_clone()?)
-        .stderr(log);
-    if let Some(b) = bin_dir {
-        cmd.arg("--bin-dir").arg(b);
-    }
-    Ok(cmd.status()?.code().unwrap_or(-1))
 }
 
 /// The run's summary; `None` (said on stderr unless the file is missing)

@@ -1,0 +1,101 @@
+//! Many missions flown `parallel` at a time, each a `launcher run` child
+//! process of this binary on its own scenario file, output directory, log
+//! and mission id (`launcher sweep`, `launcher campaign`).
+
+use anyhow::{Context, Result};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::Instant;
+
+/// One planned mission.
+#[derive(Clone, Debug)]
+pub struct Job {
+    /// Scenario file flown.
+    pub config: PathBuf,
+    /// `--out` of the run.
+    pub out: PathBuf,
+    /// File receiving the run's stdout and stderr.
+    pub log: PathBuf,
+    /// `--mission-id` of the run.
+    pub mission: String,
+}
+
+/// A finished mission.
+pub struct Done {
+    /// Index of its job.
+    pub index: usize,
+    /// Exit code of `launcher run` (−1 when killed by a signal), or why it
+    /// could not start.
+    pub code: std::io::Result<i32>,
+    /// Wall time (s).
+    pub wall_s: f64,
+}
+
+/// Flies `jobs`, `parallel` at a time, with `extra` arguments for every
+/// `launcher run` (`bin_dir`: `--bin-dir`); `each` is called in this
+/// thread with the number finished so far and each mission as it ends.
+pub fn fly(
+    jobs: &[Job],
+    parallel: usize,
+    bin_dir: Option<&Path>,
+    extra: &[&str],
+    mut each: impl FnMut(usize, &Done),
+) -> Result<()> {
+    let exe = std::env::current_exe().context("locating the launcher binary")?;
+    let next = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::channel::<Done>();
+    std::thread::scope(|scope| {
+        for _ in 0..parallel.clamp(1, jobs.len().max(1)) {
+            let tx = tx.clone();
+            let (next, exe) = (&next, &exe);
+            scope.spawn(move || {
+                loop {
+                    let index = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(job) = jobs.get(index) else { break };
+                    let t0 = Instant::now();
+                    let code = run_one(exe, job, bin_dir, extra);
+                    let done = Done {
+                        index,
+                        code,
+                        wall_s: t0.elapsed().as_secs_f64(),
+                    };
+                    if tx.send(done).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        for (k, done) in rx.into_iter().enumerate() {
+            each(k + 1, &done);
+        }
+    });
+    Ok(())
+}
+
+fn run_one(exe: &Path, job: &Job, bin_dir: Option<&Path>, extra: &[&str]) -> std::io::Result<i32> {
+    let log = std::fs::File::create(&job.log)?;
+    let mut cmd = Command::new(exe);
+    cmd.arg("run")
+        .arg(&job.config)
+        .arg("--out")
+        .arg(&job.out)
+        .args(["--mission-id", &job.mission])
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(log.try_clone()?)
+        .stderr(log);
+    if let Some(b) = bin_dir {
+        cmd.arg("--bin-dir").arg(b);
+    }
+    Ok(cmd.status()?.code().unwrap_or(-1))
+}
+
+/// A progress bar of 20 characters.
+pub fn bar(done: usize, total: usize) -> String {
+    let width = 20;
+    let filled = done * width / total.max(1);
+    format!("[{}{}]", "#".repeat(filled), ".".repeat(width - filled))
+}
