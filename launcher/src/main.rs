@@ -13,6 +13,7 @@ mod output;
 mod plan;
 mod plots;
 mod sweep;
+mod worlds;
 
 use clap::Parser;
 use std::process::ExitCode;

@@ -33,3 +33,6 @@ pub use world::WorldSpec;
 
 /// The built-in scenario of `launcher run` without CONFIG: thesis scenario 1.
 pub const FOREST_TOML: &str = include_str!("../../../configs/forest.toml");
+
+/// Thesis scenario 2, `configs/urban.toml` (a template of `launcher campaign`).
+pub const URBAN_TOML: &str = include_str!("../../../configs/urban.toml");
