@@ -24,6 +24,9 @@ pub enum Command {
     Bench(crate::bench::BenchArgs),
     /// Fly a scenario once per value of one parameter (thesis chapter 5).
     Sweep(crate::sweep::SweepArgs),
+    /// Fly many random worlds drawn from seeds (a Monte-Carlo campaign):
+    /// campaign.csv, campaign.md (success rate, failures) and campaign.svg.
+    Campaign(crate::campaign::CampaignArgs),
     /// Regenerate plots/ and report.html of finished run directories.
     Plot(crate::plots::PlotArgs),
 }

@@ -5,6 +5,7 @@
 
 mod batch;
 mod bench;
+mod campaign;
 mod children;
 mod cli;
 mod faults;
@@ -25,6 +26,7 @@ fn main() -> ExitCode {
         cli::Command::Run(args) => mission::run(args),
         cli::Command::Bench(args) => bench::run(args),
         cli::Command::Sweep(args) => sweep::run(&args),
+        cli::Command::Campaign(args) => campaign::run(&args),
         cli::Command::Plot(args) => plots::run(&args),
     };
     match result {

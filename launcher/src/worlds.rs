@@ -160,6 +160,29 @@ pub const URBAN: &[Param] = &[
     GOAL_DX,
 ];
 
+/// The long help of `launcher campaign --set`: the syntax and every
+/// generator parameter with its default range.
+pub fn set_help() -> String {
+    let mut s = String::from(
+        "`KEY=LO..HI`: drawn uniformly per seed (whole numbers when both bounds are written \
+         as whole numbers); `KEY=VALUE`: the same in every world. Repeatable. KEY is a scenario \
+         key (`weights.w_t`, `safety.enabled`, …; applied to every world) or one of the world \
+         generator's:",
+    );
+    for (name, params) in [("forest", FOREST), ("urban", URBAN)] {
+        s.push_str(&format!("\n{name}:"));
+        for p in params {
+            let range = if p.hi > p.lo {
+                format!("{}..{}", p.lo, p.hi)
+            } else {
+                format!("{}", p.lo)
+            };
+            s.push_str(&format!("\n  {} = {range}: {}", p.key, p.what));
+        }
+    }
+    s
+}
+
 /// What `--set KEY=…` asks for.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Range {
@@ -234,8 +257,6 @@ pub struct Plan {
 /// One drawn world.
 #[derive(Clone, Debug)]
 pub struct World {
-    /// The campaign seed.
-    pub seed: u64,
     /// The drawn parameters: the generator's, then the `--set` ranges.
     pub params: Vec<(String, String)>,
     /// The scenario to fly (validated).
@@ -354,7 +375,6 @@ pub fn draw(plan: &Plan, seed: u64) -> Result<World, String> {
         match checked {
             Ok(()) => {
                 return Ok(World {
-                    seed,
                     params,
                     scenario: s,
                     attempts: attempt,
@@ -368,6 +388,19 @@ pub fn draw(plan: &Plan, seed: u64) -> Result<World, String> {
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
+}
+
+/// The template with the empty world of the smallest default length and
+/// its own team size: what `--set` values are checked against before
+/// anything is drawn.
+pub fn empty_template(plan: &Plan) -> Result<Scenario, String> {
+    let length = plan
+        .style
+        .params()
+        .iter()
+        .find(|p| p.key == "campaign.length")
+        .map_or(30.0, |p| p.lo);
+    empty_world(plan, 0, length, plan.template.mission.uavs)
 }
 
 /// The template with an empty world `length + 2 · END_MARGIN` long,
