@@ -230,14 +230,24 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
         .unwrap_or(1)
         .max(3);
     let started = Instant::now();
+    let command = std::iter::once("launcher".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
     let mut planned = Vec::new();
     for &seed in &seeds {
         let name = format!("seed-{seed:0width$}");
         let world = worlds::draw(&plan, seed);
         if let Ok(w) = &world {
-            let path = out.join("worlds").join(format!("{name}.toml"));
-            std::fs::write(&path, w.scenario.to_toml())
-                .with_context(|| format!("writing {}", path.display()))?;
+            let path = world_file(&out, &name);
+            let drawn: Vec<String> = w.params.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            let text = format!(
+                "# The world of seed {seed} of `{command}`.\n# Drawn: {}.\n# Fly it: launcher run {}\n\n{}",
+                drawn.join(" "),
+                path.display(),
+                w.scenario.to_toml()
+            );
+            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
         }
         planned.push(Seed { seed, world, name });
     }
@@ -312,10 +322,6 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
     }
     let rows: Vec<CampaignRow> = planned.iter().map(|s| row(&out, s)).collect();
     let title = format!("{} template, seeds {}", args.template, args.seeds);
-    let command = std::iter::once("launcher".to_string())
-        .chain(std::env::args().skip(1))
-        .collect::<Vec<_>>()
-        .join(" ");
     std::fs::write(out.join("campaign.csv"), rc::csv(&rows)).context("writing campaign.csv")?;
     std::fs::write(
         out.join("campaign.md"),

@@ -284,8 +284,10 @@ pub fn formation_radius(s: &Scenario, size: f64) -> f64 {
 
 /// The radius of the discs around start and goal that no obstacle enters:
 /// the formation at `s_pref`, the bodies and [`KEEP_MARGIN`].
+/// Rounded up to the millimetre.
 pub fn keep_radius(s: &Scenario) -> f64 {
-    formation_radius(s, s.formation.s_pref) + s.vehicle.radius + KEEP_MARGIN
+    ((formation_radius(s, s.formation.s_pref) + s.vehicle.radius + KEEP_MARGIN) * 1000.0).ceil()
+        / 1000.0
 }
 
 /// How far the formation centre must stay from obstacles for the
@@ -349,9 +351,12 @@ pub fn draw(plan: &Plan, seed: u64) -> Result<World, String> {
     base.mission.start[0] = x_at(num("campaign.start_dx")?);
     base.mission.goal[0] = x_at(num("campaign.goal_dx")?);
     base.validate().map_err(|e| e.to_string())?;
-    let ideal = dist(base.mission.start, base.mission.goal) / base.vehicle.v_pref;
-    let steps = (4.0 * ideal / base.planning_period()).ceil() as u32;
-    base.mission.max_steps = base.mission.max_steps.max(steps);
+    // At least 4 × the ideal time in steps, unless --set fixes max_steps.
+    if set_of("mission.max_steps").is_none() {
+        let ideal = dist(base.mission.start, base.mission.goal) / base.vehicle.v_pref;
+        let steps = (4.0 * ideal / base.planning_period()).ceil() as u32;
+        base.mission.max_steps = base.mission.max_steps.max(steps);
+    }
     let mut rng = stream(3);
     let mut last = String::new();
     for attempt in 1..=ATTEMPTS {

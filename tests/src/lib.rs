@@ -256,7 +256,7 @@ pub struct Margins {
 }
 
 /// Distance from `p` to an obstacle of `world.json` (negative inside).
-fn obstacle_distance(o: &Value, p: [f64; 3]) -> f64 {
+pub fn obstacle_distance(o: &Value, p: [f64; 3]) -> f64 {
     let v = |k: &str, i: usize| o[k][i].as_f64().unwrap_or(f64::NAN);
     match o["type"].as_str() {
         Some("cylinder") => {
