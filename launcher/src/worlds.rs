@@ -15,6 +15,8 @@
 //! world's width and height and the flight altitude.
 
 use config::{Obstacle, RandomForest, Scenario, WorldSpec};
+use formation::guide::{CoarseMap, SearchSettings};
+use formation::nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -554,11 +556,61 @@ fn urban(
     Ok(())
 }
 
+/// Cell side of the passage check's map (m).
+pub const PASSAGE_CELL: f64 = 0.25;
+
 /// The passage check: whether a formation centre kept `inflation` away
-/// from every obstacle's footprint can go from `start` to `goal`.
+/// from every obstacle's footprint and from the world's sides can go from
+/// `start` to `goal`. The same map search the agents' dead-end escape uses
+/// (`formation::guide`): the footprints and the world's edges are occupied
+/// on a [`PASSAGE_CELL`] grid, and A* with every cell within `inflation`
+/// of an occupied one forbidden looks for a path. The grid errs on the
+/// closed side (a cell is occupied when an obstacle touches it), so a
+/// passage it finds is there, with up to about one cell to spare.
 pub fn passage_exists(world: &WorldSpec, start: [f64; 3], goal: [f64; 3], inflation: f64) -> bool {
-    let _ = (world, start, goal, inflation);
-    true
+    let v = |x: f64, y: f64| Vector2::new(x, y);
+    let (min, max) = (v(world.min[0], world.min[1]), v(world.max[0], world.max[1]));
+    let Ok(mut map) = CoarseMap::new(min, max, PASSAGE_CELL) else {
+        return false;
+    };
+    for o in &world.obstacles {
+        match *o {
+            Obstacle::Cylinder { center, radius, .. } => {
+                map.occupy_disk(&v(center[0], center[1]), radius)
+            }
+            Obstacle::Sphere { center, radius } => {
+                map.occupy_disk(&v(center[0], center[1]), radius)
+            }
+            Obstacle::Box {
+                center,
+                size,
+                yaw_deg,
+            } => map.occupy_rect(
+                &v(center[0], center[1]),
+                &v(size[0], size[1]),
+                yaw_deg.to_radians(),
+            ),
+        }
+    }
+    // The world's sides: thin walls just outside, which occupy the edge cells.
+    let (span, mid) = (max - min, (min + max) / 2.0);
+    let t = PASSAGE_CELL;
+    for (c, size) in [
+        (v(min.x - t / 2.0, mid.y), v(t, span.y)),
+        (v(max.x + t / 2.0, mid.y), v(t, span.y)),
+        (v(mid.x, min.y - t / 2.0), v(span.x, t)),
+        (v(mid.x, max.y + t / 2.0), v(span.x, t)),
+    ] {
+        map.occupy_rect(&c, &size, 0.0);
+    }
+    let settings = SearchSettings {
+        clearance: inflation,
+        grown_cost: f64::INFINITY,
+        trap_cost: 0.0,
+        commit: 0.0,
+    };
+    map.search(&v(start[0], start[1]), &v(goal[0], goal[1]), &settings)
+        .is_some()
 }
 
 #[cfg(test)]
@@ -741,18 +793,53 @@ mod tests {
         let s = config::parse(
             "[mission]\nname='t'\nstart=[10.0,5.0,1.5]\ngoal=[10.0,35.0,1.5]\n\
              [world]\nmin=[0.0,0.0,0.0]\nmax=[20.0,40.0,8.0]\n\
-             [[world.obstacles]]\ntype='box'\ncenter=[9.0,20.0,4.0]\nsize=[18.0,1.0,8.0]\n",
+             [[world.obstacles]]\ntype='box'\ncenter=[8.0,20.0,4.0]\nsize=[16.0,1.0,8.0]\n",
             "t",
         )
         .unwrap();
         let world = s.world().unwrap();
-        // A 2 m gap at x 18..20: open for a disc of 0.9 m, shut for 1.1 m.
-        assert!(passage_exists(&world, s.mission.start, s.mission.goal, 0.9));
+        let pass = |r: f64| passage_exists(&world, s.mission.start, s.mission.goal, r);
+        // A 4 m gap between the wall's end (x = 16) and the world's side:
+        // open for a disc of 1.5 m, shut for 2.1 m (the side is a wall too).
+        assert!(pass(1.5));
+        assert!(!pass(2.1));
+        // The same wall with a trunk in the gap: shut even for 0.9 m.
+        let mut blocked = world.clone();
+        blocked.obstacles.push(Obstacle::Cylinder {
+            center: [18.0, 20.0],
+            radius: 0.5,
+            height: 8.0,
+        });
         assert!(!passage_exists(
-            &world,
+            &blocked,
             s.mission.start,
             s.mission.goal,
-            1.1
+            0.9
+        ));
+        // A U open towards the goal, the start inside it: out over the top.
+        let u = config::parse(
+            "[mission]\nname='u'\nstart=[10.0,8.0,1.5]\ngoal=[10.0,35.0,1.5]\n\
+             [world]\nmin=[0.0,0.0,0.0]\nmax=[20.0,40.0,8.0]\n\
+             [[world.obstacles]]\ntype='box'\ncenter=[10.0,4.0,4.0]\nsize=[10.0,1.0,8.0]\n\
+             [[world.obstacles]]\ntype='box'\ncenter=[5.0,10.0,4.0]\nsize=[1.0,12.0,8.0]\n\
+             [[world.obstacles]]\ntype='box'\ncenter=[15.0,10.0,4.0]\nsize=[1.0,12.0,8.0]\n",
+            "u",
+        )
+        .unwrap();
+        let uw = u.world().unwrap();
+        assert!(passage_exists(&uw, u.mission.start, u.mission.goal, 1.0));
+        // Closed on top too: no way out.
+        let mut closed = uw.clone();
+        closed.obstacles.push(Obstacle::Box {
+            center: [10.0, 16.0, 4.0],
+            size: [11.0, 1.0, 8.0],
+            yaw_deg: 0.0,
+        });
+        assert!(!passage_exists(
+            &closed,
+            u.mission.start,
+            u.mission.goal,
+            0.5
         ));
     }
 }
