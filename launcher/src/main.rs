@@ -3,7 +3,9 @@
 //!
 //! Exit codes: 0 mission succeeded, 1 mission failed, 2 bad input.
 
+mod batch;
 mod bench;
+mod campaign;
 mod children;
 mod cli;
 mod faults;
@@ -12,6 +14,7 @@ mod output;
 mod plan;
 mod plots;
 mod sweep;
+mod worlds;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -23,6 +26,7 @@ fn main() -> ExitCode {
         cli::Command::Run(args) => mission::run(args),
         cli::Command::Bench(args) => bench::run(args),
         cli::Command::Sweep(args) => sweep::run(&args),
+        cli::Command::Campaign(args) => campaign::run(&args),
         cli::Command::Plot(args) => plots::run(&args),
     };
     match result {
