@@ -593,7 +593,7 @@ impl Agent<'_> {
         self.memory.aim = (aim.mode == Mode::Escape).then_some(aim.point);
         let dir = step::direction_step(&members, !swarm.split(), self.memory.heading, &self.p);
         cx.busy += t.elapsed();
-        let (merge, others) = self.merge_test(&mut cx, swarm, &members, &dir, prev)?;
+        let (merge, others) = self.merge_test(&mut cx, swarm, &members, &dir, prev, &goal)?;
         let mut keep_out: Vec<[f64; 3]> = others.values().copied().collect();
         let near = 2.0 * self.p.direction.r_det;
         for (p, t) in swarm.fallen.values() {
@@ -814,6 +814,7 @@ impl Agent<'_> {
         members: &[Member],
         dir: &DirectionDecision,
         prev: Option<&FormationState>,
+        goal: &Vector3<f64>,
     ) -> Result<(bool, BTreeMap<u32, [f64; 3]>)> {
         let mut others: BTreeMap<u32, [f64; 3]> = BTreeMap::new();
         if !swarm.split() {
@@ -870,7 +871,9 @@ impl Agent<'_> {
             merge = split_merge::merge_decision(
                 &[state(g[0]), state(g[1])],
                 &overall,
-                &self.p.goal.xy(),
+                // The group's goal, not the aim point of an escape: the
+                // other group decides with the same goal.
+                &goal.xy(),
                 d,
             );
         }
