@@ -35,6 +35,15 @@ use crate::shape::ShapeKind;
 /// caller is `1e-7`; this leaves a margin).
 const ACCEPT: f64 = 1e-8;
 
+/// Inequality rows (`n · m`) from which [`too_long`] runs before the SQP
+/// rather than only before phase 1: its two LPs cost about as much as one
+/// QP subproblem of this size.
+const CERTIFY_FIRST: usize = 1024;
+
+/// Margin (m) of [`too_long`] over the interior-point accuracy of its LPs
+/// and the `ACCEPT` violations a feasible point may have on either side.
+const TOO_LONG_MARGIN: f64 = 1e-6;
+
 /// Distance (m, rad, per coordinate) at which a multi-start run is taken to
 /// have joined the basin of an optimum already found.
 const JOIN: f64 = 1e-3;
@@ -248,7 +257,14 @@ pub fn optimize_formation_in(
         }
     };
     let nominal = (&geo.waypoint, geo.s_pref, geo.theta_pref);
-    if geo.max_violation(nominal.0, nominal.1, nominal.2) <= 0.0 {
+    let nominal_fits = geo.max_violation(nominal.0, nominal.1, nominal.2) <= 0.0;
+    // A large problem that cannot hold the shape is certified before the
+    // SQP (whose QPs are elastic there and cost the most): the same answer
+    // as the SQP runs and phase 1 would give (see `too_long`).
+    if !nominal_fits && geo.offsets.len() * geo.rows.len() >= CERTIFY_FIRST && too_long(geo) {
+        return Err(OptimizeError::Infeasible);
+    }
+    if nominal_fits {
         // J ≥ 0 and J(nominal) = 0: the nominal formation is the global optimum.
         consider(
             &mut best,
@@ -275,6 +291,9 @@ pub fn optimize_formation_in(
         }
     }
     if best.is_none() {
+        if too_long(geo) {
+            return Err(OptimizeError::Infeasible);
+        }
         let Some((c0, theta0)) = phase1(geo) else {
             return Err(OptimizeError::Infeasible);
         };
@@ -395,6 +414,47 @@ fn polish(geo: &Geometry, theta: f64) -> Option<(Vector3<f64>, f64)> {
         Vector3::new(z[0], z[1], z[2]),
         z[3].clamp(geo.s_lower, geo.s_pref),
     ))
+}
+
+/// Certificate of infeasibility: the shape at `s_lower` is longer along
+/// the forward axis `f` than the shrunk region is wide along `f`. The
+/// forward extent of the vertices, `s (maxᵢ bᵢ − minᵢ bᵢ)`, does not depend
+/// on `θ` (`r(θ) ⊥ f`) and grows with `s`, so no `(c, s ≥ s_lower, θ)`
+/// places every vertex within `ACCEPT` of the region: every SQP run, the
+/// polish and phase 1 would find no acceptable point, and the answer is
+/// [`OptimizeError::Infeasible`] either way. The region's width is
+/// `max fᵀx − min fᵀx` over its rows (two LPs); an unbounded region or a
+/// failed LP certifies nothing.
+fn too_long(geo: &Geometry) -> bool {
+    let (lo, hi) = geo
+        .offsets
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(v.y), h.max(v.y))
+        });
+    let extent = geo.s_lower * (hi - lo);
+    if !(extent > TOO_LONG_MARGIN) || geo.rows.is_empty() {
+        return false;
+    }
+    let f = geo.frame.forward;
+    let mut a: Vec<[f64; 4]> = geo
+        .rows
+        .iter()
+        .map(|r| [r.a.x, r.a.y, r.a.z, 0.0])
+        .collect();
+    let mut b: Vec<f64> = geo.rows.iter().map(|r| r.rhs).collect();
+    // The unused fourth variable pinned to 0.
+    a.extend([[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, -1.0]]);
+    b.extend([0.0, 0.0]);
+    let mut width = 0.0;
+    for sign in [1.0, -1.0] {
+        let q = [-sign * f.x, -sign * f.y, -sign * f.z, 0.0];
+        let Some(z) = small_qp(&[0.0; 4], &q, &a, &b) else {
+            return false;
+        };
+        width += sign * (f.x * z[0] + f.y * z[1] + f.z * z[2]);
+    }
+    width.is_finite() && width < extent - TOO_LONG_MARGIN
 }
 
 /// `t*(θ)` of the phase-1 LP (module docs): returns an upper estimate of
@@ -529,6 +589,47 @@ mod tests {
             preferred: ShapeKind::Polygon,
         };
         Geometry::new(&input).unwrap()
+    }
+
+    /// A 4-UAV lattice (two rungs, forward extent s) in a box 1.2 m long
+    /// along the heading: too long at s_lower 1.5, and the certificate
+    /// agrees with phase 1; at 1.6 m it fits and certifies nothing.
+    #[test]
+    fn too_long_certifies_only_what_phase1_rejects() {
+        let mk = |length: f64| {
+            let region = Polytope::from_box(
+                &Vector3::new(0.0, 0.0, 0.0),
+                &Vector3::new(8.0, length, 4.0),
+            );
+            let input = FormationInput {
+                kind: ShapeKind::Lattice,
+                n: 4,
+                frame: Frame::from_heading(std::f64::consts::FRAC_PI_2),
+                waypoint: Vector3::new(4.0, 3.0, 2.0),
+                region: &region,
+                shrink: 0.0,
+                weights: Weights {
+                    w_t: 1.0,
+                    w_s: 1.0,
+                    w_r: 0.2,
+                },
+                s_pref: 2.5,
+                s_lower: 1.5,
+                theta_pref: 0.0,
+                theta_max: 1.2,
+                switch_cost: 0.0,
+                preferred: ShapeKind::Lattice,
+            };
+            Geometry::new(&input).unwrap()
+        };
+        let short = mk(1.2);
+        assert!(too_long(&short));
+        assert_eq!(phase1(&short), None);
+        let long = mk(1.6);
+        assert!(!too_long(&long));
+        assert!(phase1(&long).is_some());
+        // The margin: a region exactly as long as the shape is not certified.
+        assert!(!too_long(&mk(1.5)));
     }
 
     /// The square of side 1.5 spans 1.5 cos θ in x: a slot of 0.56 m holds
