@@ -808,6 +808,7 @@ mod plan {
                 members: ids.clone(),
                 vertex_of: (0..n).collect(),
                 frame: formation::shape::Frame::from_heading(dir.alpha),
+                warm: None,
             });
             let fd = step::formation_step(&members, &dir, &merged, Some(&held), false, &p);
             let t_sqp = t.elapsed();

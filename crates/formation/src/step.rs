@@ -485,6 +485,10 @@ pub struct FormationState {
     pub vertex_of: Vec<usize>,
     /// Last frame (kept when the centre is at the goal).
     pub frame: Frame,
+    /// The active rows of the last solution: the next optimization's warm
+    /// start (the same answer, sooner; [`optimize::WarmStart`]).
+    #[serde(default)]
+    pub warm: Option<optimize::WarmStart>,
 }
 
 /// Result of the formation half (§3.6, §3.7).
@@ -542,6 +546,7 @@ pub fn formation_step(
             members: ids.clone(),
             vertex_of: (0..n).collect(),
             frame,
+            warm: None,
         }),
     };
     if n == 0 || dir.heading.is_none() {
@@ -569,7 +574,8 @@ pub fn formation_step(
             preferred: p.preferred,
         })
         .collect();
-    let Ok(sol) = optimize::optimize_candidates(&inputs, &p.sqp) else {
+    let warm = prev.and_then(|s| s.warm.as_ref());
+    let Ok(sol) = optimize::optimize_candidates_warm(&inputs, &p.sqp, warm) else {
         return hold(frame);
     };
     let same_members = prev.is_some_and(|s| s.members == ids);
@@ -619,6 +625,7 @@ pub fn formation_step(
             members: ids,
             vertex_of,
             frame,
+            warm: Some(sol.warm),
         },
     }
 }

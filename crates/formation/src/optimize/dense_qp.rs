@@ -64,7 +64,15 @@
 //! **Pricing.** The entering row is the most violated, by `sₚ/‖aₚ‖`, among
 //! the next `WINDOW` rows from a cyclic cursor (any violated row is a valid
 //! choice; a full cycle without one proves optimality). With at most
-//! `WINDOW` rows this is the classic most-violated rule.
+//! `WINDOW` rows this is the classic most-violated rule. Above `WINDOW`
+//! rows the caller may hint rows ([`Pricing::Large`], the SQP passes the
+//! rows active in its previous QP): each enters first if violated, which
+//! is again a valid choice, so a hint changes the order of the additions,
+//! not the solution. (Two further ideas were measured and dropped, see
+//! BENCHMARKS.md 2026-12-17: screening the rows that cannot become active
+//! within `‖d − d_u‖_B ≤ ‖d_u‖_B` removed only 10–50 % of the rows at
+//! 96 UAVs and cost more than it saved, and pricing from the violated rows
+//! of the last block scan made the elastic QPs of 6,048 rows 3–5× slower.)
 //!
 //! At the end the KKT conditions are checked (stationarity residual, primal
 //! feasibility of every row, `λ ≥ 0`); if any fails, the caller falls back to
@@ -144,11 +152,29 @@ struct Solver<'a, 'b> {
     elastic: Vec<bool>,
 }
 
+/// How the dense solver picks the rows that enter (module docs,
+/// *Pricing*).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Pricing<'h> {
+    /// The partial most-violated rule only (the reference of the tests).
+    Reference,
+    /// Above `WINDOW` rows, these inequality rows (e.g. the previous QP's
+    /// active ones) are tried first, in order, each entering if violated;
+    /// then the partial rule. At most `WINDOW` rows this is
+    /// [`Pricing::Reference`].
+    Large(&'h [usize]),
+}
+
 /// Solves the QP of `qp` (all rows) into `out` (whose vectors must already
 /// have the QP's lengths); `elastic = Some(ρ)` solves the L1 elastic
 /// relaxation (module docs). `qp.grad.len()` must be at most
 /// [`MAX_DENSE_VARS`], otherwise [`DenseStatus::Failed`].
-pub(crate) fn solve_dense(qp: &QpData, elastic: Option<f64>, out: &mut QpSolution) -> DenseStatus {
+pub(crate) fn solve_dense(
+    qp: &QpData,
+    elastic: Option<f64>,
+    pricing: Pricing,
+    out: &mut QpSolution,
+) -> DenseStatus {
     let n = qp.grad.len();
     if n == 0 || n > MAX_DENSE_VARS || elastic.is_some_and(|r| !(r > 0.0 && r.is_finite())) {
         return DenseStatus::Failed;
@@ -156,7 +182,7 @@ pub(crate) fn solve_dense(qp: &QpData, elastic: Option<f64>, out: &mut QpSolutio
     let Some(mut s) = Solver::new(qp, elastic) else {
         return DenseStatus::Failed;
     };
-    let status = s.run();
+    let status = s.run(pricing);
     if status == DenseStatus::Solved {
         if !s.kkt_ok() {
             return DenseStatus::Failed;
@@ -299,6 +325,57 @@ impl<'a, 'b> Solver<'a, 'b> {
             dmax = dmax.max(di.abs());
         }
         (s, FEAS_TOL * (1.0 + b.abs() + a1 * dmax))
+    }
+
+    /// `(aₖᵀd − bₖ, tolerance)` of every inequality row, as [`Self::slack`]
+    /// computes them (the same operations in the same order), by columns of
+    /// `J_I` (contiguous).
+    fn slacks_in(&self) -> (Vec<f64>, Vec<f64>) {
+        let qp = self.qp;
+        let min = qp.cin.len();
+        let jin = qp.jin.as_slice();
+        let mut s: Vec<f64> = qp.cin.to_vec();
+        let mut a1 = vec![0.0; min];
+        let mut dmax = 0.0f64;
+        for c in 0..self.n {
+            let dc = self.d[c];
+            let col = &jin[c * min..(c + 1) * min];
+            for ((sk, ak), a) in s.iter_mut().zip(a1.iter_mut()).zip(col) {
+                *sk += a * dc;
+                *ak += a.abs();
+            }
+            dmax = dmax.max(dc.abs());
+        }
+        let tol = qp
+            .cin
+            .iter()
+            .zip(&a1)
+            .map(|(c, a)| FEAS_TOL * (1.0 + c.abs() + a * dmax))
+            .collect();
+        (s, tol)
+    }
+
+    /// Multipliers by [`Self::index`] (inequality rows, equality halves,
+    /// bounds) and of the equality rows: `σ u` if active, `ρ` if elastic.
+    fn lambdas(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut by_index = vec![0.0; self.elastic.len()];
+        if let Some(rho) = self.rho {
+            let nb = self.bounds.len();
+            let capped = by_index.len() - nb;
+            for (l, e) in by_index.iter_mut().zip(&self.elastic).take(capped) {
+                if *e {
+                    *l = rho;
+                }
+            }
+        }
+        let mut eq = vec![0.0; self.qp.ceq.len()];
+        for act in &self.active {
+            match act.row {
+                Row::Eq(k) => eq[k] = act.sign * act.u,
+                row => by_index[self.index(row)] = act.sign * act.u,
+            }
+        }
+        (by_index, eq)
     }
 
     /// Projection of `w` on the active columns: `(c = Qᵀw, v = w − Q c)`
@@ -519,7 +596,7 @@ impl<'a, 'b> Solver<'a, 'b> {
         }
     }
 
-    fn run(&mut self) -> DenseStatus {
+    fn run(&mut self, pricing: Pricing) -> DenseStatus {
         let meq = self.qp.ceq.len();
         let min = self.qp.cin.len();
         let nb = self.bounds.len();
@@ -534,10 +611,13 @@ impl<'a, 'b> Solver<'a, 'b> {
             }
         }
         // Scan positions follow `index`; the normals are stored by column
-        // (`cols[c · total + k]`) so that pricing a block is a few
-        // contiguous multiply-adds.
+        // (`cols[c · total + k]`, copied from `J_I`'s columns) so that
+        // pricing a block is a few contiguous multiply-adds.
         let total = min + 2 * meq + nb;
-        let n = self.n;
+        let hint = match pricing {
+            Pricing::Large(h) if total > WINDOW => h,
+            _ => &[],
+        };
         let row_at = |k: usize| {
             if k < min {
                 Row::In(k)
@@ -549,21 +629,38 @@ impl<'a, 'b> Solver<'a, 'b> {
                 Row::Bound(k - min - 2 * meq)
             }
         };
+        let n = self.n;
         let mut cols = vec![0.0; n * total];
         let mut rhs = vec![0.0; total];
         let mut norm2 = vec![0.0; total];
         let mut norm1 = vec![0.0; total];
-        for k in 0..total {
-            let (a, b) = self.normal(row_at(k));
-            for c in 0..n {
-                cols[c * total + k] = a[c];
+        let jin = self.qp.jin.as_slice();
+        for c in 0..n {
+            let col = &jin[c * min..(c + 1) * min];
+            for k in 0..total {
+                let v = if k < min {
+                    col[k]
+                } else {
+                    self.normal(row_at(k)).0[c]
+                };
+                cols[c * total + k] = v;
+                norm2[k] += v * v;
+                norm1[k] += v.abs();
             }
-            rhs[k] = b;
-            norm2[k] = dot(&a, &a, n).sqrt();
-            norm1[k] = a[..n].iter().map(|v| v.abs()).sum();
+        }
+        for k in 0..total {
+            rhs[k] = if k < min {
+                -self.qp.cin[k]
+            } else {
+                self.normal(row_at(k)).1
+            };
+            norm2[k] = norm2[k].sqrt();
         }
         let mut is_active = vec![false; total];
         let mut sbuf = vec![0.0; WINDOW.min(total)];
+        // Hinted rows (large QPs) enter first, in order, each if violated
+        // at the current point: any violated row is a valid choice.
+        let mut hinted = hint.iter().filter(|&&k| k < min);
         // Partial pricing: the most violated row (or, elastic mode, the most
         // strictly satisfied elastic row, by distance `|s| / ‖a‖`) in the
         // next block of `WINDOW` rows from a cyclic cursor that holds one;
@@ -575,9 +672,21 @@ impl<'a, 'b> Solver<'a, 'b> {
         let mut cursor = 0;
         loop {
             let mut best = None;
+            let dmax = self.d[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for &k in hinted.by_ref() {
+                if is_active[k] {
+                    continue;
+                }
+                let (a, b) = self.normal(Row::In(k));
+                let (sk, tol) = self.slack(&a, b);
+                let excess = if self.elastic[k] { -sk } else { sk };
+                if excess > tol {
+                    best = Some((Row::In(k), self.elastic[k]));
+                    break;
+                }
+            }
             let mut best_v = 0.0;
             let mut seen = 0;
-            let dmax = self.d[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
             while seen < total && best.is_none() {
                 let start = cursor;
                 let end = (start + WINDOW).min(total);
@@ -634,23 +743,6 @@ impl<'a, 'b> Solver<'a, 'b> {
         }
     }
 
-    /// Multiplier of a row: `σ u` if active, `ρ` if elastic, else 0.
-    fn lambda(&self, row: Row) -> f64 {
-        if let Some(act) = self.active.iter().find(|a| a.row == row) {
-            return act.sign * act.u;
-        }
-        match (row, self.rho) {
-            (Row::Eq(_), _) | (Row::Bound(_), _) | (_, None) => 0.0,
-            (_, Some(rho)) => {
-                if self.elastic[self.index(row)] {
-                    rho
-                } else {
-                    0.0
-                }
-            }
-        }
-    }
-
     /// Every row of the solve (equalities whole or in halves).
     fn rows(&self) -> Vec<Row> {
         let (min, meq) = (self.qp.cin.len(), self.qp.ceq.len());
@@ -689,16 +781,35 @@ impl<'a, 'b> Solver<'a, 'b> {
             .iter()
             .fold(self.rho.unwrap_or(0.0), |m, a| m.max(a.u.abs()));
         let lam_tol = KKT_TOL * (1.0 + lam_scale);
+        let (lam_at, lam_eq) = self.lambdas();
+        let mut active_at = vec![false; self.elastic.len()];
+        for act in &self.active {
+            if !matches!(act.row, Row::Eq(_)) {
+                active_at[self.index(act.row)] = true;
+            }
+        }
+        let (s_in, tol_in) = self.slacks_in();
+        let min = self.qp.cin.len();
         for row in self.rows() {
-            let lam = self.lambda(row);
-            let (a, b) = self.normal(row);
-            let (s, tol) = self.slack(&a, b);
+            let (lam, is_active) = match row {
+                Row::Eq(k) => (lam_eq[k], true),
+                _ => {
+                    let i = self.index(row);
+                    (lam_at[i], active_at[i])
+                }
+            };
+            let (s, tol) = match row {
+                Row::In(k) => (s_in[k], tol_in[k]),
+                _ => {
+                    let (a, b) = self.normal(row);
+                    self.slack(&a, b)
+                }
+            };
             let tol = 10.0 * tol;
             let ok = match row {
                 Row::Eq(_) => s.abs() <= tol,
                 _ => {
                     let cap = if self.capped(row) { rho } else { f64::INFINITY };
-                    let is_active = self.active.iter().any(|a| a.row == row);
                     lam >= -lam_tol
                         && lam <= cap + lam_tol
                         && if is_active {
@@ -714,6 +825,7 @@ impl<'a, 'b> Solver<'a, 'b> {
                 return false;
             }
             if lam != 0.0 {
+                let (a, _) = self.normal(row);
                 for i in 0..n {
                     let t = lam * a[i];
                     res[i] += t;
@@ -721,6 +833,7 @@ impl<'a, 'b> Solver<'a, 'b> {
                 }
             }
         }
+        debug_assert!(s_in.len() == min);
         if res
             .iter()
             .take(n)
@@ -735,8 +848,12 @@ impl<'a, 'b> Solver<'a, 'b> {
         out.d.copy_from_slice(&self.d[..self.n]);
         out.lam_eq.iter_mut().for_each(|l| *l = 0.0);
         out.lam_in.iter_mut().for_each(|l| *l = 0.0);
+        let (lam_at, lam_eq) = self.lambdas();
         for row in self.rows() {
-            let lam = self.lambda(row);
+            let lam = match row {
+                Row::Eq(k) => lam_eq[k],
+                _ => lam_at[self.index(row)],
+            };
             match row {
                 Row::Eq(k) | Row::EqHi(k) => out.lam_eq[k] += lam,
                 Row::EqLo(k) => out.lam_eq[k] -= lam,

@@ -10,7 +10,7 @@ use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::dense_qp::{DenseStatus, solve_dense};
+use super::dense_qp::{DenseStatus, Pricing, solve_dense};
 use super::qp::{QpStatus, solve_clarabel, solve_qp};
 use super::qp_data::{QpData, QpSolution};
 
@@ -58,7 +58,10 @@ impl Qp {
             lam_eq: vec![0.0; self.ceq.len()],
             lam_in: vec![0.0; self.cin.len()],
         };
-        (solve_dense(&self.data(), None, &mut out), out)
+        (
+            solve_dense(&self.data(), None, Pricing::Reference, &mut out),
+            out,
+        )
     }
 
     fn clarabel(&self) -> (QpStatus, QpSolution) {
@@ -341,7 +344,14 @@ fn infeasible_rows_are_reported() {
     let mut out = QpSolution::default();
     let mut working = vec![false; 2];
     assert_eq!(
-        solve_qp(&qp.data(), &mut working, None, 100, &mut out),
+        solve_qp(
+            &qp.data(),
+            &mut working,
+            None,
+            Pricing::Reference,
+            100,
+            &mut out
+        ),
         QpStatus::Infeasible
     );
 }
@@ -421,7 +431,14 @@ fn not_positive_definite_fails_and_falls_back() {
     let mut out = QpSolution::default();
     let mut working = vec![];
     assert_eq!(
-        solve_qp(&qp.data(), &mut working, None, 100, &mut out),
+        solve_qp(
+            &qp.data(),
+            &mut working,
+            None,
+            Pricing::Reference,
+            100,
+            &mut out
+        ),
         QpStatus::Solved
     );
     assert!(max_diff(&out.d, &[-1.0; 3]) <= 1e-7, "{:?}", out.d);
@@ -434,7 +451,10 @@ impl Qp {
             lam_eq: vec![0.0; self.ceq.len()],
             lam_in: vec![0.0; self.cin.len()],
         };
-        (solve_dense(&self.data(), Some(rho), &mut out), out)
+        (
+            solve_dense(&self.data(), Some(rho), Pricing::Reference, &mut out),
+            out,
+        )
     }
 
     fn clarabel_elastic(&self, rho: f64) -> (QpStatus, QpSolution) {
@@ -632,4 +652,61 @@ fn elastic_of_contradicting_rows_splits_the_violation() {
     assert_eq!(st, DenseStatus::Solved);
     assert!((s.d[0] - 9.0).abs() <= 1e-12, "{:?}", s.d);
     assert_eq!(s.lam_in, vec![1.0, 0.0]);
+}
+
+/// A random QP of `m` rows in five variables whose rows all hold at `d = 0`
+/// (the SQP's iterate is feasible), with `0` inside the bounds.
+fn random_feasible_at_zero(rng: &mut ChaCha8Rng, m: usize) -> Qp {
+    let mut qp = random_qp(rng, 5, m, 0);
+    for c in qp.cin.iter_mut() {
+        *c = -rng.random_range(0.0..3.0);
+    }
+    for i in 0..5 {
+        qp.lo[i] = qp.lo[i].min(-0.5);
+        qp.hi[i] = qp.hi[i].max(0.5);
+    }
+    qp
+}
+
+/// Large QPs (above `WINDOW` rows): the hinted pricing returns the
+/// reference rule's solution, with no hint, the reference's active rows or
+/// rows far from them, feasible at `d = 0` or not, elastic or not.
+#[test]
+fn large_pricing_returns_the_reference_solution() {
+    let mut rng = ChaCha8Rng::seed_from_u64(16);
+    let mut feasible_cases = 0;
+    for case in 0..40 {
+        let m = [300, 1000, 3000][case % 3];
+        let qp = if case % 2 == 0 {
+            random_feasible_at_zero(&mut rng, m)
+        } else {
+            random_qp(&mut rng, 5, m, 0)
+        };
+        feasible_cases += usize::from(case % 2 == 0);
+        for rho in [None, Some(50.0)] {
+            let solve = |pricing: Pricing| {
+                let mut out = QpSolution {
+                    d: vec![0.0; 5],
+                    lam_eq: Vec::new(),
+                    lam_in: vec![0.0; m],
+                };
+                (solve_dense(&qp.data(), rho, pricing, &mut out), out)
+            };
+            let (st_ref, reference) = solve(Pricing::Reference);
+            assert_eq!(st_ref, DenseStatus::Solved, "case {case} ρ {rho:?}");
+            let active: Vec<usize> = (0..m).filter(|&k| reference.lam_in[k] > 0.0).collect();
+            // A wrong hint (rows far from active) must not change the answer either.
+            let wrong: Vec<usize> = (0..m).step_by(97).collect();
+            for hint in [&[][..], &active, &wrong] {
+                let (st, fast) = solve(Pricing::Large(hint));
+                assert_eq!(st, DenseStatus::Solved, "case {case} ρ {rho:?}");
+                let diff = max_diff(&fast.d, &reference.d);
+                assert!(diff <= 1e-9, "case {case} ρ {rho:?}: |Δd| = {diff:e}");
+                if rho.is_none() {
+                    assert!(qp.kkt_error(&fast) <= 1e-7, "case {case}");
+                }
+            }
+        }
+    }
+    assert!(feasible_cases >= 10);
 }

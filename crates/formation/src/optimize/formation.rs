@@ -25,6 +25,7 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
 
 use super::input::{FormationInput, OptimizeError};
 use super::problem::{Geometry, ReducedProblem, VertexProblem};
@@ -57,6 +58,66 @@ pub enum Formulation {
     Vertices,
 }
 
+/// Distance (m) within which a region row counts as active at a solution
+/// ([`WarmStart`]).
+const WARM_ACTIVE: f64 = 1e-6;
+
+/// Smallest cosine between a remembered and a current region normal for the
+/// current row to be hinted ([`WarmStart`]).
+const WARM_MATCH: f64 = 0.999;
+
+/// The active rows of a previous solution, to warm-start the next
+/// optimization of the same shape ([`optimize_candidates_warm`]): each
+/// `(vertex, normal)` is matched to the current region row whose normal is
+/// closest (cosine ≥ 0.999), and that vertex's row is tried first by the
+/// first QP subproblem of every SQP run. A warm start changes the order in
+/// which the dense QP solver adds rows, not the solution of any QP; it is
+/// derived from the solution alone (the same on every agent that agreed on
+/// it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WarmStart {
+    /// Shape the rows refer to.
+    pub kind: ShapeKind,
+    /// `(vertex index, outward unit normal)` of the active rows.
+    pub rows: Vec<(usize, Vector3<f64>)>,
+}
+
+impl WarmStart {
+    /// The active rows of `(c, s, θ)` in `geo` (within [`WARM_ACTIVE`]).
+    fn at(geo: &Geometry, kind: ShapeKind, c: &Vector3<f64>, s: f64, theta: f64) -> Self {
+        let mut rows = Vec::new();
+        for (i, v) in geo.offsets.iter().enumerate() {
+            let x = geo.frame.place(c, s, theta, v);
+            for r in &geo.rows {
+                if r.a.dot(&x) - r.rhs >= -WARM_ACTIVE {
+                    rows.push((i, r.a));
+                }
+            }
+        }
+        Self { kind, rows }
+    }
+
+    /// Reduced-problem row indices (`i · m + j`) of the remembered rows in
+    /// `geo`, in the order remembered.
+    fn hint(&self, geo: &Geometry) -> Vec<usize> {
+        let m = geo.rows.len();
+        let n = geo.offsets.len();
+        self.rows
+            .iter()
+            .filter(|(i, _)| *i < n)
+            .filter_map(|(i, a)| {
+                let (j, cos) = geo
+                    .rows
+                    .iter()
+                    .enumerate()
+                    .map(|(j, r)| (j, r.a.dot(a)))
+                    .max_by(|x, y| x.1.total_cmp(&y.1).then(y.0.cmp(&x.0)))?;
+                (cos >= WARM_MATCH).then_some(i * m + j)
+            })
+            .collect()
+    }
+}
+
 /// The optimized formation (§3.6).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FormationSolution {
@@ -75,6 +136,8 @@ pub struct FormationSolution {
     /// True when SQP converged to a KKT point; false when the returned
     /// (feasible) point is the best of non-converged runs or of phase 1.
     pub converged: bool,
+    /// The active rows of this solution, for the next step.
+    pub warm: WarmStart,
 }
 
 /// A feasible point `(c, s, θ)` with its cost `J` (without `J_sw`).
@@ -130,6 +193,7 @@ impl Problem {
         sqp: &Sqp,
         start: (&Vector3<f64>, f64, f64),
         known: Option<&Candidate>,
+        hint: &[usize],
     ) -> Result<(Vector3<f64>, f64, f64, bool), SqpError> {
         let joined = |(c, s, t): (Vector3<f64>, f64, f64)| {
             known.is_some_and(|k| {
@@ -143,12 +207,12 @@ impl Problem {
         let (x, r) = match self {
             Problem::Reduced(p) => {
                 let x0 = [c.x, c.y, c.z, s, theta];
-                let r = sqp.solve_observed(p, &x0, &mut |x| joined(p.unpack(x)))?;
+                let r = sqp.solve_hinted(p, &x0, hint, &mut |x| joined(p.unpack(x)))?;
                 (p.unpack(&r.x), r)
             }
             Problem::Vertices(p) => {
                 let x0 = p.pack(c, s, theta);
-                let r = sqp.solve_observed(p, &x0, &mut |x| joined(p.unpack(x)))?;
+                let r = sqp.solve_hinted(p, &x0, hint, &mut |x| joined(p.unpack(x)))?;
                 (p.unpack(&r.x), r)
             }
         };
@@ -242,12 +306,44 @@ pub fn optimize_formation_in(
     settings: &SqpSettings,
     formulation: Formulation,
 ) -> Result<FormationSolution, OptimizeError> {
+    optimize(input, settings, formulation, None, Path::Fast)
+}
+
+/// Which code path [`optimize`] takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Path {
+    /// The infeasibility certificate and the large-QP pricing.
+    Fast,
+    /// Without either, as before them: the reference of the tests.
+    #[cfg_attr(not(test), allow(dead_code))]
+    Reference,
+}
+
+/// [`optimize_formation_in`] with an optional warm start, on `path`.
+fn optimize(
+    input: &FormationInput,
+    settings: &SqpSettings,
+    formulation: Formulation,
+    warm: Option<&WarmStart>,
+    path: Path,
+) -> Result<FormationSolution, OptimizeError> {
     let sqp = Sqp::new(settings.clone())?;
+    #[cfg(test)]
+    let sqp = if path == Path::Reference {
+        sqp.reference()
+    } else {
+        sqp
+    };
+    let fast = path == Path::Fast;
     let problem = match formulation {
         Formulation::Reduced => Problem::Reduced(ReducedProblem::new(input)?),
         Formulation::Vertices => Problem::Vertices(VertexProblem::new(input)?),
     };
     let geo = problem.geo();
+    let hint = match warm {
+        Some(w) if fast && w.kind == input.kind => w.hint(geo),
+        _ => Vec::new(),
+    };
     let mut best: Option<Candidate> = None;
     let consider = |best: &mut Option<Candidate>, cand: Option<Candidate>| {
         if let Some(c) = cand
@@ -261,7 +357,8 @@ pub fn optimize_formation_in(
     // A large problem that cannot hold the shape is certified before the
     // SQP (whose QPs are elastic there and cost the most): the same answer
     // as the SQP runs and phase 1 would give (see `too_long`).
-    if !nominal_fits && geo.offsets.len() * geo.rows.len() >= CERTIFY_FIRST && too_long(geo) {
+    if fast && !nominal_fits && geo.offsets.len() * geo.rows.len() >= CERTIFY_FIRST && too_long(geo)
+    {
         return Err(OptimizeError::Infeasible);
     }
     if nominal_fits {
@@ -271,7 +368,7 @@ pub fn optimize_formation_in(
             accept(geo, *nominal.0, nominal.1, nominal.2, true),
         );
     } else {
-        let (c, s, t, conv) = problem.run(&sqp, nominal, None)?;
+        let (c, s, t, conv) = problem.run(&sqp, nominal, None, &hint)?;
         let first = accept(geo, c, s, t, conv);
         consider(&mut best, first);
         // Mirror seeds: the side the nominal run did not reach, or both when
@@ -285,20 +382,20 @@ pub fn optimize_formation_in(
         for &theta in seeds {
             if theta != geo.theta_pref {
                 let start = (&geo.waypoint, geo.s_pref, theta);
-                let (c, s, t, conv) = problem.run(&sqp, start, best.as_ref())?;
+                let (c, s, t, conv) = problem.run(&sqp, start, best.as_ref(), &hint)?;
                 consider(&mut best, accept(geo, c, s, t, conv));
             }
         }
     }
     if best.is_none() {
-        if too_long(geo) {
+        if fast && too_long(geo) {
             return Err(OptimizeError::Infeasible);
         }
         let Some((c0, theta0)) = phase1(geo) else {
             return Err(OptimizeError::Infeasible);
         };
         consider(&mut best, accept(geo, c0, geo.s_lower, theta0, false));
-        let (c, s, t, conv) = problem.run(&sqp, (&c0, geo.s_lower, theta0), None)?;
+        let (c, s, t, conv) = problem.run(&sqp, (&c0, geo.s_lower, theta0), None, &hint)?;
         consider(&mut best, accept(geo, c, s, t, conv));
     }
     let b = snap(geo, best.ok_or(OptimizeError::SolverFailed)?);
@@ -320,6 +417,7 @@ pub fn optimize_formation_in(
         cost: b.j + j_sw,
         vertices,
         converged: b.converged,
+        warm: WarmStart::at(geo, input.kind, &b.c, b.s, b.theta),
     })
 }
 
@@ -332,12 +430,32 @@ pub fn optimize_candidates(
     inputs: &[FormationInput],
     settings: &SqpSettings,
 ) -> Result<FormationSolution, OptimizeError> {
+    optimize_candidates_warm(inputs, settings, None)
+}
+
+/// [`optimize_candidates`] warm-started from the previous solution's
+/// active rows (`warm`, used for the candidate of its shape). The same
+/// answer as without (see [`WarmStart`]), sooner.
+pub fn optimize_candidates_warm(
+    inputs: &[FormationInput],
+    settings: &SqpSettings,
+    warm: Option<&WarmStart>,
+) -> Result<FormationSolution, OptimizeError> {
+    candidates(inputs, settings, warm, Path::Fast)
+}
+
+pub(crate) fn candidates(
+    inputs: &[FormationInput],
+    settings: &SqpSettings,
+    warm: Option<&WarmStart>,
+    path: Path,
+) -> Result<FormationSolution, OptimizeError> {
     if inputs.is_empty() {
         return Err(OptimizeError::NoCandidates);
     }
     let mut best: Option<(FormationSolution, bool)> = None;
     for input in inputs {
-        let sol = match optimize_formation(input, settings) {
+        let sol = match optimize(input, settings, Formulation::Reduced, warm, path) {
             Ok(s) => s,
             Err(OptimizeError::Infeasible) => continue,
             Err(e) => return Err(e),
@@ -433,7 +551,7 @@ fn too_long(geo: &Geometry) -> bool {
             (l.min(v.y), h.max(v.y))
         });
     let extent = geo.s_lower * (hi - lo);
-    if !(extent > TOO_LONG_MARGIN) || geo.rows.is_empty() {
+    if extent.is_nan() || extent <= TOO_LONG_MARGIN || geo.rows.is_empty() {
         return false;
     }
     let f = geo.frame.forward;

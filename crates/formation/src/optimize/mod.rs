@@ -6,6 +6,8 @@
 mod dense_qp;
 #[cfg(test)]
 mod dense_qp_tests;
+#[cfg(test)]
+mod fast_path_tests;
 mod formation;
 mod input;
 mod problem;
@@ -14,7 +16,8 @@ mod qp_data;
 mod sqp;
 
 pub use formation::{
-    FormationSolution, Formulation, optimize_candidates, optimize_formation, optimize_formation_in,
+    FormationSolution, Formulation, WarmStart, optimize_candidates, optimize_candidates_warm,
+    optimize_formation, optimize_formation_in,
 };
 pub use input::{FormationInput, OptimizeError, Weights};
 pub use problem::{ReducedProblem, VertexProblem};

@@ -38,7 +38,7 @@ use clarabel::solver::{
 };
 use nalgebra::DMatrix;
 
-use super::dense_qp::{DenseStatus, MAX_DENSE_VARS, solve_dense};
+use super::dense_qp::{DenseStatus, MAX_DENSE_VARS, Pricing, solve_dense};
 use super::qp_data::{QpData, QpSolution};
 
 /// Outcome of a QP solve.
@@ -61,13 +61,15 @@ pub(crate) fn linearized(j: &DMatrix<f64>, c: &[f64], k: usize, d: &[f64]) -> f6
     v
 }
 
-/// Solves the QP: densely when small, else (or when that fails) by clarabel with
-/// the inequality rows marked in `working` (grown as needed, see the module
-/// docs). `elastic = Some(ρ)` solves the elastic relaxation instead.
+/// Solves the QP: densely when small (with `pricing`), else (or when that
+/// fails) by clarabel with the inequality rows marked in `working` (grown as
+/// needed, see the module docs). `elastic = Some(ρ)` solves the elastic
+/// relaxation instead.
 pub(crate) fn solve_qp(
     qp: &QpData,
     working: &mut [bool],
     elastic: Option<f64>,
+    pricing: Pricing,
     max_iter: u32,
     out: &mut QpSolution,
 ) -> QpStatus {
@@ -76,7 +78,7 @@ pub(crate) fn solve_qp(
     out.lam_eq.resize(qp.ceq.len(), 0.0);
     out.lam_in.resize(qp.cin.len(), 0.0);
     if n <= MAX_DENSE_VARS {
-        match solve_dense(qp, elastic, out) {
+        match solve_dense(qp, elastic, pricing, out) {
             DenseStatus::Solved => return QpStatus::Solved,
             DenseStatus::Infeasible => return QpStatus::Infeasible,
             DenseStatus::Failed => {}

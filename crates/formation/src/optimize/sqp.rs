@@ -27,6 +27,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use super::dense_qp::Pricing;
 use super::qp::{QpStatus, linearized, solve_qp};
 use super::qp_data::{QpData, QpSolution};
 
@@ -174,6 +175,10 @@ pub struct SqpResult {
     pub status: SqpStatus,
     /// `max(maxᵢ |c_E,i(x)|, maxⱼ c_I,j(x), 0)`.
     pub max_violation: f64,
+    /// Inequality rows with a positive multiplier in the last QP subproblem
+    /// (increasing): the active set to hint to a later run
+    /// ([`Sqp::solve_hinted`]).
+    pub active: Vec<usize>,
 }
 
 /// Bad input to the SQP solver (a run that starts always returns a result).
@@ -284,13 +289,28 @@ fn lagrangian_gradient(w: &Work, qs: &QpSolution, out: &mut [f64]) {
 #[derive(Clone, Debug)]
 pub struct Sqp {
     settings: SqpSettings,
+    /// Dense QPs priced as before the large-QP options (`dense_qp.rs`):
+    /// the reference path of the tests.
+    reference: bool,
 }
 
 impl Sqp {
     /// Validates `settings`.
     pub fn new(settings: SqpSettings) -> Result<Self, SqpError> {
         settings.validate()?;
-        Ok(Self { settings })
+        Ok(Self {
+            settings,
+            reference: false,
+        })
+    }
+
+    /// The same solver with the dense QPs priced by the reference rule
+    /// (every row, no screening, no hints): the old path the tests compare
+    /// the fast one with.
+    #[cfg(test)]
+    pub(crate) fn reference(mut self) -> Self {
+        self.reference = true;
+        self
     }
 
     /// The settings in use.
@@ -311,6 +331,22 @@ impl Sqp {
         &self,
         problem: &impl NlpProblem,
         x0: &[f64],
+        observer: &mut dyn FnMut(&[f64]) -> bool,
+    ) -> Result<SqpResult, SqpError> {
+        self.solve_hinted(problem, x0, &[], observer)
+    }
+
+    /// [`Sqp::solve_observed`] with `hint`: inequality rows that the first
+    /// QP subproblem tries first (e.g. the `active` rows of a run on a
+    /// similar problem); each later subproblem tries the rows active in
+    /// the one before. A hint changes the order in which the dense QP
+    /// solver adds rows, not the QP's solution (any violated row is a
+    /// valid choice of the dual method); rows out of range are ignored.
+    pub fn solve_hinted(
+        &self,
+        problem: &impl NlpProblem,
+        x0: &[f64],
+        hint: &[usize],
         observer: &mut dyn FnMut(&[f64]) -> bool,
     ) -> Result<SqpResult, SqpError> {
         let st = &self.settings;
@@ -368,6 +404,7 @@ impl Sqp {
         let mut just_reset = false;
         let mut iterations = 0;
         let mut status = SqpStatus::MaxIterations;
+        let mut hint: Vec<usize> = hint.iter().copied().filter(|&k| k < min).collect();
 
         while iterations < st.max_iterations {
             iterations += 1;
@@ -399,7 +436,15 @@ impl Sqp {
                 lo: &dlo,
                 hi: &dhi,
             };
-            let mut qst = solve_qp(&data, &mut working, None, st.qp_max_iterations, &mut qs);
+            let reference = self.reference;
+            let mut qst = solve_qp(
+                &data,
+                &mut working,
+                None,
+                pricing(reference, &hint),
+                st.qp_max_iterations,
+                &mut qs,
+            );
             let mut elastic = false;
             if qst != QpStatus::Solved {
                 let rho = st.elastic_penalty.max(10.0 * mu);
@@ -407,6 +452,7 @@ impl Sqp {
                     &data,
                     &mut working,
                     Some(rho),
+                    pricing(reference, &hint),
                     st.qp_max_iterations,
                     &mut qs,
                 );
@@ -416,6 +462,8 @@ impl Sqp {
                 status = SqpStatus::QpFailed;
                 break;
             }
+            hint.clear();
+            hint.extend((0..min).filter(|&k| qs.lam_in[k] > 0.0));
             let dnorm = qs.d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let xnorm = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let small = dnorm <= st.step_tolerance * (1.0 + xnorm);
@@ -479,8 +527,14 @@ impl Sqp {
                         ..data
                     };
                     let mut wsoc = working.clone();
-                    if solve_qp(&sd, &mut wsoc, None, st.qp_max_iterations, &mut soc)
-                        == QpStatus::Solved
+                    if solve_qp(
+                        &sd,
+                        &mut wsoc,
+                        None,
+                        pricing(reference, &hint),
+                        st.qp_max_iterations,
+                        &mut soc,
+                    ) == QpStatus::Solved
                     {
                         for i in 0..n {
                             xt[i] = (x[i] + soc.d[i]).clamp(lo[i], hi[i]);
@@ -537,7 +591,17 @@ impl Sqp {
             iterations,
             status,
             max_violation,
+            active: hint,
         })
+    }
+}
+
+/// The dense QPs' pricing: the reference rule, or the rows of `hint` first.
+fn pricing(reference: bool, hint: &[usize]) -> Pricing<'_> {
+    if reference {
+        Pricing::Reference
+    } else {
+        Pricing::Large(hint)
     }
 }
 
