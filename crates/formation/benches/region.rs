@@ -1,11 +1,13 @@
 //! Region benches (§3.5): MVIE of a 30-facet 3-D polytope, IRIS in 2-D, and
 //! IRIS in 3-D from a forest-like lidar scan (16 rings × 360 azimuths,
-//! −30°..30°, range 4 m, vertical trunks + ground).
+//! −30°..30°, range 4 m, vertical trunks + ground). The MVIE and the 3-D
+//! IRIS run with the default dense barrier method and, as `…_clarabel`,
+//! with the conic solve it replaced (the reference).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use formation::nalgebra::{Vector2, Vector3};
 use formation::region::{
-    IrisSettings, MvieSettings, Obstacles, Polytope, iris, mvie, remove_redundant,
+    IrisSettings, MvieObjective, MvieSettings, Obstacles, Polytope, iris, mvie, remove_redundant,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -93,8 +95,15 @@ fn forest() -> (Vector3<f64>, Vec<Vector3<f64>>, Polytope<3>) {
 fn benches(c: &mut Criterion) {
     let p30 = polytope_30();
     let ms = MvieSettings::default();
+    let conic = MvieSettings {
+        objective: MvieObjective::GeoMean,
+        ..ms
+    };
     c.bench_function("mvie_3d_30_facets", |b| {
         b.iter(|| mvie(black_box(&p30), &ms).unwrap())
+    });
+    c.bench_function("mvie_3d_30_facets_clarabel", |b| {
+        b.iter(|| mvie(black_box(&p30), &conic).unwrap())
     });
 
     // 2-D: Table 3.7 obstacles as polytopes + 500 random points.
@@ -143,6 +152,13 @@ fn benches(c: &mut Criterion) {
     );
     c.bench_function("iris_3d_forest_scan", |b| {
         b.iter(|| iris(black_box(&seed3), &obs3, &bounds3, &s).unwrap())
+    });
+    let s_conic = IrisSettings {
+        mvie_objective: MvieObjective::GeoMean,
+        ..s
+    };
+    c.bench_function("iris_3d_forest_scan_clarabel", |b| {
+        b.iter(|| iris(black_box(&seed3), &obs3, &bounds3, &s_conic).unwrap())
     });
     // The union of Alg. 3.4 before eq. 3-12's redundancy removal: the
     // 30-facet polytope, its box, and 10 rows implied by it (looser copies).

@@ -2,7 +2,8 @@
 
 use formation::nalgebra::{SVector, Vector2, Vector3};
 use formation::region::{
-    Ellipsoid, IrisRegion, IrisSettings, Obstacles, Polytope, RegionError, iris, remove_redundant,
+    Ellipsoid, IrisRegion, IrisSettings, MvieObjective, Obstacles, Polytope, RegionError, iris,
+    remove_redundant,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -125,6 +126,32 @@ fn random_properties<const D: usize>(seed0: u64) {
         let (seed, obstacles, bounds) = random_instance::<D>(&mut rng);
         let r = iris(&seed, &obstacles, &bounds, &IrisSettings::default()).unwrap();
         check_region(&r, &seed, &obstacles, &bounds, &mut rng);
+    }
+}
+
+/// IRIS with the dense barrier MVIE (default) and with clarabel's conic
+/// solve (the reference) on the same random instances: the same number of
+/// rounds and the same ellipsoid volumes within 1e-5 relative (each round's
+/// planes depend on the previous ellipsoid, so the MVIE's 1e-7 differences
+/// carry over).
+#[test]
+fn iris_barrier_and_clarabel_agree() {
+    let mut rng = ChaCha8Rng::seed_from_u64(16);
+    let conic = IrisSettings {
+        mvie_objective: MvieObjective::GeoMean,
+        solver_tol: 1e-10,
+        solver_max_iter: 200,
+        ..IrisSettings::default()
+    };
+    for case in 0..25 {
+        let (seed, obstacles, bounds) = random_instance::<3>(&mut rng);
+        let fast = iris(&seed, &obstacles, &bounds, &IrisSettings::default()).unwrap();
+        let reference = iris(&seed, &obstacles, &bounds, &conic).unwrap();
+        check_region(&fast, &seed, &obstacles, &bounds, &mut rng);
+        assert_eq!(fast.iterations, reference.iterations, "case {case}");
+        for (f, r) in fast.volumes.iter().zip(&reference.volumes) {
+            assert!(((f - r) / r).abs() <= 1e-5, "case {case}: {f} vs {r}");
+        }
     }
 }
 

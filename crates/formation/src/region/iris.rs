@@ -5,7 +5,7 @@
 
 use nalgebra::SVector;
 
-use super::mvie::{fit_inside, mvie_from};
+use super::mvie::{fit_inside, mvie_warm};
 use super::separate::separate;
 use super::{Ellipsoid, MvieObjective, MvieSettings, Polytope, RegionError};
 
@@ -28,11 +28,11 @@ pub struct IrisSettings {
     pub volume_tol: f64,
     /// Radius of the starting ball around the seed (m, > 0).
     pub initial_radius: f64,
-    /// Tolerance of the conic solves (dimensionless, in (0, 1)).
+    /// Tolerance of the MVIE solves (dimensionless, in (0, 1)).
     pub solver_tol: f64,
     /// Iteration limit of each conic solve (≥ 1).
     pub solver_max_iter: u32,
-    /// Cone form of the MVIE volume objective.
+    /// Form and method of the MVIE solve (default: the dense barrier).
     pub mvie_objective: MvieObjective,
 }
 
@@ -171,7 +171,7 @@ pub fn iris<const D: usize>(
             polytope.a.push(a);
             polytope.b.push(b);
         }
-        let next = mvie_from(&polytope, &ellipsoid.center, &mvie_settings)?;
+        let next = mvie_warm(&polytope, &ellipsoid, &mvie_settings)?;
         let prev_volume = volumes.last().copied();
         let converged = match prev_volume {
             Some(v) if next.volume() < v => {

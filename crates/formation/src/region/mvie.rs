@@ -10,7 +10,10 @@
 //!                   (tⱼ, 1, Lⱼⱼ) ∈ K_exp  (⇔ tⱼ ≤ log Lⱼⱼ)  for j < D,
 //! ```
 //!
-//! which clarabel solves with its default features (no PSD cone).
+//! which clarabel solves with its default features (no PSD cone). The
+//! default [`MvieObjective::Barrier`] solves the same problem by a dense
+//! Newton barrier method in `(L, d)` (`mvie_dense.rs`), warm-started from a
+//! given ellipsoid ([`mvie_warm`]), with the conic solve as the fallback.
 // `!(x > 0.0)` is deliberate: NaN must fail these checks.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
@@ -20,13 +23,16 @@ use clarabel::solver::SupportedConeT::{ExponentialConeT, NonnegativeConeT, Secon
 use nalgebra::{SMatrix, SVector};
 
 use super::conic::{self, Accuracy, Triplets};
+use super::mvie_dense;
 use super::{Ellipsoid, Polytope, RegionError};
 
 /// Settings of the MVIE solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MvieSettings {
     /// Relative and absolute duality-gap and feasibility tolerance of the
-    /// interior-point solver (dimensionless, problem scaled to O(1)).
+    /// interior-point solver (dimensionless, problem scaled to O(1)); for
+    /// [`MvieObjective::Barrier`], the gap `ν / t` at which it stops (the
+    /// log-volume is optimal to `tol`).
     pub tol: f64,
     /// Iteration limit of the interior-point solver.
     pub max_iter: u32,
@@ -34,16 +40,22 @@ pub struct MvieSettings {
     pub objective: MvieObjective,
 }
 
-/// How `max det L` is posed to the conic solver; both have the same
-/// optimum, the ellipsoid of maximum volume.
+/// How `max det L` is posed and solved; all have the same optimum, the
+/// ellipsoid of maximum volume.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum MvieObjective {
-    /// `max Σ log Lⱼⱼ` with one exponential cone per diagonal entry.
+    /// clarabel: `max Σ log Lⱼⱼ` with one exponential cone per diagonal
+    /// entry.
     LogDet,
-    /// `max (Π Lⱼⱼ)^{1/D}` with a tree of rotated second-order cones:
-    /// only symmetric cones, fewer and cheaper interior-point iterations.
-    #[default]
+    /// clarabel: `max (Π Lⱼⱼ)^{1/D}` with a tree of rotated second-order
+    /// cones: only symmetric cones, fewer and cheaper interior-point
+    /// iterations.
     GeoMean,
+    /// A dense Newton barrier method on `(L, d)` from a strictly interior
+    /// start (`mvie_dense.rs`, FIRI's approach); [`MvieObjective::GeoMean`]
+    /// when there is none or the method fails.
+    #[default]
+    Barrier,
 }
 
 impl Default for MvieSettings {
@@ -178,6 +190,30 @@ pub fn mvie_from<const D: usize>(
     origin: &SVector<f64, D>,
     settings: &MvieSettings,
 ) -> Result<Ellipsoid<D>, RegionError> {
+    mvie_started(p, origin, None, settings)
+}
+
+/// [`mvie`] warm-started from `warm` (e.g. the previous IRIS round's
+/// ellipsoid): the barrier method starts from `warm` shrunk about its
+/// centre until it is strictly inside `p` (the problem is expressed around
+/// that centre). The same ellipsoid as [`mvie`], to the solver tolerance.
+pub fn mvie_warm<const D: usize>(
+    p: &Polytope<D>,
+    warm: &Ellipsoid<D>,
+    settings: &MvieSettings,
+) -> Result<Ellipsoid<D>, RegionError> {
+    mvie_started(p, &warm.center, Some(&warm.l), settings)
+}
+
+/// The MVIE around `origin`; the barrier method starts from `(l, origin)`
+/// shrunk into `p`, or (no `l`) from the largest ball around `origin`
+/// shrunk by half.
+fn mvie_started<const D: usize>(
+    p: &Polytope<D>,
+    origin: &SVector<f64, D>,
+    warm_l: Option<&SMatrix<f64, D, D>>,
+    settings: &MvieSettings,
+) -> Result<Ellipsoid<D>, RegionError> {
     settings.validate()?;
     if p.a.len() != p.b.len() {
         return Err(RegionError::NonFinite("polytope a and b lengths differ"));
@@ -200,6 +236,11 @@ pub fn mvie_from<const D: usize>(
     let mut scale = shifted.iter().map(|v| v.abs()).sum::<f64>() / shifted.len() as f64;
     if !(scale > 1e-12) {
         scale = 1.0;
+    }
+    if settings.objective == MvieObjective::Barrier
+        && let Some(e) = barrier(p, origin, warm_l, settings)
+    {
+        return Ok(e);
     }
 
     let nl = D * (D + 1) / 2;
@@ -224,7 +265,9 @@ pub fn mvie_from<const D: usize>(
     }
     let n = match settings.objective {
         MvieObjective::LogDet => log_det_rows::<D>(nl, &mut at, &mut bv, &mut cones),
-        MvieObjective::GeoMean => geo_mean_rows::<D>(nl, &mut at, &mut bv, &mut cones),
+        MvieObjective::GeoMean | MvieObjective::Barrier => {
+            geo_mean_rows::<D>(nl, &mut at, &mut bv, &mut cones)
+        }
     };
     let mut q = vec![0.0; n];
     q[nl + D] = -1.0;
@@ -273,6 +316,65 @@ pub fn mvie_from<const D: usize>(
     Ok(e)
 }
 
+/// The barrier method (`mvie_dense.rs`) in the coordinates of the conic
+/// solve (`x' = (x − origin) / σ`, `σ` the mean facet distance from
+/// `origin`), from `warm_l` or a ball around `origin`, shrunk to 0.9 of the
+/// largest factor that keeps it inside `p` (0.5 for the ball). `None` when
+/// `origin` is not strictly inside, the method fails, or its answer does
+/// not fit.
+fn barrier<const D: usize>(
+    p: &Polytope<D>,
+    origin: &SVector<f64, D>,
+    warm_l: Option<&SMatrix<f64, D, D>>,
+    settings: &MvieSettings,
+) -> Option<Ellipsoid<D>> {
+    let shifted: Vec<f64> =
+        p.a.iter()
+            .zip(&p.b)
+            .map(|(a, b)| b - a.dot(origin))
+            .collect();
+    let scale = shifted.iter().map(|v| v.abs()).sum::<f64>() / shifted.len() as f64;
+    if !(scale > 1e-12) {
+        return None;
+    }
+    let b: Vec<f64> = shifted.iter().map(|v| v / scale).collect();
+    if b.iter().any(|v| !(*v > 0.0)) {
+        return None;
+    }
+    let l0 = match warm_l {
+        Some(l) if (0..D).all(|j| l[(j, j)] > 0.0) => l / scale,
+        _ => {
+            let r =
+                p.a.iter()
+                    .zip(&b)
+                    .map(|(a, b)| b / a.norm())
+                    .fold(f64::INFINITY, f64::min);
+            SMatrix::<f64, D, D>::identity() * r
+        }
+    };
+    // Largest factor κ with κ ‖l0ᵀ aᵢ‖ ≤ b'ᵢ.
+    let kappa =
+        p.a.iter()
+            .zip(&b)
+            .map(|(a, b)| b / (l0.transpose() * a).norm())
+            .fold(f64::INFINITY, f64::min);
+    if !(kappa > 0.0) {
+        return None;
+    }
+    let l0 = l0 * (0.9 * kappa).min(if warm_l.is_some() { 0.9 } else { 0.5 });
+    let (l, d) = mvie_dense::solve(&p.a, &b, &l0, &SVector::zeros(), settings.tol)?;
+    // An open polytope lets the factor diverge (as in the conic path).
+    if l.iter().chain(d.iter()).any(|v| !(v.abs() < 1e6)) {
+        return None;
+    }
+    let mut e = Ellipsoid {
+        center: origin + d * scale,
+        l: l * scale,
+    };
+    fit_inside(&mut e, p).ok()?;
+    (e.volume() > 0.0).then_some(e)
+}
+
 /// Scales `L` by `s = min(1, minᵢ (bᵢ − aᵢᵀ d) / ‖Lᵀ aᵢ‖)` so that the
 /// ellipsoid satisfies every row exactly; fails if the centre is outside or
 /// the factor is degenerate.
@@ -313,11 +415,94 @@ mod tests {
     use nalgebra::{Vector2, Vector3};
     use std::f64::consts::PI;
 
-    fn both() -> [MvieSettings; 2] {
-        [MvieObjective::LogDet, MvieObjective::GeoMean].map(|objective| MvieSettings {
+    fn both() -> [MvieSettings; 3] {
+        [
+            MvieObjective::LogDet,
+            MvieObjective::GeoMean,
+            MvieObjective::Barrier,
+        ]
+        .map(|objective| MvieSettings {
             objective,
             ..MvieSettings::default()
         })
+    }
+
+    /// A random bounded 3-D polytope: `m` tangent planes of random
+    /// ellipsoid-ish shape around a random centre far from the origin, and
+    /// a box that keeps it bounded.
+    fn random_polytope(rng: &mut rand_chacha::ChaCha8Rng, m: usize) -> Polytope<3> {
+        use rand::Rng;
+        let c = Vector3::new(
+            rng.random_range(-50.0..50.0),
+            rng.random_range(-50.0..50.0),
+            rng.random_range(0.0..10.0),
+        );
+        let size = Vector3::new(
+            rng.random_range(0.5..4.0),
+            rng.random_range(0.5..4.0),
+            rng.random_range(0.3..2.0),
+        );
+        let mut p = Polytope::from_box(&(c - size * 1.5), &(c + size * 1.5));
+        while p.len() < m {
+            let a = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            if a.norm() > 0.1 {
+                let a = a.normalize();
+                let reach = a.component_mul(&size).norm();
+                p.push(a, a.dot(&c) + reach * rng.random_range(0.6..1.2));
+            }
+        }
+        p
+    }
+
+    /// The barrier method (default tolerance) answers, with no fallback,
+    /// with clarabel's volume (both cone forms, solved to 1e-10) within
+    /// 1e-6 relative, cold from the MVIE's centre and warm from a shrunk,
+    /// shifted guess.
+    #[test]
+    fn barrier_matches_clarabel_on_random_polytopes() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let settings = MvieSettings::default();
+        for case in 0..60 {
+            let m = [8, 16, 30, 60][case % 4];
+            let p = random_polytope(&mut rng, m);
+            // clarabel at its default 1e-7 leaves the volume 1e-6 apart
+            // between the cone forms: the reference is solved tighter.
+            let tight = |objective| MvieSettings {
+                objective,
+                tol: 1e-10,
+                max_iter: 200,
+            };
+            let conic: Vec<f64> = [MvieObjective::GeoMean, MvieObjective::LogDet]
+                .map(|objective| mvie(&p, &tight(objective)).unwrap().volume())
+                .to_vec();
+            let reference = conic[0];
+            assert!(
+                ((conic[1] - reference) / reference).abs() <= 1e-6,
+                "case {case}: the cone forms differ: {conic:?}"
+            );
+            let r = mvie(&p, &tight(MvieObjective::GeoMean)).unwrap();
+            let cold = barrier(&p, &r.center, None, &settings).expect("barrier, cold");
+            let guess = Ellipsoid {
+                center: r.center + r.l * Vector3::new(0.3, -0.2, 0.1),
+                l: r.l * rng.random_range(0.2..0.6),
+            };
+            let warm = barrier(&p, &guess.center, Some(&guess.l), &settings).expect("warm");
+            for (what, e) in [("cold", &cold), ("warm", &warm)] {
+                let rel = (e.volume() - reference) / reference;
+                assert!(rel.abs() <= 1e-6, "case {case} ({m} rows) {what}: {rel:e}");
+                assert!((e.center - r.center).norm() <= 1e-3 * r.l.norm());
+                assert!(
+                    p.a.iter()
+                        .zip(&p.b)
+                        .all(|(a, b)| { (e.l.transpose() * a).norm() <= b - a.dot(&e.center) })
+                );
+            }
+        }
     }
 
     #[test]
