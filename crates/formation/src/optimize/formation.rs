@@ -682,17 +682,15 @@ mod tests {
     use crate::region::Polytope;
     use crate::shape::Frame;
 
-    fn square_in_slot(width: f64) -> Geometry {
-        let region = Polytope::from_box(
-            &Vector3::new(2.0 - width / 2.0, 2.0, 0.0),
-            &Vector3::new(2.0 + width / 2.0, 6.0, 4.0),
-        );
+    /// The test geometry: n = 4 of `kind` heading +y, Table-4.1-like weights,
+    /// s in [1.5, 2.5], |θ| ≤ 1.2, no shrink.
+    fn geometry(kind: ShapeKind, region: &Polytope<3>, waypoint: Vector3<f64>) -> Geometry {
         let input = FormationInput {
-            kind: ShapeKind::Polygon,
+            kind,
             n: 4,
             frame: Frame::from_heading(std::f64::consts::FRAC_PI_2),
-            waypoint: Vector3::new(2.0, 3.5, 2.0),
-            region: &region,
+            waypoint,
+            region,
             shrink: 0.0,
             weights: Weights {
                 w_t: 1.0,
@@ -704,9 +702,17 @@ mod tests {
             theta_pref: 0.0,
             theta_max: 1.2,
             switch_cost: 0.0,
-            preferred: ShapeKind::Polygon,
+            preferred: kind,
         };
         Geometry::new(&input).unwrap()
+    }
+
+    fn square_in_slot(width: f64) -> Geometry {
+        let region = Polytope::from_box(
+            &Vector3::new(2.0 - width / 2.0, 2.0, 0.0),
+            &Vector3::new(2.0 + width / 2.0, 6.0, 4.0),
+        );
+        geometry(ShapeKind::Polygon, &region, Vector3::new(2.0, 3.5, 2.0))
     }
 
     /// A 4-UAV lattice (two rungs, forward extent s) in a box 1.2 m long
@@ -719,26 +725,7 @@ mod tests {
                 &Vector3::new(0.0, 0.0, 0.0),
                 &Vector3::new(8.0, length, 4.0),
             );
-            let input = FormationInput {
-                kind: ShapeKind::Lattice,
-                n: 4,
-                frame: Frame::from_heading(std::f64::consts::FRAC_PI_2),
-                waypoint: Vector3::new(4.0, 3.0, 2.0),
-                region: &region,
-                shrink: 0.0,
-                weights: Weights {
-                    w_t: 1.0,
-                    w_s: 1.0,
-                    w_r: 0.2,
-                },
-                s_pref: 2.5,
-                s_lower: 1.5,
-                theta_pref: 0.0,
-                theta_max: 1.2,
-                switch_cost: 0.0,
-                preferred: ShapeKind::Lattice,
-            };
-            Geometry::new(&input).unwrap()
+            geometry(ShapeKind::Lattice, &region, Vector3::new(4.0, 3.0, 2.0))
         };
         let short = mk(1.2);
         assert!(too_long(&short));
