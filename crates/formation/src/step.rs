@@ -499,6 +499,10 @@ pub struct FormationState {
     /// The frame of the last assignment: the formation is assigned anew
     /// when its frame has turned by more than [`REASSIGN_TURN`] since.
     pub assigned: Frame,
+    /// The active rows of the last solution: the next optimization's warm
+    /// start (the same answer, sooner; [`optimize::WarmStart`]).
+    #[serde(default)]
+    pub warm: Option<optimize::WarmStart>,
 }
 
 /// The turn of the formation's frame (rad) since its last assignment
@@ -566,6 +570,7 @@ pub fn formation_step(
             vertex_of: (0..n).collect(),
             frame,
             assigned: frame,
+            warm: None,
         }),
     };
     if n == 0 || dir.heading.is_none() {
@@ -593,7 +598,8 @@ pub fn formation_step(
             preferred: p.preferred,
         })
         .collect();
-    let Ok(sol) = optimize::optimize_candidates(&inputs, &p.sqp) else {
+    let warm = prev.and_then(|s| s.warm.as_ref());
+    let Ok(sol) = optimize::optimize_candidates_warm(&inputs, &p.sqp, warm) else {
         return hold(frame);
     };
     let same_members = prev.is_some_and(|s| s.members == ids);
@@ -650,6 +656,7 @@ pub fn formation_step(
             } else {
                 prev.map_or(frame, |s| s.assigned)
             },
+            warm: Some(sol.warm),
         },
     }
 }
