@@ -332,7 +332,7 @@ pub fn draw(plan: &Plan, seed: u64) -> Result<World, String> {
             .map_err(|_| format!("{key}={v}: not a number"))
     };
     let length = num("campaign.length")?;
-    if !(length > 0.0) {
+    if length.is_nan() || length <= 0.0 {
         return Err(format!("campaign.length={length}: must be > 0"));
     }
     let mut base = empty_world(plan, seed, length, num("mission.uavs")? as usize)?;

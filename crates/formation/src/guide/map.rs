@@ -86,7 +86,7 @@ impl CoarseMap {
         let x = (p.x - self.min.x) / self.cell;
         let y = (p.y - self.min.y) / self.cell;
         (x >= 0.0 && y >= 0.0 && x < self.nx as f64 && y < self.ny as f64)
-            .then(|| (x as usize, y as usize))
+            .then_some((x as usize, y as usize))
     }
 
     /// Centre of cell `(i, j)` (m).
@@ -204,7 +204,11 @@ impl CoarseMap {
         headings: &[f64],
         p: &DirectionParams,
     ) {
-        if !position.iter().all(|v| v.is_finite()) || !(p.w_d > 0.0) || !p.r_det.is_finite() {
+        if !position.iter().all(|v| v.is_finite())
+            || p.w_d.is_nan()
+            || p.w_d <= 0.0
+            || !p.r_det.is_finite()
+        {
             return;
         }
         for (&c, &theta) in row.iter().zip(headings) {

@@ -49,12 +49,17 @@ pub enum MvieObjective {
     LogDet,
     /// clarabel: `max (Π Lⱼⱼ)^{1/D}` with a tree of rotated second-order
     /// cones: only symmetric cones, fewer and cheaper interior-point
-    /// iterations.
+    /// iterations. The default: the flights of `configs/` are tested with
+    /// it.
+    #[default]
     GeoMean,
     /// A dense Newton barrier method on `(L, d)` from a strictly interior
     /// start (`mvie_dense.rs`, FIRI's approach); [`MvieObjective::GeoMean`]
-    /// when there is none or the method fails.
-    #[default]
+    /// when there is none or the method fails. Same volume within 1e-6
+    /// (tests), 2.5× faster IRIS (BENCHMARKS.md), but not yet the default:
+    /// its regions differ in the last digits, and the corridor-rotate
+    /// flight without the separation filter (knife-edge) then rotates the
+    /// other way and two UAVs touch.
     Barrier,
 }
 
