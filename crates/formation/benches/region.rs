@@ -94,7 +94,11 @@ fn forest() -> (Vector3<f64>, Vec<Vector3<f64>>, Polytope<3>) {
 
 fn benches(c: &mut Criterion) {
     let p30 = polytope_30();
-    let ms = MvieSettings::default();
+    // The barrier method by its own name; the clarabel default beside it.
+    let ms = MvieSettings {
+        objective: MvieObjective::Barrier,
+        ..MvieSettings::default()
+    };
     let conic = MvieSettings {
         objective: MvieObjective::GeoMean,
         ..ms
@@ -131,7 +135,10 @@ fn benches(c: &mut Criterion) {
             .collect(),
     };
     let bounds2 = Polytope::from_box(&Vector2::new(0.0, 0.0), &Vector2::new(10.0, 7.0));
-    let s = IrisSettings::default();
+    let s = IrisSettings {
+        mvie_objective: MvieObjective::Barrier,
+        ..IrisSettings::default()
+    };
     let seed2 = Vector2::new(5.0, 4.0);
     c.bench_function("iris_2d_500_points_3_boxes", |b| {
         b.iter(|| iris(black_box(&seed2), &obs2, &bounds2, &s).unwrap())

@@ -145,7 +145,11 @@ fn iris_barrier_and_clarabel_agree() {
     };
     for case in 0..25 {
         let (seed, obstacles, bounds) = random_instance::<3>(&mut rng);
-        let fast = iris(&seed, &obstacles, &bounds, &IrisSettings::default()).unwrap();
+        let barrier = IrisSettings {
+            mvie_objective: MvieObjective::Barrier,
+            ..IrisSettings::default()
+        };
+        let fast = iris(&seed, &obstacles, &bounds, &barrier).unwrap();
         let reference = iris(&seed, &obstacles, &bounds, &conic).unwrap();
         check_region(&fast, &seed, &obstacles, &bounds, &mut rng);
         assert_eq!(fast.iterations, reference.iterations, "case {case}");
