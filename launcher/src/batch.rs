@@ -93,6 +93,30 @@ fn run_one(exe: &Path, job: &Job, bin_dir: Option<&Path>, extra: &[&str]) -> std
     Ok(cmd.status()?.code().unwrap_or(-1))
 }
 
+/// The prefix of a batch's mission ids (`<prefix>-<n>`): `given`, or
+/// `<kind>-<pid>`; checked as a mission id.
+pub fn mission_prefix(given: Option<&str>, kind: &str) -> Result<String> {
+    let prefix = given.map_or_else(|| format!("{kind}-{}", std::process::id()), str::to_string);
+    bus::mission::MissionId::new(&format!("{prefix}-0"))
+        .map_err(|e| anyhow::anyhow!("--mission-prefix: {e}"))?;
+    Ok(prefix)
+}
+
+/// `given`, or the default output directory `runs/<name>-<seconds since
+/// the epoch>`.
+pub fn out_dir(given: Option<&Path>, name: &str) -> PathBuf {
+    given.map_or_else(
+        || {
+            let secs = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_secs())
+                .unwrap_or(0);
+            PathBuf::from("runs").join(format!("{name}-{secs}"))
+        },
+        Path::to_path_buf,
+    )
+}
+
 /// A progress bar of 20 characters.
 pub fn bar(done: usize, total: usize) -> String {
     let width = 20;

@@ -217,7 +217,7 @@ struct Seed {
 /// `launcher campaign`: exit 0 when every world arrived, 1 otherwise, 2
 /// on bad input.
 pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
-    let (plan, seeds, out) = match prepare(args) {
+    let (plan, seeds, out, prefix) = match prepare(args) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("launcher: {e:#}");
@@ -251,10 +251,6 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
         }
         planned.push(Seed { seed, world, name });
     }
-    let prefix = args
-        .mission_prefix
-        .clone()
-        .unwrap_or_else(|| format!("campaign-{}", std::process::id()));
     let flown: Vec<&Seed> = planned.iter().filter(|s| s.world.is_ok()).collect();
     let jobs: Vec<batch::Job> = flown
         .iter()
@@ -391,7 +387,7 @@ fn row(out: &Path, s: &Seed) -> CampaignRow {
 }
 
 /// Validates everything and creates the output directories.
-fn prepare(args: &CampaignArgs) -> Result<(Plan, Vec<u64>, PathBuf)> {
+fn prepare(args: &CampaignArgs) -> Result<(Plan, Vec<u64>, PathBuf, String)> {
     let seeds = parse_seeds(&args.seeds)?;
     if args.jobs == 0 {
         bail!("--jobs must be at least 1");
@@ -409,25 +405,13 @@ fn prepare(args: &CampaignArgs) -> Result<(Plan, Vec<u64>, PathBuf)> {
         sets,
     };
     check_sets(&plan)?;
-    if let Some(p) = &args.mission_prefix {
-        bus::mission::MissionId::new(&format!("{p}-0"))
-            .map_err(|e| anyhow!("--mission-prefix: {e}"))?;
-    }
-    let out = match &args.out {
-        Some(o) => o.clone(),
-        None => {
-            let secs = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_secs())
-                .unwrap_or(0);
-            PathBuf::from("runs").join(format!("campaign-{}-{secs}", plan.stem))
-        }
-    };
+    let prefix = batch::mission_prefix(args.mission_prefix.as_deref(), "campaign")?;
+    let out = batch::out_dir(args.out.as_deref(), &format!("campaign-{}", plan.stem));
     for d in ["worlds", "runs", "logs"] {
         std::fs::create_dir_all(out.join(d))
             .with_context(|| format!("creating {}", out.join(d).display()))?;
     }
-    Ok((plan, seeds, out))
+    Ok((plan, seeds, out, prefix))
 }
 
 #[cfg(test)]

@@ -136,22 +136,11 @@ fn prepare(args: &SweepArgs) -> Result<(String, PathBuf, Vec<Job>)> {
         .iter()
         .map(|v| apply(&base, &key, v))
         .collect::<Result<_>>()?;
-    let prefix = args
-        .mission_prefix
-        .clone()
-        .unwrap_or_else(|| format!("sweep-{}", std::process::id()));
-    bus::mission::MissionId::new(&format!("{prefix}-0"))
-        .map_err(|e| anyhow!("--mission-prefix: {e}"))?;
-    let out = match &args.out {
-        Some(o) => o.clone(),
-        None => {
-            let secs = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_secs())
-                .unwrap_or(0);
-            PathBuf::from("runs").join(format!("sweep-{}-{}-{secs}", base.mission.name, slug(&key)))
-        }
-    };
+    let prefix = batch::mission_prefix(args.mission_prefix.as_deref(), "sweep")?;
+    let out = batch::out_dir(
+        args.out.as_deref(),
+        &format!("sweep-{}-{}", base.mission.name, slug(&key)),
+    );
     for d in ["configs", "runs", "logs"] {
         std::fs::create_dir_all(out.join(d))
             .with_context(|| format!("creating {}", out.join(d).display()))?;

@@ -617,6 +617,10 @@ pub fn passage_exists(world: &WorldSpec, start: [f64; 3], goal: [f64; 3], inflat
 mod tests {
     use super::*;
 
+    fn uni(lo: f64, hi: f64, int: bool) -> Range {
+        Range::Uniform { lo, hi, int }
+    }
+
     fn plan(style: Style) -> Plan {
         let (text, stem) = match style {
             Style::Forest => (config::FOREST_TOML, "forest"),
@@ -632,41 +636,21 @@ mod tests {
 
     #[test]
     fn range_values() {
-        let r = Range::Uniform {
-            lo: 3.0,
-            hi: 8.0,
-            int: true,
-        };
+        let r = uni(3.0, 8.0, true);
         assert_eq!(r.value(0.0), "3");
         assert_eq!(r.value(0.999_999), "8");
         assert_eq!(r.value(0.5), "6");
-        let r = Range::Uniform {
-            lo: 0.5,
-            hi: 1.5,
-            int: false,
-        };
+        let r = uni(0.5, 1.5, false);
         assert_eq!(r.value(0.25), "0.750");
         assert_eq!(r.value(0.0), "0.500");
-        let r = Range::Uniform {
-            lo: 30.0,
-            hi: 60.0,
-            int: false,
-        };
+        let r = uni(30.0, 60.0, false);
         assert_eq!(r.value(0.5), "45.00");
-        let fixed = Range::Uniform {
-            lo: 0.15,
-            hi: 0.15,
-            int: false,
-        };
+        let fixed = uni(0.15, 0.15, false);
         assert_eq!(fixed.value(0.7), "0.15");
         assert!(!fixed.draws());
         assert_eq!(Range::Value("lattice".into()).value(0.3), "lattice");
         // Whole-number ranges of a float key still read as TOML floats.
-        let r = Range::Uniform {
-            lo: 1000.0,
-            hi: 3000.0,
-            int: false,
-        };
+        let r = uni(1000.0, 3000.0, false);
         assert_eq!(r.value(0.5), "2000.0");
     }
 
@@ -753,14 +737,7 @@ mod tests {
         let mut p = base.clone();
         p.sets = vec![
             ("mission.uavs".into(), Range::Value("5".into())),
-            (
-                "weights.w_t".into(),
-                Range::Uniform {
-                    lo: 0.5,
-                    hi: 1.5,
-                    int: false,
-                },
-            ),
+            ("weights.w_t".into(), uni(0.5, 1.5, false)),
             ("safety.margin".into(), Range::Value("0.15".into())),
         ];
         let b = draw(&p, 3).unwrap();

@@ -109,19 +109,26 @@ impl std::ops::Deref for OutDir {
 impl Run {
     /// steps.csv as rows of (header → value) maps.
     pub fn steps(&self) -> Vec<std::collections::BTreeMap<String, String>> {
-        let text = std::fs::read_to_string(self.out.join("steps.csv")).expect("steps.csv");
-        let mut lines = text.lines();
-        let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-        lines
-            .map(|l| {
-                header
-                    .iter()
-                    .map(|h| h.to_string())
-                    .zip(l.split(',').map(str::to_string))
-                    .collect()
-            })
-            .collect()
+        csv_rows(&std::fs::read_to_string(self.out.join("steps.csv")).expect("steps.csv"))
     }
+}
+
+/// The rows of CSV `text` without quoted fields, as (header → value) maps;
+/// a row with more or fewer cells than the header fails the test.
+pub fn csv_rows(text: &str) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            assert_eq!(cells.len(), header.len(), "CSV row {l:?}: cells ≠ header");
+            header
+                .iter()
+                .map(|h| h.to_string())
+                .zip(cells.into_iter().map(str::to_string))
+                .collect()
+        })
+        .collect()
 }
 
 /// Missions of one test binary fly one at a time: each is 1 + N processes

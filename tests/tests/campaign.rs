@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use swarm_tests::{OutDir, assert_no_leftovers, bin_dir, margins, obstacle_distance};
+use swarm_tests::{OutDir, assert_no_leftovers, bin_dir, csv_rows, margins, obstacle_distance};
 
 /// The campaigns of this file fly one at a time.
 static FLIGHTS: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -29,28 +29,6 @@ fn campaign(tag: &str, args: &[&str]) -> (Output, OutDir, String) {
         .output()
         .expect("launcher starts");
     (output, OutDir(out), prefix)
-}
-
-/// Rows of a CSV file without quoted fields, as (header → value) maps.
-fn csv_rows(text: &str) -> Vec<BTreeMap<String, String>> {
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    lines
-        .map(|l| {
-            let cells: Vec<&str> = l.split(',').collect();
-            assert_eq!(cells.len(), header.len(), "{l}");
-            header
-                .iter()
-                .cloned()
-                .zip(cells.into_iter().map(str::to_string))
-                .collect()
-        })
-        .collect()
 }
 
 /// The value of `key = …` in a scenario file (the first such line).
@@ -361,42 +339,19 @@ fn a_failed_world_is_listed_with_its_command_and_exits_1() {
 
 #[test]
 fn bad_input_exits_2_with_a_message() {
-    for (args, says) in [
-        (vec!["--template", "jungle"], "unknown template"),
-        (
-            vec!["--template", "forest", "--seeds", "5..1"],
-            "--seeds 5..1",
-        ),
-        (
-            vec!["--template", "forest", "--seeds", "one..3"],
-            "not a seed",
-        ),
-        (
-            vec!["--template", "forest", "--set", "weights.w_t=1..x"],
-            "not a number",
-        ),
-        (
-            vec!["--template", "forest", "--set", "weights.w_t=2..1"],
-            "LO is greater",
-        ),
-        (
-            vec!["--template", "forest", "--set", "weights.nope=1"],
-            "weights.nope",
-        ),
-        (
-            vec!["--template", "forest", "--set", "campaign.nope=1..2"],
-            "unknown key",
-        ),
-        (
-            vec!["--template", "urban", "--set", "campaign.trunks=30"],
-            "unknown key",
-        ),
-        (
-            vec!["--template", "forest", "--set", "weights.w_t"],
-            "KEY=LO..HI",
-        ),
-        (vec!["--template", "forest", "--jobs", "0"], "--jobs"),
+    for (line, says) in [
+        ("--template jungle", "unknown template"),
+        ("--template forest --seeds 5..1", "--seeds 5..1"),
+        ("--template forest --seeds one..3", "not a seed"),
+        ("--template forest --set weights.w_t=1..x", "not a number"),
+        ("--template forest --set weights.w_t=2..1", "LO is greater"),
+        ("--template forest --set weights.nope=1", "weights.nope"),
+        ("--template forest --set campaign.nope=1..2", "unknown key"),
+        ("--template urban --set campaign.trunks=30", "unknown key"),
+        ("--template forest --set weights.w_t", "KEY=LO..HI"),
+        ("--template forest --jobs 0", "--jobs"),
     ] {
+        let args: Vec<&str> = line.split_whitespace().collect();
         let (o, out, _) = campaign("bad", &args);
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");

@@ -299,23 +299,7 @@ fn render_in_chromium(page: &Path, expect: &[String]) {
 
 /// Rows of a CSV file as (header → value) maps.
 fn csv_rows(path: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
-    let text = read(path);
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    lines
-        .map(|l| {
-            header
-                .iter()
-                .cloned()
-                .zip(l.split(',').map(str::to_string))
-                .collect()
-        })
-        .collect()
+    swarm_tests::csv_rows(&read(path))
 }
 
 fn close(a: &str, b: f64, tol: f64) -> bool {
