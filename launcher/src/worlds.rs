@@ -332,7 +332,7 @@ pub fn draw(plan: &Plan, seed: u64) -> Result<World, String> {
             .map_err(|_| format!("{key}={v}: not a number"))
     };
     let length = num("campaign.length")?;
-    if !(length > 0.0) {
+    if length.is_nan() || length <= 0.0 {
         return Err(format!("campaign.length={length}: must be > 0"));
     }
     let mut base = empty_world(plan, seed, length, num("mission.uavs")? as usize)?;
@@ -513,7 +513,7 @@ fn urban(
     let count = num("campaign.buildings")? as usize;
     let (lo, hi) = (num("campaign.building_min")?, num("campaign.building_max")?);
     let street = num("campaign.street")?;
-    if !(lo > 0.0 && hi >= lo) {
+    if lo.is_nan() || hi.is_nan() || lo <= 0.0 || hi < lo {
         return Err(format!(
             "campaign.building_min {lo} and campaign.building_max {hi}: need 0 < min ≤ max"
         ));
