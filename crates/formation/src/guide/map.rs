@@ -131,6 +131,28 @@ impl CoarseMap {
     /// signed distance bound `dist` evaluated at cell centres: a cell is
     /// taken when `dist(centre) ≤ half diagonal`. Scans the cells of the
     /// box `[lo, hi]` only.
+    /// The index ranges of the cells that hold the points of the box
+    /// `[lo, hi]` (clamped to the map), or `None` when the box ends before
+    /// the map begins.
+    fn cells_in(
+        &self,
+        lo: &Vector2<f64>,
+        hi: &Vector2<f64>,
+    ) -> Option<(
+        std::ops::RangeInclusive<usize>,
+        std::ops::RangeInclusive<usize>,
+    )> {
+        if hi.x < self.min.x || hi.y < self.min.y {
+            return None;
+        }
+        let clamp = |v: f64, n: usize| (v.max(0.0) as usize).min(n.saturating_sub(1));
+        let i0 = clamp(((lo.x - self.min.x) / self.cell).floor(), self.nx);
+        let i1 = clamp(((hi.x - self.min.x) / self.cell).floor(), self.nx);
+        let j0 = clamp(((lo.y - self.min.y) / self.cell).floor(), self.ny);
+        let j1 = clamp(((hi.y - self.min.y) / self.cell).floor(), self.ny);
+        Some((i0..=i1, j0..=j1))
+    }
+
     fn occupy_where(
         &mut self,
         lo: Vector2<f64>,
@@ -138,16 +160,11 @@ impl CoarseMap {
         dist: impl Fn(&Vector2<f64>) -> f64,
     ) {
         let half_diag = self.cell * std::f64::consts::FRAC_1_SQRT_2;
-        let clamp = |v: f64, n: usize| (v.max(0.0) as usize).min(n.saturating_sub(1));
-        let i0 = clamp(((lo.x - self.min.x) / self.cell).floor(), self.nx);
-        let i1 = clamp(((hi.x - self.min.x) / self.cell).floor(), self.nx);
-        let j0 = clamp(((lo.y - self.min.y) / self.cell).floor(), self.ny);
-        let j1 = clamp(((hi.y - self.min.y) / self.cell).floor(), self.ny);
-        if hi.x < self.min.x || hi.y < self.min.y {
+        let Some((is, js)) = self.cells_in(&lo, &hi) else {
             return;
-        }
-        for j in j0..=j1 {
-            for i in i0..=i1 {
+        };
+        for j in js {
+            for i in is.clone() {
                 if dist(&self.center((i, j))) <= half_diag {
                     let k = self.index((i, j));
                     self.occupied[k] = true;
@@ -242,8 +259,12 @@ impl CoarseMap {
         let c2 = center.xy();
         let e = Vector2::new(reach, reach);
         let (lo, hi) = (c2 - e, c2 + e);
-        for j in 0..self.ny {
-            for i in 0..self.nx {
+        // Only the cells around the centre, not the whole map, every step.
+        let Some((is, js)) = self.cells_in(&lo, &hi) else {
+            return;
+        };
+        for j in js {
+            for i in is.clone() {
                 let q = self.center((i, j));
                 if q.x < lo.x || q.x > hi.x || q.y < lo.y || q.y > hi.y || !inside(&q) {
                     continue;
