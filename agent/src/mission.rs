@@ -140,6 +140,12 @@ struct Agent<'a> {
     /// monitor and guide path. Fed only agreed data, so the same on every
     /// member; a merge starts it afresh.
     memory: GroupMemory,
+    /// The swarm's pace: how long recent steps' rounds waited for the
+    /// slowest neighbour that answered; it scales the peer timeout and
+    /// the rounds' patience (issue 16).
+    pace: consensus::Pace,
+    /// This step's longest wait for a neighbour that answered (µs).
+    step_wait_us: u64,
 }
 
 /// See [`Agent::memory`].
@@ -200,6 +206,26 @@ struct StepOutcome {
     formation: Option<FormationState>,
     reassign: bool,
     target: Option<[f64; 3]>,
+}
+
+/// What the decision digests of a step say ([`consensus::tally`]).
+struct Verdict {
+    /// The resolved digest is not this agent's (a disagreement, counted).
+    own_differs: bool,
+    /// Members whose digest differed from the resolved one.
+    disagreeing: BTreeSet<u32>,
+    /// Members whose digest did not arrive.
+    missing: BTreeSet<u32>,
+}
+
+impl Verdict {
+    /// Whether the step's decision may not be shared by every member
+    /// present: then this agent holds ([`StepEvent::DecisionHold`]).
+    ///
+    /// [`StepEvent::DecisionHold`]: report::events::StepEvent::DecisionHold
+    fn hold(&self) -> bool {
+        self.own_differs || !self.disagreeing.is_empty() || !self.missing.is_empty()
+    }
 }
 
 /// Per-step scratch: who, where, and what the phases measured.
@@ -266,6 +292,8 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         path_held: false,
         last_region: Vec::new(),
         memory: GroupMemory::new(s, &planner)?,
+        pace: consensus::Pace::new(s.comms.pace_factor),
+        step_wait_us: 0,
     };
     let exit = match a.run() {
         Ok(r) => r,
@@ -406,7 +434,10 @@ impl Agent<'_> {
     }
 
     fn run(&mut self) -> Result<Exit> {
-        let first = match self.vehicle.state((0, 0), STARTUP)? {
+        let first = match self
+            .vehicle
+            .state((0, 0), STARTUP, (STARTUP, &mut || Ok(())))?
+        {
             Sensed::Msg(m) => m,
             Sensed::Stopped => return Ok(Exit::stopped("stopped before the first step")),
             Sensed::Behind(k) => bail!("the simulator started at step {k}, not 0"),
@@ -429,6 +460,7 @@ impl Agent<'_> {
         let mut step = 0u64;
         let budget = Duration::from_millis(self.s.comms.peer_timeout_ms);
         loop {
+            self.step_wait_us = 0;
             let Some(StepOutcome {
                 swarm: next_swarm,
                 formation: next_formation,
@@ -442,13 +474,15 @@ impl Agent<'_> {
                 return Ok(Exit::kept_out(format!(
                     "kept out: agent {} was stopped and continued (SIGCONT) in step {step}; \
                      the swarm drops a peer silent for {} ms",
-                    self.id, self.s.comms.peer_timeout_ms
+                    self.id,
+                    self.peers.timeout().as_millis()
                 )));
             };
             if !next_swarm.live.contains(&self.id) {
                 return Ok(Exit::kept_out(format!(
                     "kept out: the swarm dropped agent {} at step {step} (it was silent for {} ms)",
-                    self.id, self.s.comms.peer_timeout_ms
+                    self.id,
+                    self.peers.timeout().as_millis()
                 )));
             }
             let peers: BTreeSet<u32> = next_swarm
@@ -465,7 +499,16 @@ impl Agent<'_> {
                 live: &peers,
                 fallen: &fallen,
             };
-            let (end, record) = self.setpoints.fly(&mut self.vehicle, &period)?;
+            let every = Duration::from_millis(self.s.comms.round_timeout_ms);
+            let (link, inbox) = (&mut self.link, &self.inbox);
+            let mut resend = || {
+                consensus::round::resend_previous(link, inbox)
+                    .map(|_| ())
+                    .map_err(|e| anyhow!("{e}"))
+            };
+            let (end, record) =
+                self.setpoints
+                    .fly(&mut self.vehicle, &period, (every, &mut resend))?;
             emit(&AgentEvent::Safety(record));
             match end {
                 PeriodEnd::Flown => {}
@@ -480,8 +523,19 @@ impl Agent<'_> {
             swarm = next_swarm;
             formation = next_formation;
             force_reassign = reassign;
+            self.pace.record(Duration::from_micros(self.step_wait_us));
             step += 1;
-            msg = match self.vehicle.state((step, 0), budget)? {
+            let every = Duration::from_millis(self.s.comms.round_timeout_ms);
+            let (link, inbox) = (&mut self.link, &self.inbox);
+            let mut resend = || {
+                consensus::round::resend_previous(link, inbox)
+                    .map(|_| ())
+                    .map_err(|e| anyhow!("{e}"))
+            };
+            msg = match self
+                .vehicle
+                .state((step, 0), budget, (every, &mut resend))?
+            {
                 Sensed::Msg(m) => m,
                 Sensed::Stopped => return Ok(Exit::stopped("stopped")),
                 Sensed::Behind(k) => {
@@ -504,11 +558,11 @@ impl Agent<'_> {
         rounds: &mut Rounds,
     ) -> Result<consensus::ExchangeReport> {
         // A silent neighbour whose process runs is slow, not gone: wait for
-        // it up to peer_timeout_ms in all (rows must not go missing because
+        // it up to the peer timeout in all (rows must not go missing because
         // a busy core delayed one member); a dead one costs round_timeout.
+        // The peer timeout follows the swarm's pace (issue 16).
         let round_timeout = Duration::from_millis(self.s.comms.round_timeout_ms);
-        let patience =
-            Duration::from_millis(self.s.comms.peer_timeout_ms).saturating_sub(round_timeout);
+        let patience = self.peers.timeout().saturating_sub(round_timeout);
         let (mission, peers) = (&self.mission, &self.peers);
         let probe = |silent: &BTreeSet<u32>| peers.worth_waiting_for(mission, silent);
         let gone = |silent: &BTreeSet<u32>| crate::peers::alive_agents(mission, silent).is_empty();
@@ -537,6 +591,7 @@ impl Agent<'_> {
         self.count(&report);
         self.peers.heard(heard);
         self.peers.missed(report.missing.iter().copied());
+        self.step_wait_us = self.step_wait_us.max(report.slowest_us);
         Ok(report)
     }
 
@@ -567,7 +622,16 @@ impl Agent<'_> {
         // The rows of this step are framed towards where the group aimed
         // last step (the goal, or the guide's aim point in escape).
         self.p.goal = self.memory.aim.unwrap_or(goal);
-        self.peers.begin_step(step);
+        // Before any round has measured the pace, the first step waits for
+        // live peers as long as the start does (every process builds its
+        // first scan and region at once).
+        let peer_timeout = if step == 0 {
+            STARTUP
+        } else {
+            self.pace
+                .scale(Duration::from_millis(self.s.comms.peer_timeout_ms))
+        };
+        self.peers.begin_step(step, peer_timeout);
         let mut cx = StepCtx {
             step,
             me: self.id,
@@ -609,8 +673,7 @@ impl Agent<'_> {
         let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
         cx.busy += t.elapsed();
         cx.stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
-        let (disagree, any_disagreement) =
-            self.decision(&mut cx, &fd, prev, &present, aim.digest())?;
+        let verdict = self.decision(&mut cx, &fd, prev, &present, aim.digest())?;
         let lost = self.membership_change(&mut cx, swarm, &present, &others)?;
         if bus::signals::continued() && !stop_requested() {
             return Ok(None);
@@ -621,13 +684,24 @@ impl Agent<'_> {
                 agents: apart.clone(),
             });
         }
-        let command = self.command(&mut cx, &fd);
+        let mut command = self.command(&mut cx, &fd);
+        if verdict.hold() {
+            // Not every member is known to fly this decision: nobody who
+            // knows it does (issue 16). Hold where the step began, the
+            // separation filter on, and assign afresh next step.
+            cx.events.push(report::events::StepEvent::DecisionHold {
+                disagreeing: verdict.disagreeing.clone(),
+                missing: verdict.missing.clone(),
+            });
+            command = None;
+        }
         let target = command.unwrap_or(cx.pos);
         let (mut next, reassign) =
             next_swarm(&mut cx, swarm, &members, &fd, &dir, merge, &others, &lost);
+        let reassign = reassign || verdict.hold();
         next.apart.extend(apart);
         self.memory.heading = dir.heading.or(self.memory.heading);
-        if (merge && dir.split.is_none()) || any_disagreement {
+        if (merge && dir.split.is_none()) || verdict.hold() {
             // The two groups' memories differ (a merge), or some member's
             // memory or decision differed from the others' (it missed a
             // row, say): start afresh, the same on every member that saw
@@ -660,7 +734,7 @@ impl Agent<'_> {
             step_wall_ms: wall.elapsed().as_secs_f64() * 1e3,
             round_us: cx.rounds.wall_us,
             round_latency_us: cx.rounds.latency_us,
-            disagreements: u32::from(disagree),
+            disagreements: u32::from(verdict.own_differs),
             events: cx.events,
             target,
             region: region::to_rows(&merged),
@@ -1022,8 +1096,7 @@ impl Agent<'_> {
     }
 
     /// Decision digest of steps 6-7 (with the group memory's digest),
-    /// flooded over the members present: whether the resolved digest is
-    /// not the own one, and whether any member's differed.
+    /// flooded over the members present, and what the tally says.
     fn decision(
         &mut self,
         cx: &mut StepCtx,
@@ -1031,7 +1104,7 @@ impl Agent<'_> {
         prev: Option<&FormationState>,
         present: &Membership,
         memory_digest: u64,
-    ) -> Result<(bool, bool)> {
+    ) -> Result<Verdict> {
         if fd.infeasible {
             cx.events.push(report::events::StepEvent::Hold);
         }
@@ -1057,11 +1130,19 @@ impl Agent<'_> {
             .map_err(|e| anyhow!("{e}"))?;
         let header = cx.header(self.mission_hash, Phase::Decision, cx.gid);
         self.exchange(header, present, &mut df, &mut cx.rounds)?;
-        let tally = df.tally();
-        Ok((
-            tally.as_ref().is_some_and(|t| t.resolved != digest),
-            tally.is_some_and(|t| !t.disagreeing.is_empty()),
-        ))
+        Ok(match df.tally() {
+            Some(t) => Verdict {
+                own_differs: t.resolved != digest,
+                disagreeing: t.disagreeing,
+                missing: t.missing,
+            },
+            // The own digest is always known: unreachable, and safe.
+            None => Verdict {
+                own_differs: true,
+                disagreeing: BTreeSet::new(),
+                missing: present.ids().collect(),
+            },
+        })
     }
 
     /// Membership change: the live agents this agent expected but did not
@@ -1287,5 +1368,24 @@ mod tests {
         // A last region (with an obstacle's plane x ≤ 3.5): it is kept.
         let last = vec![[1.0, 0.0, 0.0, 3.5], [-1.0, 0.0, 0.0, 0.0]];
         assert_eq!(region_fallback(&last, &p), last);
+    }
+
+    /// Issue 16: only a step whose digests all arrived and all agree is
+    /// flown; a member that disagrees, or is not known to agree, holds.
+    #[test]
+    fn only_a_complete_unanimous_tally_is_flown() {
+        let v = |own_differs, disagreeing: &[u32], missing: &[u32]| Verdict {
+            own_differs,
+            disagreeing: disagreeing.iter().copied().collect(),
+            missing: missing.iter().copied().collect(),
+        };
+        assert!(!v(false, &[], &[]).hold());
+        // Another member disagrees: this one agrees with the majority and
+        // still holds (the other may fly something else).
+        assert!(v(false, &[3], &[]).hold());
+        // This one is the odd one out.
+        assert!(v(true, &[1], &[]).hold());
+        // A digest that never arrived: agreement unknown.
+        assert!(v(false, &[], &[2]).hold());
     }
 }

@@ -85,9 +85,17 @@ impl PeerWatch {
         }
     }
 
-    /// Step `step` begins (the start barrier counts as heard at step 0).
-    pub fn begin_step(&mut self, step: u64) {
+    /// Step `step` begins (the start barrier counts as heard at step 0),
+    /// with the peer timeout of this step (the configured one scaled by
+    /// the swarm's pace, [`consensus::Pace`]).
+    pub fn begin_step(&mut self, step: u64, timeout: Duration) {
         self.step = step;
+        self.timeout = timeout;
+    }
+
+    /// The peer timeout of the current step.
+    pub fn timeout(&self) -> Duration {
+        self.timeout
     }
 
     /// `ids` were expected in an exchange and did not complete it.

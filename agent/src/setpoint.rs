@@ -134,7 +134,13 @@ impl SetpointLoop {
 
     /// Flies the setpoint periods of one planning step; returns how it
     /// ended and what the filter did.
-    pub fn fly(&mut self, vehicle: &mut Vehicle, p: &Period) -> Result<(PeriodEnd, SafetyStep)> {
+    pub fn fly(
+        &mut self,
+        vehicle: &mut Vehicle,
+        p: &Period,
+        idle: (Duration, &mut dyn FnMut() -> Result<()>),
+    ) -> Result<(PeriodEnd, SafetyStep)> {
+        let (every, action) = idle;
         let mut rec = SafetyStep {
             id: self.id,
             step: p.step,
@@ -147,7 +153,7 @@ impl SetpointLoop {
             let state = if tick == 0 {
                 p.first
             } else {
-                match vehicle.state((p.step, tick), self.state_budget)? {
+                match vehicle.state((p.step, tick), self.state_budget, (every, &mut *action))? {
                     Sensed::Msg(m) => {
                         msg = m;
                         &msg

@@ -52,10 +52,27 @@ impl Vehicle {
     /// The state of `(step, tick)`, or why there is none. Each `budget`
     /// without one, the simulator's node is checked: not alive is an error
     /// (the mission cannot go on), alive means keep waiting (lockstep
-    /// worldsim may be waiting for a late agent).
-    pub fn state(&mut self, (step, tick): (u64, u32), budget: Duration) -> Result<Sensed> {
+    /// worldsim may be waiting for a late agent). `idle` runs every
+    /// `idle.0` of waiting (the agent sends its last round message again:
+    /// a neighbour may still wait for it, and lockstep worldsim waits for
+    /// that neighbour, issue 16).
+    pub fn state(
+        &mut self,
+        (step, tick): (u64, u32),
+        budget: Duration,
+        idle: (Duration, &mut dyn FnMut() -> Result<()>),
+    ) -> Result<Sensed> {
+        let (mut every, action) = idle;
         let mut since = Instant::now();
+        let mut idle_since = Instant::now();
+        let cap = every.saturating_mul(16);
         loop {
+            if idle_since.elapsed() >= every {
+                action()?;
+                idle_since = Instant::now();
+                // Backing off, as the rounds do.
+                every = every.saturating_mul(2).min(cap);
+            }
             if stop_requested() {
                 return Ok(Sensed::Stopped);
             }

@@ -23,8 +23,15 @@ use tokio::sync::mpsc;
 const DEADLOCK_STEPS: u64 = 60;
 /// Progress (m) that resets the deadlock counter.
 const PROGRESS_M: f64 = 0.25;
-/// Wall time the simulator may stay silent before the mission is stopped.
+/// Wall time the simulator may stay silent before the mission is stopped
+/// (at least; it follows the pace of the last steps, `comms.pace_factor`
+/// times the slowest recent gap between steps: 48 agents on 2 cores take
+/// seconds per step, issue 16).
 const SILENCE: Duration = Duration::from_secs(30);
+/// The silence allowed before the first step: the processes start, pass
+/// the start barrier and plan their first step (every agent waits up to a
+/// minute for its peers in each).
+const FIRST_SILENCE: Duration = Duration::from_secs(150);
 /// Grace period between SIGTERM and SIGKILL.
 const GRACE: Duration = Duration::from_secs(5);
 
@@ -377,6 +384,8 @@ async fn supervise(
     let mut best_guide = f64::INFINITY;
     let mut best_step = 0u64;
     let mut last_heard = Instant::now();
+    let mut silence = FIRST_SILENCE;
+    let mut pace = consensus::Pace::new(s.comms.pace_factor);
     let mut tick = tokio::time::interval(Duration::from_millis(50));
     let ctrl_c = tokio::signal::ctrl_c();
     tokio::pin!(ctrl_c);
@@ -421,8 +430,8 @@ async fn supervise(
                 if started.elapsed() > timeout {
                     return Ok(Outcome::Timeout);
                 }
-                if last_heard.elapsed() > SILENCE {
-                    eprintln!("launcher: no simulator step for {} s", SILENCE.as_secs());
+                if last_heard.elapsed() > silence {
+                    eprintln!("launcher: no simulator step for {} s", silence.as_secs());
                     return Ok(Outcome::Deadlock);
                 }
             }
@@ -446,6 +455,10 @@ async fn supervise(
                 let Some((step, _t, positions)) = flight.last_world_step() else {
                     continue;
                 };
+                if step > 0 {
+                    pace.record(last_heard.elapsed());
+                    silence = pace.scale(SILENCE);
+                }
                 last_heard = Instant::now();
                 if flight.collisions() > 0 {
                     return Ok(Outcome::Collision);

@@ -427,6 +427,15 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
             .filter(|r| dropped.get(&r.id).is_none_or(|d| r.step < d.0))
             .map(|r| u64::from(r.disagreements))
             .sum(),
+        decision_holds: all
+            .iter()
+            .filter(|r| dropped.get(&r.id).is_none_or(|d| r.step < d.0))
+            .filter(|r| {
+                r.events
+                    .iter()
+                    .any(|e| matches!(e, StepEvent::DecisionHold { .. }))
+            })
+            .count() as u64,
         planning_ms: Stats::of(&planning),
         planning_cpu_ms: Stats::of(&planning_cpu),
         step_wall_ms: Stats::of(&wall),

@@ -6,8 +6,12 @@
 //! worldsim publishes every UAV's `SenseMsg { step: k, tick: j }` (the
 //! lidar scan only at j = 0), waits for the `CommandMsg { step: k, tick: j }`
 //! of every live agent, then simulates one setpoint period and moves on.
-//! The wait is bounded: an agent that has not answered within
-//! `comms.peer_timeout_ms` of the latest answer of another agent (a
+//! The wait is bounded: an agent that has not answered within the
+//! laggard budget (`comms.peer_timeout_ms`, or `comms.pace_factor` times
+//! the longest recent wait for an agent that did answer, when that is
+//! longer: a swarm that is slow everywhere is waited for, issue 16) of
+//! the latest
+//! answer of another agent (a
 //! laggard; when nobody has answered yet, the whole swarm is slow and is
 //! waited for) hovers where it is and is not waited for again until it
 //! answers the current tick (an answer for an old tick is a resumed agent
@@ -28,6 +32,7 @@ use bus::port::{MissionNode, ServiceSettings};
 use bus::signals::stop_requested;
 use bus::world::{CommandMsg, CommandSubscriber, Motion, SenseMsg, SensePublisher};
 use config::Scenario;
+use consensus::Pace;
 use report::events::WorldEvent;
 use sim::nalgebra::Vector3;
 use sim::{CollisionKind, Setpoint, Sim};
@@ -191,7 +196,13 @@ fn dead_agents(mission: &str) -> BTreeSet<usize> {
 struct Waiter {
     n: usize,
     mode: Mode,
+    /// `comms.peer_timeout_ms`: the floor of the laggard budget, which
+    /// follows the swarm's pace (`comms.pace_factor`, [`Pace`]).
     peer_timeout: Duration,
+    /// How long recent steps waited for their last answering agent.
+    pace: Pace,
+    /// This step's longest wait for an agent that answered.
+    step_slowest: Duration,
     dead: BTreeSet<usize>,
     silent: BTreeSet<usize>,
     /// Realtime mode: wall time of the next tick.
@@ -201,6 +212,14 @@ struct Waiter {
 }
 
 impl Waiter {
+    /// A step ended: its longest wait for an agent that answered is one
+    /// sample of the pace (a late or dead agent never answers, so it does
+    /// not inflate it).
+    fn end_step(&mut self) {
+        self.pace.record(self.step_slowest);
+        self.step_slowest = Duration::ZERO;
+    }
+
     /// Publishes the state of `(step, tick)` and collects the setpoints of
     /// every live agent (rules in the module docs); returns the agents
     /// that became late in this tick (they hover).
@@ -215,7 +234,11 @@ impl Waiter {
         io.publish(sim, (step, tick), pending.iter().copied())?;
         let first = step == 0 && tick == 0;
         let started = Instant::now();
-        let budget = if first { STARTUP } else { self.peer_timeout };
+        let budget = if first {
+            STARTUP
+        } else {
+            self.pace.scale(self.peer_timeout)
+        };
         let mut last_send = Instant::now();
         let mut last_dead_check = Instant::now();
         let mut last_answer: Option<Instant> = None;
@@ -272,6 +295,10 @@ impl Waiter {
                 {
                     apply(sim, &c);
                     last_answer = Some(Instant::now());
+                    if !first {
+                        // (The first tick waits out the processes' start.)
+                        self.step_slowest = self.step_slowest.max(started.elapsed());
+                    }
                     pending.remove(&(c.id as usize));
                     self.silent.remove(&(c.id as usize));
                 }
@@ -340,6 +367,8 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
         silent: BTreeSet::new(),
         next_tick: Instant::now(),
         tick_wall: Duration::from_secs_f64(period / f64::from(ticks)),
+        pace: Pace::new(s.comms.pace_factor),
+        step_slowest: Duration::ZERO,
     };
     emit(&WorldEvent::Ready { uavs: n });
     let mut step: u64 = 0;
@@ -356,6 +385,7 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
                 .map_err(|e| anyhow!("{e}"))?;
             io.record(&mut sim)?;
         }
+        w.end_step();
         emit(&WorldEvent::Step {
             step,
             t: sim.time(),

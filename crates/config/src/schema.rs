@@ -251,7 +251,14 @@ pub struct Comms {
     /// Time to wait for one consensus round, ms. Default 200.
     pub round_timeout_ms: u64,
     /// Heartbeat deadline after which a peer counts as lost, ms. Default 1000.
+    /// The floor of the deadline actually used: see `pace_factor`.
     pub peer_timeout_ms: u64,
+    /// The peer deadline (and the rounds' patience for live peers, and
+    /// worldsim's wait for a late agent) is at least this many times the
+    /// slowest of the last 20 complete steps' wall time (issue 16: a
+    /// swarm slow everywhere is waited for; a hung peer is still dropped).
+    /// Default 4; 0 keeps `peer_timeout_ms` fixed.
+    pub pace_factor: f64,
 }
 
 impl Default for Comms {
@@ -260,6 +267,7 @@ impl Default for Comms {
             r_com: 100.0,
             round_timeout_ms: 200,
             peer_timeout_ms: 1000,
+            pace_factor: 4.0,
         }
     }
 }

@@ -206,6 +206,15 @@ fn check_comms_vehicle_run(s: &Scenario) -> Check {
     positive("comms.r_com", c.r_com)?;
     at_least("comms.round_timeout_ms", c.round_timeout_ms, 1)?;
     at_least("comms.peer_timeout_ms", c.peer_timeout_ms, 1)?;
+    if !(c.pace_factor.is_finite() && (0.0..=100.0).contains(&c.pace_factor)) {
+        return fail(
+            "comms.pace_factor",
+            format!(
+                "must be in 0 ..= 100 (0: fixed timeouts), got {:?}",
+                c.pace_factor
+            ),
+        );
+    }
     positive("vehicle.v_pref", v.v_pref)?;
     positive("vehicle.radius", v.radius)?;
     at_least("vehicle.physics_hz", v.physics_hz, 100)?;

@@ -293,6 +293,17 @@ fn comms_vehicle_run_rules() {
         "comms.peer_timeout_ms",
         "must be ≥ 1, got 0",
     );
+    for (bad, why) in [
+        ("-1.0", "must be in 0 ..= 100"),
+        ("101.0", "must be in 0 ..= 100"),
+        ("nan", "must be finite"),
+    ] {
+        invalid(
+            &with(&format!("[comms]\npace_factor = {bad}\n")),
+            "comms.pace_factor",
+            why,
+        );
+    }
     invalid(
         &with("[vehicle]\nv_pref = 0.0\n"),
         "vehicle.v_pref",

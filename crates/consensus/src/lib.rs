@@ -7,7 +7,8 @@
 //!
 //! Modules: [`graph`] (communication graph and diameter `d`, §3.1.7),
 //! [`max_merge`] (Alg. 3.1), [`union`] (Alg. 3.4), [`digest`] (decision
-//! digests), [`loss`] (agreed membership change after a failure), [`round`] (the `d`-round driver [`run_exchange`]),
+//! digests), [`loss`] (agreed membership change after a failure), [`pace`] (timeouts
+//! that follow the measured pace), [`round`] (the `d`-round driver [`run_exchange`]),
 //! [`membership`] (the group and its agreed positions), [`wire`] (messages
 //! and their size bounds).
 #![warn(missing_docs)]
@@ -20,6 +21,7 @@ pub mod groups;
 pub mod loss;
 pub mod max_merge;
 pub mod membership;
+pub mod pace;
 pub mod protocol;
 pub mod round;
 #[cfg(any(test, feature = "test-link"))]
@@ -36,6 +38,7 @@ pub use groups::SummaryFlood;
 pub use loss::LossFlood;
 pub use max_merge::MaxMerge;
 pub use membership::Membership;
+pub use pace::Pace;
 pub use protocol::{Dissemination, Protocol, Reject};
 pub use round::{ConsensusError, ExchangeReport, Header, Inbox, RoundCtx, run_exchange};
 pub use union::{HyperplaneUnion, RowCap};

@@ -141,7 +141,9 @@ impl<'a> RoundCtx<'a> {
     }
 
     /// Waits up to `patience` more for silent neighbours that `probe`
-    /// reports alive (asked once per `round_timeout` of extra waiting), so
+    /// reports alive (asked after one `round_timeout`, then after twice as
+    /// long each time, up to 16 round timeouts; the round's message, and
+    /// the previous round's, are sent again each time), so
     /// that a slow member does not fall out of a round while a dead one
     /// costs only `round_timeout`.
     pub fn with_patience(mut self, patience: Duration, probe: &'a LivenessProbe<'a>) -> Self {
@@ -171,10 +173,20 @@ pub struct ExchangeReport {
     /// Neighbours whose message of some round did not (completely) arrive
     /// before the timeout.
     pub missing: BTreeSet<u32>,
+    /// The longest a round waited for a neighbour whose message did
+    /// complete (µs from the round's first send; 0 for messages that were
+    /// waiting in the inbox): the pace of the live swarm, which a hung or
+    /// dead neighbour does not inflate ([`crate::Pace`]).
+    pub slowest_us: u64,
     /// Bytes sent, by [`envelope_len_bound`] (an upper bound).
     pub bytes_sent: u64,
     /// Envelopes sent.
     pub envelopes_sent: u64,
+    /// Retransmissions: how many times a round's message (and the
+    /// previous round's) was sent again because a neighbour was still
+    /// silent after a `round_timeout` (they are counted in
+    /// `envelopes_sent` and `bytes_sent` too).
+    pub resent: u64,
     /// Dropped envelopes / payloads per reason.
     pub rejected: BTreeMap<Reject, u64>,
 }
@@ -201,6 +213,10 @@ pub struct Inbox {
     done: BTreeSet<Phase>,
     held: BTreeMap<(u64, Phase, u32), Vec<Envelope>>,
     len: usize,
+    /// The envelopes of the round this agent sent before the current one
+    /// (possibly the last round of the previous exchange): a neighbour is
+    /// at most one round behind, so a retransmission repeats it too.
+    previous: Vec<Envelope>,
 }
 
 impl Inbox {
@@ -212,6 +228,7 @@ impl Inbox {
             done: BTreeSet::new(),
             held: BTreeMap::new(),
             len: 0,
+            previous: Vec::new(),
         }
     }
 
@@ -361,7 +378,7 @@ pub fn run_exchange<L: Link, M: Protocol>(
     for round in 1..=ctx.rounds {
         let t0 = ctx.clock.now_us();
         let sent_us = ctx.clock.wall_us().unwrap_or(0);
-        send_round(
+        let mine = send_round(
             link,
             &h,
             (round, sent_us),
@@ -375,6 +392,7 @@ pub fn run_exchange<L: Link, M: Protocol>(
         }
         let mut deadline = t0.saturating_add(timeout_us);
         let hard = deadline.saturating_add(patience_us);
+        let mut wait_us = timeout_us;
         let mut round_io = RoundIo {
             link: &mut *link,
             machine: &mut *machine,
@@ -385,21 +403,32 @@ pub fn run_exchange<L: Link, M: Protocol>(
             let early = t0
                 .saturating_add(u64::try_from(after.as_micros()).unwrap_or(u64::MAX))
                 .min(deadline);
-            round_io.collect_until(ctx, round, &mut parts, early)?;
+            round_io.collect_until(ctx, (round, t0), &mut parts, early)?;
             let silent = silent_neighbours(ctx, &parts);
             if !silent.is_empty() && gone(&silent) {
                 deadline = ctx.clock.now_us();
             }
         }
         loop {
-            round_io.collect_until(ctx, round, &mut parts, deadline)?;
+            round_io.collect_until(ctx, (round, t0), &mut parts, deadline)?;
             let Some(probe) = ctx.probe else { break };
             let silent = silent_neighbours(ctx, &parts);
             let now = ctx.clock.now_us();
             if silent.is_empty() || now >= hard || probe(&silent).is_empty() {
                 break;
             }
-            deadline = now.saturating_add(timeout_us).min(hard);
+            // A live neighbour still silent after a round timeout may have
+            // lost what this agent sent (a lossy link, an overrun queue):
+            // send this round's message again, and the previous round's,
+            // which a neighbour one round behind still waits for.
+            // Receivers drop what they already have (`Duplicate`, `Stale`).
+            round_io.resend(&mine)?;
+            // Backing off (doubling up to 16 round timeouts), the probe
+            // with it: 48 agents that each listed the mission's nodes and
+            // resent every round timeout kept 2 cores busy with it and
+            // slowed every round down further.
+            wait_us = wait_us.saturating_mul(2).min(timeout_us.saturating_mul(16));
+            deadline = now.saturating_add(wait_us).min(hard);
         }
         let silent = silent_neighbours(ctx, &parts);
         if silent.is_empty()
@@ -415,9 +444,22 @@ pub fn run_exchange<L: Link, M: Protocol>(
         }
         report.missing.extend(silent);
         report.round_us.push(ctx.clock.now_us().saturating_sub(t0));
+        inbox.previous = mine;
     }
     inbox.finish(h.step, h.phase, &mut report);
     Ok(report)
+}
+
+/// Sends the envelopes of the last round this agent ran again, for an
+/// agent that waits outside an exchange (for its simulator, say) while a
+/// neighbour may still wait for its last message: a lost envelope would
+/// otherwise hold that neighbour, and in lockstep everyone, until its
+/// patience ends. Returns the envelopes sent.
+pub fn resend_previous<L: Link>(link: &mut L, inbox: &Inbox) -> Result<usize, ConsensusError> {
+    for env in &inbox.previous {
+        link.send(env)?;
+    }
+    Ok(inbox.previous.len())
 }
 
 /// Whether every neighbour's parts of the current round are in.
@@ -445,12 +487,23 @@ struct RoundIo<'r, L, M> {
 }
 
 impl<L: Link, M: Protocol> RoundIo<'_, L, M> {
+    /// Sends the previous round's envelopes and `current` again.
+    fn resend(&mut self, current: &[Envelope]) -> Result<(), ConsensusError> {
+        self.report.resent += 1;
+        for env in self.inbox.previous.iter().chain(current) {
+            self.report.bytes_sent += envelope_len_bound(env) as u64;
+            self.report.envelopes_sent += 1;
+            self.link.send(env)?;
+        }
+        Ok(())
+    }
+
     /// Receives and handles envelopes until every neighbour's parts of
-    /// `round` are in or the clock reaches `until` (µs).
+    /// `round` (begun at `t0`, µs) are in or the clock reaches `until`.
     fn collect_until(
         &mut self,
         ctx: &RoundCtx<'_>,
-        round: u32,
+        (round, t0): (u32, u64),
         parts: &mut BTreeMap<u32, Parts>,
         until: u64,
     ) -> Result<(), ConsensusError> {
@@ -461,15 +514,23 @@ impl<L: Link, M: Protocol> RoundIo<'_, L, M> {
             }
             match self.link.recv(Duration::from_micros(until - now))? {
                 None => break,
-                Some(env) => handle(
-                    env,
-                    ctx,
-                    round,
-                    self.machine,
-                    parts,
-                    self.inbox,
-                    self.report,
-                ),
+                Some(env) => {
+                    let from = env.sender;
+                    let before = parts.get(&from).is_some_and(Parts::complete);
+                    handle(
+                        env,
+                        ctx,
+                        round,
+                        self.machine,
+                        parts,
+                        self.inbox,
+                        self.report,
+                    );
+                    if !before && parts.get(&from).is_some_and(Parts::complete) {
+                        let waited = ctx.clock.now_us().saturating_sub(t0);
+                        self.report.slowest_us = self.report.slowest_us.max(waited);
+                    }
+                }
             }
         }
         Ok(())
@@ -477,14 +538,15 @@ impl<L: Link, M: Protocol> RoundIo<'_, L, M> {
 }
 
 /// Broadcasts one round's payloads; `(round, sent_us)`: the round and the
-/// wall-clock stamp of its envelopes.
+/// wall-clock stamp of its envelopes. Returns the envelopes sent (kept for
+/// a retransmission).
 fn send_round<L: Link>(
     link: &mut L,
     h: &Header,
     (round, sent_us): (u32, u64),
     payloads: Vec<Payload>,
     report: &mut ExchangeReport,
-) -> Result<(), ConsensusError> {
+) -> Result<Vec<Envelope>, ConsensusError> {
     let n = payloads.len().max(1);
     let count = u16::try_from(n).map_err(|_| ConsensusError::TooManyParts(n))?;
     let payloads = if payloads.is_empty() {
@@ -492,6 +554,7 @@ fn send_round<L: Link>(
     } else {
         payloads
     };
+    let mut sent = Vec::with_capacity(payloads.len());
     for (index, body) in payloads.into_iter().enumerate() {
         let payload = if count == 1 {
             body
@@ -518,8 +581,9 @@ fn send_round<L: Link>(
         report.bytes_sent += envelope_len_bound(&env) as u64;
         report.envelopes_sent += 1;
         link.send(&env)?;
+        sent.push(env);
     }
-    Ok(())
+    Ok(sent)
 }
 
 /// Classifies one envelope: merge (current round), hold (later), or drop.

@@ -829,8 +829,9 @@ fn tick_clock_makes_round_times_deterministic() {
     );
     let (_, r2, _) = run_middle(vec![a1, b1, a2, b2], &mut Inbox::default());
     assert_eq!(r1.round_us, r2.round_us);
-    // Per round: the start reading, one reading per receive, the end reading.
-    assert_eq!(r1.round_us, vec![3, 3]);
+    // Per round: the start reading, one reading per receive, one per
+    // neighbour completing (the pace's sample), the end reading.
+    assert_eq!(r1.round_us, vec![5, 5]);
 }
 
 /// One step of the survivors of a 4-agent group whose agent 3 died: the
@@ -1066,4 +1067,89 @@ fn far_future_steps_are_dropped_not_held() {
     assert_eq!(r.rejected.get(&Reject::InboxFull), None);
     assert_eq!(m.rows().len(), 3);
     assert!(inbox.is_empty());
+}
+
+/// A link that loses the first `lose` envelopes it is asked to send (a
+/// lossy radio, an overrun queue).
+struct LoseFirst<L> {
+    inner: L,
+    lose: usize,
+    sent: usize,
+}
+
+impl<L: Link> Link for LoseFirst<L> {
+    fn send(&mut self, env: &Envelope) -> Result<(), crate::LinkError> {
+        self.sent += 1;
+        if self.sent <= self.lose {
+            return Ok(());
+        }
+        self.inner.send(env)
+    }
+
+    fn recv(&mut self, timeout: Duration) -> Result<Option<Envelope>, crate::LinkError> {
+        self.inner.recv(timeout)
+    }
+}
+
+/// Retransmission (issue 15/16): agent 0's cost row is lost. Agent 0
+/// completes the cost exchange (it has agent 1's row) and moves on to the
+/// next exchange, where it waits for agent 1, which still waits for the
+/// lost row. Its retransmission repeats the previous round too, so both
+/// exchanges complete on both agents with nothing missing. Without it,
+/// agent 1 would give up on agent 0 after its patience.
+#[test]
+fn a_lost_message_is_sent_again_with_the_previous_round() {
+    let members: Vec<_> = (0..2).map(|i| (i, [i as f64, 0.0, 0.0])).collect();
+    let group = Membership::new(members.clone());
+    let mut links = Hub::endpoints(&ids(&members), usize::MAX);
+    let one = links.pop().unwrap();
+    let zero = LoseFirst {
+        inner: links.pop().unwrap(),
+        lose: 1,
+        sent: 0,
+    };
+    let run = |mut link: Box<dyn Link + Send>, me: u32| {
+        let clock = crate::SystemClock::new();
+        let alive = |silent: &BTreeSet<u32>| silent.clone();
+        let mut inbox = Inbox::default();
+        let mut out = Vec::new();
+        for phase in [Phase::Costs, Phase::Region] {
+            let ctx = RoundCtx::new(
+                header(me, [me as f64, 0.0, 0.0], phase),
+                &group,
+                100.0,
+                Duration::from_millis(20),
+                &clock,
+            )
+            .unwrap()
+            .with_patience(LONG, &alive);
+            let mut m = MaxMerge::new(row_at(me), M, group.ids(), Dissemination::Delta).unwrap();
+            let r = run_exchange(&mut link, &ctx, &mut m, &mut inbox).unwrap();
+            out.push((m.rows().keys().copied().collect::<Vec<u32>>(), r));
+        }
+        out
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(|| run(Box::new(zero), 0));
+        let b = s.spawn(|| run(Box::new(one), 1));
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    for (rows, r) in a.iter().chain(&b) {
+        assert_eq!(rows, &vec![0, 1]);
+        assert!(r.missing.is_empty(), "{r:?}");
+    }
+    // Agent 0 retransmitted while waiting in the second exchange.
+    assert!(a[1].1.resent >= 1, "{:?}", a[1].1);
+    // Agent 1 received its cost row only then, as a resend.
+    assert!(b[0].1.slowest_us >= 20_000, "{:?}", b[0].1);
+}
+
+impl Link for Box<dyn Link + Send> {
+    fn send(&mut self, env: &Envelope) -> Result<(), crate::LinkError> {
+        (**self).send(env)
+    }
+
+    fn recv(&mut self, timeout: Duration) -> Result<Option<Envelope>, crate::LinkError> {
+        (**self).recv(timeout)
+    }
 }

@@ -154,6 +154,17 @@ pub enum StepEvent {
     /// The straight flight to the own target would cut past an obstacle:
     /// this UAV holds.
     PathHold,
+    /// The group's decision digests differed, or some member's digest did
+    /// not arrive: this UAV holds where the step began (the separation
+    /// filter stays on) instead of flying a decision the others may not
+    /// share, and the next step assigns afresh (issue 16: a disagreement
+    /// must never turn into divergent commands).
+    DecisionHold {
+        /// Members whose digest differed from the resolved one.
+        disagreeing: BTreeSet<u32>,
+        /// Members whose digest did not arrive.
+        missing: BTreeSet<u32>,
+    },
     /// The own IRIS region failed (`error`); the UAV contributed a fallback.
     RegionFailed {
         /// The region error.

@@ -85,6 +85,10 @@ pub struct Summary {
     pub agents_lost: Vec<u32>,
     /// Decision digest mismatches.
     pub disagreements: u64,
+    /// Agent-steps held because the decision digests differed or did not
+    /// all arrive (`StepEvent::DecisionHold`).
+    #[serde(default)]
+    pub decision_holds: u64,
     /// Per-agent planning time per step (ms).
     pub planning_ms: Stats,
     /// Per-agent planning CPU time per step (ms; the agent thread's CPU

@@ -127,6 +127,7 @@ pub fn page(data: &RunData, plots: &[Plot]) -> String {
             },
         ),
         ("Decision disagreements", s.disagreements.to_string()),
+        ("Decision holds (agent-steps)", s.decision_holds.to_string()),
         (
             "Region rows dropped at the union's cap (agent-steps summed)",
             s.union_rows_dropped.to_string(),

@@ -513,6 +513,7 @@ mod tests {
             merges: 1,
             agents_lost: vec![],
             disagreements: 0,
+            decision_holds: 0,
             planning_ms: Stats::default(),
             planning_cpu_ms: Stats::default(),
             step_wall_ms: Stats::default(),
