@@ -165,6 +165,25 @@ fn open_field_3_6_12_and_24_uavs() {
     }
 }
 
+/// Issue 16: 48 agent processes on 2 cores, in the lattice over open
+/// ground. A step takes a second or more of wall time; slow agents are
+/// waited for (the timeouts follow the pace), so nobody is dropped and
+/// every decision is shared.
+#[test]
+fn open_field_48_uavs_in_the_lattice() {
+    let run = launch("open_48", "configs/open-field-large.toml", &[]);
+    assert_safe_arrival(&run);
+    assert_eq!(run.summary["uavs"].as_u64(), Some(48));
+    assert_eq!(
+        run.summary["agents_lost"],
+        serde_json::json!([]),
+        "{}",
+        run.summary
+    );
+    assert_eq!(f(&run, "decision_holds"), 0.0, "{}", run.summary);
+    assert_efficient(&run, "configs/open-field-large.toml", 1.6);
+}
+
 /// A 2.0 m gap that the hexagon passes only rotated (configs/README.md:
 /// θ ≥ 0.80 rad at s = 1.0): |rotation| > 0.1 rad somewhere in steps.csv.
 #[test]
