@@ -555,14 +555,18 @@ impl Agent<'_> {
         header: Header,
         membership: &Membership,
         machine: &mut M,
-        rounds: &mut Rounds,
+        cx: &mut StepCtx,
     ) -> Result<consensus::ExchangeReport> {
         // A silent neighbour whose process runs is slow, not gone: wait for
         // it up to the peer timeout in all (rows must not go missing because
         // a busy core delayed one member); a dead one costs round_timeout.
-        // The peer timeout follows the swarm's pace (issue 16).
+        // The peer timeout follows the swarm's pace (issue 16), and this
+        // step's own planning so far: the others plan the same problem,
+        // and a hold step's SQP took 1.5 s on every member while the
+        // previous steps' pace said 1 s (lattice-switch lost a row).
         let round_timeout = Duration::from_millis(self.s.comms.round_timeout_ms);
-        let patience = self.peers.timeout().saturating_sub(round_timeout);
+        let own = cx.busy.mul_f64(self.s.comms.pace_factor);
+        let patience = self.peers.timeout().max(own).saturating_sub(round_timeout);
         let (mission, peers) = (&self.mission, &self.peers);
         let probe = |silent: &BTreeSet<u32>| peers.worth_waiting_for(mission, silent);
         let gone = |silent: &BTreeSet<u32>| crate::peers::alive_agents(mission, silent).is_empty();
@@ -586,8 +590,8 @@ impl Agent<'_> {
             .copied()
             .collect();
         drop(ctx);
-        rounds.wall_us.extend(&report.round_us);
-        rounds.latency_us.extend(&report.latency_us);
+        cx.rounds.wall_us.extend(&report.round_us);
+        cx.rounds.latency_us.extend(&report.latency_us);
         self.count(&report);
         self.peers.heard(heard);
         self.peers.missed(report.missing.iter().copied());
@@ -849,7 +853,7 @@ impl Agent<'_> {
         )
         .map_err(|e| anyhow!("{e}"))?;
         let header = cx.header(self.mission_hash, Phase::Costs, cx.gid);
-        self.exchange(header, &membership, &mut mm, &mut cx.rounds)?;
+        self.exchange(header, &membership, &mut mm, cx)?;
         let t = Instant::now();
         let m = self.p.headings.len();
         let members = mm
@@ -915,7 +919,7 @@ impl Agent<'_> {
             .collect();
         let mut flood = SummaryFlood::new(own, all.keys().copied().collect());
         let header = cx.header(self.mission_hash, Phase::Groups, SWARM);
-        self.exchange(header, &Membership::new(all), &mut flood, &mut cx.rounds)?;
+        self.exchange(header, &Membership::new(all), &mut flood, cx)?;
         let t = Instant::now();
         let known = flood.known();
         for g in known.values().filter(|g| g.group != own_id) {
@@ -1084,7 +1088,7 @@ impl Agent<'_> {
         )
         .map_err(|e| anyhow!("{e}"))?;
         let header = cx.header(self.mission_hash, Phase::Region, cx.gid);
-        self.exchange(header, present, &mut hu, &mut cx.rounds)?;
+        self.exchange(header, present, &mut hu, cx)?;
         if hu.dropped() > 0 {
             cx.events
                 .push(report::events::StepEvent::UnionRowsDropped { rows: hu.dropped() });
@@ -1129,7 +1133,7 @@ impl Agent<'_> {
         let mut df = DigestFlood::new(cx.me, digest, present.ids(), Dissemination::Delta)
             .map_err(|e| anyhow!("{e}"))?;
         let header = cx.header(self.mission_hash, Phase::Decision, cx.gid);
-        self.exchange(header, present, &mut df, &mut cx.rounds)?;
+        self.exchange(header, present, &mut df, cx)?;
         Ok(match df.tally() {
             Some(t) => Verdict {
                 own_differs: t.resolved != digest,
@@ -1180,7 +1184,7 @@ impl Agent<'_> {
         let suspects = self.peers.suspects(&self.mission, &absent);
         let mut lf = LossFlood::new(suspects, swarm.live.iter().copied(), Dissemination::Delta);
         let header = cx.header(self.mission_hash, Phase::Membership, cx.gid);
-        self.exchange(header, present, &mut lf, &mut cx.rounds)?;
+        self.exchange(header, present, &mut lf, cx)?;
         let lost = lf.lost().clone();
         if !lost.is_empty() {
             // When the drop was agreed, for the kill → membership figure.

@@ -73,4 +73,13 @@ pub trait Link {
     fn max_message_len(&self) -> usize {
         usize::MAX
     }
+    /// Whether an envelope sent may never arrive (a radio, an impaired
+    /// link). Rounds then retransmit while they wait for a live neighbour
+    /// ([`run_exchange`]). False by default: shared memory between
+    /// lockstep rounds loses nothing (a sender is at most one round ahead
+    /// of a receiver), and 96 agents resending to each other spent the
+    /// cores on duplicates.
+    fn may_lose(&self) -> bool {
+        false
+    }
 }

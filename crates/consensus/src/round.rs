@@ -142,8 +142,9 @@ impl<'a> RoundCtx<'a> {
 
     /// Waits up to `patience` more for silent neighbours that `probe`
     /// reports alive (asked after one `round_timeout`, then after twice as
-    /// long each time, up to 16 round timeouts; the round's message, and
-    /// the previous round's, are sent again each time), so
+    /// long each time, up to 16 round timeouts; on a link that may lose
+    /// envelopes the round's message, and the previous round's, are sent
+    /// again each time), so
     /// that a slow member does not fall out of a round while a dead one
     /// costs only `round_timeout`.
     pub fn with_patience(mut self, patience: Duration, probe: &'a LivenessProbe<'a>) -> Self {
@@ -371,6 +372,7 @@ pub fn run_exchange<L: Link, M: Protocol>(
         rounds: ctx.rounds,
         ..Default::default()
     };
+    let round_io_lossy = link.may_lose();
     inbox.begin(h.step, &mut report);
     let timeout_us = u64::try_from(ctx.round_timeout.as_micros()).unwrap_or(u64::MAX);
     let patience_us = u64::try_from(ctx.patience.as_micros()).unwrap_or(u64::MAX);
@@ -393,6 +395,7 @@ pub fn run_exchange<L: Link, M: Protocol>(
         let mut deadline = t0.saturating_add(timeout_us);
         let hard = deadline.saturating_add(patience_us);
         let mut wait_us = timeout_us;
+        let lossy = round_io_lossy;
         let mut round_io = RoundIo {
             link: &mut *link,
             machine: &mut *machine,
@@ -418,11 +421,13 @@ pub fn run_exchange<L: Link, M: Protocol>(
                 break;
             }
             // A live neighbour still silent after a round timeout may have
-            // lost what this agent sent (a lossy link, an overrun queue):
+            // lost what this agent sent (on a lossy link):
             // send this round's message again, and the previous round's,
             // which a neighbour one round behind still waits for.
             // Receivers drop what they already have (`Duplicate`, `Stale`).
-            round_io.resend(&mine)?;
+            if lossy {
+                round_io.resend(&mine)?;
+            }
             // Backing off (doubling up to 16 round timeouts), the probe
             // with it: 48 agents that each listed the mission's nodes and
             // resent every round timeout kept 2 cores busy with it and
@@ -456,6 +461,9 @@ pub fn run_exchange<L: Link, M: Protocol>(
 /// otherwise hold that neighbour, and in lockstep everyone, until its
 /// patience ends. Returns the envelopes sent.
 pub fn resend_previous<L: Link>(link: &mut L, inbox: &Inbox) -> Result<usize, ConsensusError> {
+    if !link.may_lose() {
+        return Ok(0);
+    }
     for env in &inbox.previous {
         link.send(env)?;
     }

@@ -1089,6 +1089,10 @@ impl<L: Link> Link for LoseFirst<L> {
     fn recv(&mut self, timeout: Duration) -> Result<Option<Envelope>, crate::LinkError> {
         self.inner.recv(timeout)
     }
+
+    fn may_lose(&self) -> bool {
+        true
+    }
 }
 
 /// Retransmission (issue 15/16): agent 0's cost row is lost. Agent 0
@@ -1151,5 +1155,9 @@ impl Link for Box<dyn Link + Send> {
 
     fn recv(&mut self, timeout: Duration) -> Result<Option<Envelope>, crate::LinkError> {
         (**self).recv(timeout)
+    }
+
+    fn may_lose(&self) -> bool {
+        (**self).may_lose()
     }
 }
