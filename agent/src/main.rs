@@ -28,7 +28,8 @@ pub struct Args {
     /// This UAV's id (0 ..= uavs − 1).
     #[arg(long)]
     pub id: u32,
-    /// Mission id (names the shared-memory services).
+    /// Mission id (names the services: iceoryx2 shared memory or Zenoh key
+    /// expressions `fc/<mission>/…`).
     #[arg(long)]
     pub mission_id: String,
     /// Override mission.uavs.
@@ -37,6 +38,16 @@ pub struct Args {
     /// Override mission.seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// With `comms.transport = "zenoh"`: a Zenoh endpoint to listen on,
+    /// e.g. `tcp/0.0.0.0:7448` (default `tcp/127.0.0.1:0`: loopback, any
+    /// port). Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_listen: Vec<String>,
+    /// With `comms.transport = "zenoh"`: a Zenoh endpoint to connect to,
+    /// e.g. worldsim's `tcp/10.0.0.1:7447` (retried until it listens).
+    /// Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_connect: Vec<String>,
 }
 
 fn main() -> ExitCode {
@@ -83,11 +94,27 @@ fn run(args: &Args) -> Result<()> {
             scenario.mission.uavs
         );
     }
+    let opts = bus::BusOptions {
+        transport: scenario
+            .comms
+            .transport
+            .as_str()
+            .parse()
+            .map_err(anyhow::Error::msg)?,
+        settings: bus::ServiceSettings::for_agents(scenario.mission.uavs),
+        zenoh: bus::ZenohOptions {
+            config_file: scenario.comms.zenoh_config.clone(),
+            listen: args.zenoh_listen.clone(),
+            connect: args.zenoh_connect.clone(),
+            scouting: scenario.comms.zenoh_scouting,
+        },
+    };
     tracing::info!(
-        "agent {}: mission {}, {} UAVs",
+        "agent {}: mission {}, {} UAVs, over {}",
         args.id,
         args.mission_id,
-        scenario.mission.uavs
+        scenario.mission.uavs,
+        opts.transport
     );
-    mission::fly(&scenario, args.id, &args.mission_id)
+    mission::fly(&scenario, args.id, &args.mission_id, &opts)
 }

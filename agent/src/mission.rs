@@ -23,10 +23,9 @@ use crate::setpoint::{Period, PeriodEnd, SetpointLoop};
 use crate::vehicle::{Sensed, Vehicle};
 use anyhow::{Context, Result, anyhow, bail};
 use bus::liveness::Role as NodeRole;
-use bus::port::{MissionNode, ServiceSettings};
 use bus::signals::stop_requested;
-use bus::swarm::SwarmLink;
 use bus::world::SenseMsg;
+use bus::{Bus, BusOptions, Presence, SwarmPort};
 use config::Scenario;
 use consensus::{
     CostRow, DigestFlood, Dissemination, Envelope, Fnv1a, GroupSummary, Header, HyperplaneUnion,
@@ -111,9 +110,11 @@ struct Agent<'a> {
     s: &'a Scenario,
     p: PlannerParams,
     id: u32,
-    mission: String,
+    /// Who of the mission is alive, on its transport (what the liveness
+    /// checks of [`crate::peers`] read).
+    mission: Presence,
     mission_hash: u64,
-    link: SwarmLink,
+    link: Box<dyn SwarmPort>,
     vehicle: Vehicle,
     setpoints: SetpointLoop,
     inbox: Inbox,
@@ -236,13 +237,15 @@ impl StepCtx {
     }
 }
 
-/// Runs the mission for agent `id` until worldsim stops or SIGTERM.
-pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
+/// Runs the mission for agent `id` on the transport of `opts` until
+/// worldsim stops or SIGTERM.
+pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()> {
     let n = s.mission.uavs;
-    let node = MissionNode::open(mission, NodeRole::Agent(id), ServiceSettings::for_agents(n))
-        .map_err(|e| anyhow!("opening the mission node: {e}"))?;
-    let link =
-        SwarmLink::with_node(&node, id).map_err(|e| anyhow!("opening the swarm bus: {e}"))?;
+    let node = Bus::open(mission, NodeRole::Agent(id), opts)
+        .map_err(|e| anyhow!("opening the mission on {}: {e}", opts.transport))?;
+    let link = node
+        .swarm(id)
+        .map_err(|e| anyhow!("opening the swarm bus: {e}"))?;
     let vehicle = Vehicle::open(&node, id)?;
     let setpoints = SetpointLoop::open(s, &node, id, params::safety(s))?;
     let planner = params::planner(s);
@@ -250,7 +253,7 @@ pub fn fly(s: &Scenario, id: u32, mission: &str) -> Result<()> {
         s,
         p: planner.clone(),
         id,
-        mission: mission.to_string(),
+        mission: node.presence(),
         mission_hash: bus::mission::mission_hash(mission),
         link,
         vehicle,

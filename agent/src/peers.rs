@@ -1,20 +1,22 @@
 //! Who of the swarm is still there (issue 5; the thesis assumes no
 //! failures, §6.2).
 //!
-//! Two signals: the iceoryx2 node of a SIGKILLed or crashed agent is
-//! reported `Dead` at once (or is gone after a clean exit), and a peer
+//! Two signals: the iceoryx2 node (or Zenoh liveliness token) of a
+//! SIGKILLed or crashed agent is reported `Dead` at once (or is gone
+//! after a clean exit), and a peer
 //! whose round messages stopped completing for `comms.peer_timeout_ms` is
 //! silent (hung, SIGSTOP). Either makes it a *suspect*; suspects are only
 //! proposals — the group agrees on the drop with
 //! [`consensus::LossFlood`] so every survivor removes it at the same step.
 
-use bus::liveness::{NodeLiveness, Role, list_nodes};
+use bus::Presence;
+use bus::liveness::{NodeLiveness, Role};
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
 
 /// The agents of `ids` whose node in `mission` is alive (all of them
 /// when the nodes cannot be listed: never give up on a peer for that).
-pub fn alive_agents(mission: &str, ids: &BTreeSet<u32>) -> BTreeSet<u32> {
+pub fn alive_agents(mission: &Presence, ids: &BTreeSet<u32>) -> BTreeSet<u32> {
     if ids.is_empty() {
         return BTreeSet::new();
     }
@@ -24,8 +26,8 @@ pub fn alive_agents(mission: &str, ids: &BTreeSet<u32>) -> BTreeSet<u32> {
     }
 }
 
-fn alive(mission: &str) -> Option<BTreeSet<u32>> {
-    list_nodes(mission).ok().map(|nodes| {
+fn alive(mission: &Presence) -> Option<BTreeSet<u32>> {
+    mission.list_nodes().ok().map(|nodes| {
         nodes
             .into_iter()
             .filter(|n| n.state == NodeLiveness::Alive)
@@ -104,7 +106,7 @@ impl PeerWatch {
     /// `peer_timeout_ms` for it in every round would only make this
     /// agent's component fall behind the lockstep simulator while the
     /// heartbeat deadline runs anyway.
-    pub fn worth_waiting_for(&self, mission: &str, silent: &BTreeSet<u32>) -> BTreeSet<u32> {
+    pub fn worth_waiting_for(&self, mission: &Presence, silent: &BTreeSet<u32>) -> BTreeSet<u32> {
         let fresh: BTreeSet<u32> = silent
             .iter()
             .copied()
@@ -132,7 +134,7 @@ impl PeerWatch {
     /// on as one swarm that cannot agree, and converge on the same goal.
     /// Lists the mission's nodes only when `absent` is non-empty (a
     /// directory scan).
-    pub fn suspects(&mut self, mission: &str, absent: &BTreeSet<u32>) -> BTreeSet<u32> {
+    pub fn suspects(&mut self, mission: &Presence, absent: &BTreeSet<u32>) -> BTreeSet<u32> {
         let now = Instant::now();
         self.absent_since.retain(|i, _| absent.contains(i));
         for i in absent {

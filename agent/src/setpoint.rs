@@ -28,7 +28,8 @@
 use crate::scan::obstacle_points;
 use crate::vehicle::{Sensed, Vehicle};
 use anyhow::{Result, anyhow};
-use bus::beacon::{BeaconLink, BeaconMsg};
+use bus::BeaconPort;
+use bus::beacon::BeaconMsg;
 use bus::world::{CommandMsg, Motion, SenseMsg};
 use formation::nalgebra::Vector3;
 use formation::safety::{Neighbour, NeighbourKind, SafetyFilter, SafetySettings};
@@ -77,8 +78,9 @@ pub enum PeriodEnd {
 pub struct SetpointLoop {
     id: u32,
     mission_hash: u64,
-    mission: String,
-    beacons: BeaconLink,
+    /// Who of the mission is alive (dead agents are not waited for).
+    mission: bus::Presence,
+    beacons: Box<dyn BeaconPort>,
     filter: SafetyFilter,
     enabled: bool,
     ticks: u32,
@@ -100,17 +102,18 @@ impl SetpointLoop {
     /// The loop for agent `id` of scenario `s` on `node`.
     pub fn open(
         s: &config::Scenario,
-        node: &bus::port::MissionNode,
+        node: &bus::Bus,
         id: u32,
         settings: SafetySettings,
     ) -> Result<Self> {
-        let beacons =
-            BeaconLink::open(node, id).map_err(|e| anyhow!("opening the beacon service: {e}"))?;
+        let beacons = node
+            .beacons(id)
+            .map_err(|e| anyhow!("opening the beacon service: {e}"))?;
         let ticks = s.setpoint_ticks();
         Ok(Self {
             id,
             mission_hash: bus::mission::mission_hash(node.mission().as_str()),
-            mission: node.mission().as_str().to_string(),
+            mission: node.presence(),
             beacons,
             filter: SafetyFilter::new(settings),
             enabled: s.safety.enabled,

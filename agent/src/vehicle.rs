@@ -1,11 +1,12 @@
-//! The vehicle link: the agent's seam to its UAV (worldsim over iceoryx2
-//! today; a MAVLink autopilot later). State and scan in, setpoints out.
+//! The vehicle link: the agent's seam to its UAV (worldsim over the
+//! mission's transport today; a MAVLink autopilot later). State and scan
+//! in, setpoints out.
 
 use anyhow::{Result, anyhow, bail};
-use bus::liveness::{NodeLiveness, Role as NodeRole, list_nodes};
-use bus::port::MissionNode;
+use bus::liveness::{NodeLiveness, Role as NodeRole};
 use bus::signals::stop_requested;
-use bus::world::{CommandMsg, CommandPublisher, SenseMsg, SenseSubscriber};
+use bus::world::{CommandMsg, SenseMsg};
+use bus::{Bus, CommandSink, Presence, SenseSource};
 use std::time::{Duration, Instant};
 
 /// What [`Vehicle::state`] got.
@@ -21,26 +22,30 @@ pub enum Sensed {
 
 /// One UAV's vehicle link over the mission's worldsim services.
 pub struct Vehicle {
-    sense: SenseSubscriber,
-    cmd: CommandPublisher,
-    mission: String,
+    sense: Box<dyn SenseSource>,
+    cmd: Box<dyn CommandSink>,
+    presence: Presence,
     id: u32,
 }
 
 impl Vehicle {
     /// Opens `sense/<id>` and `cmd/<id>` on `node`.
-    pub fn open(node: &MissionNode, id: u32) -> Result<Self> {
+    pub fn open(node: &Bus, id: u32) -> Result<Self> {
         Ok(Self {
-            sense: SenseSubscriber::open(node, id)
+            sense: node
+                .sense_source(id)
                 .map_err(|e| anyhow!("opening sense/{id}: {e}"))?,
-            cmd: CommandPublisher::open(node, id).map_err(|e| anyhow!("opening cmd/{id}: {e}"))?,
-            mission: node.mission().as_str().to_string(),
+            cmd: node
+                .command_sink(id)
+                .map_err(|e| anyhow!("opening cmd/{id}: {e}"))?,
+            presence: node.presence(),
             id,
         })
     }
 
     fn worldsim_alive(&self) -> bool {
-        list_nodes(&self.mission)
+        self.presence
+            .list_nodes()
             .map(|nodes| {
                 nodes
                     .iter()

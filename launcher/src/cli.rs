@@ -47,6 +47,13 @@ pub struct RunArgs {
     /// Mission id for the shared-memory services (default: mission.name).
     #[arg(long)]
     pub mission_id: Option<String>,
+    /// Override comms.transport: `iceoryx2` (shared memory, the default) or
+    /// `zenoh` (needs a build with the zenoh feature). Over Zenoh every
+    /// process gets its own loopback endpoint (worldsim listens, the
+    /// agents connect to it and to each other), so concurrent missions
+    /// never meet.
+    #[arg(long, value_name = "iceoryx2|zenoh")]
+    pub transport: Option<String>,
     /// Directory holding the `agent` and `worldsim` binaries
     /// (default: the launcher's own directory).
     #[arg(long, env = "FORMATION_BIN_DIR")]

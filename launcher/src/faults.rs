@@ -10,8 +10,7 @@
 //!   bus from a foreign node ([`Flood`]).
 
 use anyhow::{Result, bail};
-use bus::port::{MissionNode, ServiceSettings};
-use bus::swarm::SwarmLink;
+use bus::{Bus, BusOptions};
 use consensus::{CostRow, Envelope, PROTOCOL_VERSION, Payload, Phase};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -150,7 +149,7 @@ const KINDS: [&str; 8] = [
 const FORGED: u32 = 100_000;
 
 /// A thread publishing hostile samples on the swarm bus of a mission from
-/// its own iceoryx2 node (`flood`), at about `rate` per second, aimed at
+/// its own node (`flood`) on the mission's transport (`opts`), at about `rate` per second, aimed at
 /// the step worldsim is in (`step`). Stopped and joined by [`Flood::stop`].
 pub struct Flood {
     stop: Arc<AtomicBool>,
@@ -159,25 +158,21 @@ pub struct Flood {
 
 impl Flood {
     /// Starts the thread (the node and port are created on it: iceoryx2
-    /// ports are not `Send`).
-    pub fn start(mission: &str, uavs: usize, rate: u32, step: Arc<AtomicU64>) -> Self {
+    /// ports are not `Send`). Over Zenoh `opts` connects to every process.
+    pub fn start(mission: &str, rate: u32, step: Arc<AtomicU64>, opts: BusOptions) -> Self {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let mission = mission.to_string();
         let handle = std::thread::spawn(move || {
             let mut sent: BTreeMap<String, u64> = BTreeMap::new();
-            let node = match MissionNode::open(
-                &mission,
-                bus::Role::Other("flood".into()),
-                ServiceSettings::for_agents(uavs),
-            ) {
+            let node = match Bus::open(&mission, bus::Role::Other("flood".into()), &opts) {
                 Ok(n) => n,
                 Err(e) => {
                     eprintln!("launcher: flood: {e}");
                     return sent;
                 }
             };
-            let link = match SwarmLink::with_node(&node, FORGED) {
+            let mut link = match node.swarm(FORGED) {
                 Ok(l) => l,
                 Err(e) => {
                     eprintln!("launcher: flood: {e}");

@@ -90,6 +90,11 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
             .set("mission.seed", &s.to_string())
             .map_err(|e| anyhow::anyhow!("--seed: {e}"))?;
     }
+    if let Some(t) = &args.transport {
+        scenario
+            .set("comms.transport", &format!("\"{t}\""))
+            .map_err(|e| anyhow::anyhow!("--transport: {e}"))?;
+    }
     for kv in &args.set {
         let (key, value) = kv
             .split_once('=')
@@ -165,6 +170,93 @@ fn alive_nodes(mission: &str, except: Option<i32>) -> Vec<String> {
         .unwrap_or_default()
 }
 
+/// The Zenoh endpoints of a mission's processes on this host: worldsim
+/// and every agent listen on a loopback port of their own; each agent
+/// connects to worldsim and to every agent of a lower id, so the peers
+/// form a full mesh without multicast scouting and no other mission can
+/// reach them. Empty on iceoryx2.
+struct Links {
+    /// worldsim's endpoint, then agent 0's, 1's, …
+    endpoints: Vec<String>,
+}
+
+impl Links {
+    fn new(plan: &Plan) -> Result<Self> {
+        if plan.transport() != config::Transport::Zenoh {
+            return Ok(Self {
+                endpoints: Vec::new(),
+            });
+        }
+        let n = plan.scenario.mission.uavs + 1;
+        Ok(Self {
+            endpoints: free_loopback_ports(n)?
+                .into_iter()
+                .map(|p| format!("tcp/127.0.0.1:{p}"))
+                .collect(),
+        })
+    }
+
+    /// The endpoint of worldsim (`None`) or of agent `id`.
+    fn of(&self, id: Option<u32>) -> Option<&String> {
+        self.endpoints.get(id.map_or(0, |i| i as usize + 1))
+    }
+
+    /// What worldsim (`None`: nothing) or agent `id` connects to:
+    /// worldsim's endpoint and those of the agents below `id`.
+    fn connects(&self, id: Option<u32>) -> Vec<String> {
+        match id {
+            Some(i) => self
+                .endpoints
+                .iter()
+                .take(i as usize + 1)
+                .cloned()
+                .collect(),
+            None => Vec::new(),
+        }
+    }
+
+    /// `--zenoh-listen …` and `--zenoh-connect …` of one process.
+    fn args(&self, id: Option<u32>) -> Vec<String> {
+        let mut a = Vec::new();
+        if let Some(e) = self.of(id) {
+            a.extend(["--zenoh-listen".to_string(), e.clone()]);
+        }
+        for e in self.connects(id) {
+            a.extend(["--zenoh-connect".to_string(), e]);
+        }
+        a
+    }
+
+    /// Bus options of the flood: it connects to every process.
+    fn flood_options(&self, plan: &Plan) -> bus::BusOptions {
+        let c = &plan.scenario.comms;
+        bus::BusOptions {
+            transport: c.transport.as_str().parse().unwrap_or_default(),
+            settings: bus::ServiceSettings::for_agents(plan.scenario.mission.uavs),
+            zenoh: bus::ZenohOptions {
+                config_file: c.zenoh_config.clone(),
+                listen: Vec::new(),
+                connect: self.endpoints.clone(),
+                scouting: c.zenoh_scouting,
+            },
+        }
+    }
+}
+
+/// `n` TCP ports free on 127.0.0.1 right now (all bound at once, so they
+/// differ, then released for the children to listen on).
+fn free_loopback_ports(n: usize) -> Result<Vec<u16>> {
+    let listeners = (0..n)
+        .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
+        .collect::<std::io::Result<Vec<_>>>()
+        .context("reserving loopback ports for Zenoh")?;
+    listeners
+        .iter()
+        .map(|l| Ok(l.local_addr()?.port()))
+        .collect::<std::io::Result<Vec<_>>>()
+        .context("reading the reserved ports")
+}
+
 fn timestamp() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -226,11 +318,18 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
         return Ok(None);
     }
     let world_step = Arc::new(AtomicU64::new(0));
-    let flood = plan
-        .flood
-        .map(|rate| Flood::start(&plan.mission_id, n, rate, world_step.clone()));
+    let links = Links::new(plan)?;
+    let flood = plan.flood.map(|rate| {
+        Flood::start(
+            &plan.mission_id,
+            rate,
+            world_step.clone(),
+            links.flood_options(plan),
+        )
+    });
     let mut world_args = common_args(plan);
     world_args.extend(["--out".to_string(), plan.out.display().to_string()]);
+    world_args.extend(links.args(None));
     children.spawn(
         Role::World,
         &plan.bin_dir.join("worldsim"),
@@ -240,6 +339,7 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
     for id in 0..n {
         let mut a = common_args(plan);
         a.extend(["--id".to_string(), id.to_string()]);
+        a.extend(links.args(Some(id as u32)));
         children.spawn(
             Role::Agent(id as u32),
             &plan.bin_dir.join("agent"),

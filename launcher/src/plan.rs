@@ -20,3 +20,10 @@ pub struct Plan {
     /// Write `flight.mcap` (not `--no-mcap`).
     pub mcap: bool,
 }
+
+impl Plan {
+    /// The mission's transport (`comms.transport`, `--transport`).
+    pub fn transport(&self) -> config::Transport {
+        self.scenario.comms.transport
+    }
+}

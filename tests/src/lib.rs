@@ -2,6 +2,8 @@
 //! binary (built by `cargo build --release`) on a scenario with a unique
 //! mission id, and read what it wrote.
 
+pub mod checks;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -20,6 +20,7 @@ use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
+use swarm_tests::checks::{Fault, PEER_TIMEOUT_MS, agent_steps, assert_survived, event_ids};
 use swarm_tests::{Run, assert_no_leftovers, bin_dir, launch, mission_id, root};
 
 /// Missions of this file fly one at a time (some spawn launchers
@@ -32,115 +33,6 @@ fn turn() -> std::sync::MutexGuard<'static, ()> {
 
 const FOREST: &str = "configs/forest.toml";
 const THREE: &str = "tests/configs/faults-three.toml";
-/// `comms.peer_timeout_ms` of both scenarios (the default).
-const PEER_TIMEOUT_MS: f64 = 1000.0;
-/// Sanity bound on fault → drop wall time: the launcher's own deadline
-/// for agents to notice a loss (3 × peer timeout + 2 s); a drop later
-/// than that means detection is broken, not that the machine is busy.
-const DROP_SANITY_MS: f64 = 3.0 * PEER_TIMEOUT_MS + 2000.0;
-
-/// Every agent step record (agent_steps.jsonl).
-fn agent_steps(run: &Run) -> Vec<Value> {
-    std::fs::read_to_string(run.out.join("agent_steps.jsonl"))
-        .expect("agent_steps.jsonl")
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("json line"))
-        .collect()
-}
-
-/// The agent ids of a step event of `kind` (`{"kind": "lost", "agents":
-/// [1, 3], …}`: the agreed drop); none for an event of another kind.
-fn event_ids(event: &Value, kind: &str) -> Vec<u32> {
-    if event["kind"] != kind {
-        return Vec::new();
-    }
-    event["agents"]
-        .as_array()
-        .unwrap_or_else(|| panic!("{kind} event without agents: {event}"))
-        .iter()
-        .map(|v| v.as_u64().unwrap() as u32)
-        .collect()
-}
-
-/// How an agent was lost: SIGKILL (its node is dead at once) or SIGSTOP
-/// (alive but silent until the heartbeat deadline).
-#[derive(Clone, Copy, PartialEq)]
-enum Fault {
-    Kill,
-    Stop,
-}
-
-/// Goal reached, no collision, no disagreement, the `lost` agents (and
-/// only they) lost, each dropped by every survivor at one step, after
-/// which no survivor names it as a member. A killed agent is dropped at
-/// the first step it sends nothing in: after the last step it reported
-/// (`L`), and at the latest at `L + 2` (it may have sent part of `L + 1`
-/// before it died).
-fn assert_survived(run: &Run, lost: &[u32], fault: Fault) {
-    let s = &run.summary;
-    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
-    assert_eq!(s["outcome"], "reached_goal", "{s}");
-    assert_eq!(s["collisions"], 0, "{s}");
-    assert_eq!(s["disagreements"], 0, "{s}");
-    let got: Vec<u32> = s["agents_lost"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_u64().unwrap() as u32)
-        .collect();
-    assert_eq!(got, lost, "{s}");
-    let steps = agent_steps(run);
-    for loss in s["agents_lost_at"].as_array().unwrap() {
-        let id = loss["id"].as_u64().unwrap() as u32;
-        let dropped = loss["dropped_step"]
-            .as_u64()
-            .unwrap_or_else(|| panic!("agent {id} never dropped: {s}"));
-        let ms = loss["fault_to_drop_ms"].as_f64().unwrap();
-        assert!(
-            ms <= DROP_SANITY_MS,
-            "agent {id} dropped {ms} ms after the fault: {s}"
-        );
-        assert!(dropped >= loss["fault_step"].as_u64().unwrap());
-        if fault == Fault::Kill {
-            let last = steps
-                .iter()
-                .filter(|r| r["id"].as_u64() == Some(u64::from(id)))
-                .map(|r| r["step"].as_u64().unwrap())
-                .max()
-                .unwrap_or(0);
-            assert!(
-                (last + 1..=last + 2).contains(&dropped),
-                "agent {id} last reported step {last}, dropped at {dropped}: {s}"
-            );
-        }
-        // Every survivor reports the drop at the same step …
-        let reporters: BTreeSet<u64> = steps
-            .iter()
-            .filter(|r| {
-                r["events"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .any(|e| event_ids(e, "lost").contains(&id))
-            })
-            .map(|r| r["step"].as_u64().unwrap())
-            .collect();
-        assert_eq!(reporters, BTreeSet::from([dropped]), "agent {id}");
-        // … and no one counts it as a member afterwards.
-        for r in steps
-            .iter()
-            .filter(|r| r["step"].as_u64().unwrap() > dropped)
-        {
-            let members = r["members"].as_array().unwrap();
-            assert!(
-                !members.iter().any(|m| m.as_u64() == Some(u64::from(id))),
-                "agent {id} still a member: {r}"
-            );
-            assert_ne!(r["id"].as_u64(), Some(u64::from(id)), "{r}");
-        }
-    }
-}
-
 #[test]
 fn forest_kill_one_at_step_5() {
     let _t = turn();

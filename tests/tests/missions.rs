@@ -3,13 +3,8 @@
 //! (summary.json, steps.csv) and the harness checks that no process and no
 //! iceoryx2 file of the mission is left behind.
 
+use swarm_tests::checks::{assert_safe_arrival, decisions, f};
 use swarm_tests::{Run, launch};
-
-fn f(run: &Run, key: &str) -> f64 {
-    run.summary[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("summary.{key} missing: {}\n{}", run.summary, run.stderr))
-}
 
 /// Straight-line distance start → goal of a scenario file (read from its
 /// `start = [..]` / `goal = [..]` lines; the tests check the binaries, so
@@ -30,45 +25,6 @@ fn straight(config: &str) -> f64 {
     };
     let (s, g) = (vec("start"), vec("goal"));
     ((g[0] - s[0]).powi(2) + (g[1] - s[1]).powi(2) + (g[2] - s[2]).powi(2)).sqrt()
-}
-
-/// Goal reached, no collision, no disagreement.
-fn assert_safe_arrival(run: &Run) {
-    assert_eq!(
-        run.code, 0,
-        "launcher failed: {}\n{}",
-        run.summary, run.stderr
-    );
-    assert_eq!(run.summary["outcome"], "reached_goal", "{}", run.summary);
-    assert_eq!(f(run, "collisions"), 0.0, "{}", run.summary);
-    assert_eq!(f(run, "disagreements"), 0.0, "{}", run.summary);
-    let uavs = run.summary["uavs"].as_u64().unwrap() as usize;
-    assert_eq!(run.summary["path_length_m"].as_array().unwrap().len(), uavs);
-    // Recomputed from trajectory.csv and world.json: with the separation
-    // filter on (the default) centres stay ≥ 0.5 m apart (d_sep 0.6 m) and
-    // bodies ≥ 0.05 m from obstacles; the thesis's pipeline alone
-    // (`--set safety.enabled=false`) only has to stay clear of contact.
-    let m = swarm_tests::margins(&run.out);
-    let filtered = run.summary["safety"]["enabled"] != false;
-    let (sep, clear) = if filtered { (0.5, 0.05) } else { (0.4, 0.0) };
-    assert!(m.separation >= sep, "centres {m:?} (filter {filtered})");
-    assert!(m.clearance >= clear, "clearance {m:?} (filter {filtered})");
-    // No hyperplane dropped at a union's row cap: none in any agent's step
-    // record, and the summary says so.
-    let steps = std::fs::read_to_string(run.out.join("agent_steps.jsonl")).unwrap();
-    let capped = steps
-        .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .filter(|r| {
-            r["events"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .any(|e| e["kind"] == "union_rows_dropped")
-        })
-        .count();
-    assert_eq!(capped, 0);
-    assert_eq!(run.summary["union_rows_dropped"], 0, "{}", run.summary);
 }
 
 /// The efficiency criteria: mission time ≤ 1.25 × straight / v_pref
@@ -330,28 +286,6 @@ fn validate_rejects_bad_input_with_exit_2() {
         .unwrap();
     assert_eq!(ok.status.code(), Some(0));
     std::fs::remove_dir_all(&dir).unwrap();
-}
-
-/// Decision columns of steps.csv (everything but the timing).
-fn decisions(run: &Run) -> Vec<Vec<String>> {
-    const KEYS: [&str; 12] = [
-        "step",
-        "group",
-        "members",
-        "split",
-        "heading_deg",
-        "waypoint_x",
-        "waypoint_y",
-        "waypoint_z",
-        "size",
-        "rotation",
-        "shape",
-        "hyperplanes",
-    ];
-    run.steps()
-        .iter()
-        .map(|r| KEYS.iter().map(|k| r[*k].clone()).collect())
-        .collect()
 }
 
 /// Consensus rounds each agent ran per step, from agent_steps.jsonl.

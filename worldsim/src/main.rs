@@ -23,7 +23,8 @@ struct Args {
     /// Scenario file (TOML).
     #[arg(long)]
     config: PathBuf,
-    /// Mission id (names the shared-memory services).
+    /// Mission id (names the services: iceoryx2 shared memory or Zenoh key
+    /// expressions `fc/<mission>/…`).
     #[arg(long)]
     mission_id: String,
     /// Directory for trajectory.csv (default: current directory).
@@ -42,6 +43,15 @@ struct Args {
     /// Run the clock at `run.realtime_factor`; late agents keep their target.
     #[arg(long)]
     realtime: bool,
+    /// With `comms.transport = "zenoh"`: a Zenoh endpoint to listen on,
+    /// e.g. `tcp/0.0.0.0:7447` for agents on other hosts (default
+    /// `tcp/127.0.0.1:0`: loopback, any port). Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_listen: Vec<String>,
+    /// With `comms.transport = "zenoh"`: a Zenoh endpoint to connect to
+    /// (retried until it listens). Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_connect: Vec<String>,
 }
 
 fn main() -> ExitCode {
@@ -65,11 +75,27 @@ fn run(args: Args) -> Result<()> {
         scenario = scenario.with_seed(s).map_err(|e| anyhow::anyhow!("{e}"))?;
     }
     let realtime = args.realtime || (!args.lockstep && scenario.run.mode == config::Mode::Realtime);
+    let opts = bus::BusOptions {
+        transport: scenario
+            .comms
+            .transport
+            .as_str()
+            .parse()
+            .map_err(anyhow::Error::msg)?,
+        settings: bus::ServiceSettings::for_agents(scenario.mission.uavs),
+        zenoh: bus::ZenohOptions {
+            config_file: scenario.comms.zenoh_config.clone(),
+            listen: args.zenoh_listen.clone(),
+            connect: args.zenoh_connect.clone(),
+            scouting: scenario.comms.zenoh_scouting,
+        },
+    };
     tracing::info!(
-        "mission {}, {} UAVs, {}, output in {}",
+        "mission {}, {} UAVs, {}, over {}, output in {}",
         args.mission_id,
         scenario.mission.uavs,
         if realtime { "real time" } else { "lockstep" },
+        opts.transport,
         args.out.display()
     );
     bus::signals::install().context("installing the signal handlers")?;
@@ -81,5 +107,5 @@ fn run(args: Args) -> Result<()> {
     } else {
         serve::Mode::Lockstep
     };
-    serve::serve(&scenario, sim, &args.mission_id, &args.out, mode)
+    serve::serve(&scenario, sim, &args.mission_id, &args.out, mode, &opts)
 }

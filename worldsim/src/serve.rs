@@ -23,10 +23,10 @@
 //! simulated; late agents keep their last setpoint.
 
 use anyhow::{Context, Result, anyhow};
-use bus::liveness::{NodeLiveness, Role as NodeRole, list_nodes};
-use bus::port::{MissionNode, ServiceSettings};
+use bus::liveness::{NodeLiveness, Role as NodeRole};
 use bus::signals::stop_requested;
-use bus::world::{CommandMsg, CommandSubscriber, Motion, SenseMsg, SensePublisher};
+use bus::world::{CommandMsg, Motion, SenseMsg};
+use bus::{Bus, BusOptions, CommandSource, Presence, SenseSink};
 use config::Scenario;
 use report::events::WorldEvent;
 use sim::nalgebra::Vector3;
@@ -53,8 +53,8 @@ pub enum Mode {
 }
 
 struct Io {
-    sense: Vec<SensePublisher>,
-    cmd: CommandSubscriber,
+    sense: Vec<Box<dyn SenseSink>>,
+    cmd: Box<dyn CommandSource>,
     traj: std::io::BufWriter<std::fs::File>,
     scan_buf: Vec<Vector3<f64>>,
     reported: usize,
@@ -170,9 +170,10 @@ fn hover_here(sim: &mut Sim, id: usize) {
     let _ = sim.set_setpoint(id, Setpoint::velocity(Vector3::zeros()));
 }
 
-/// Agents whose iceoryx2 node is dead.
-fn dead_agents(mission: &str) -> BTreeSet<usize> {
-    list_nodes(mission)
+/// Agents whose node (iceoryx2) or liveliness token (Zenoh) is dead.
+fn dead_agents(mission: &Presence) -> BTreeSet<usize> {
+    mission
+        .list_nodes()
         .map(|nodes| {
             nodes
                 .into_iter()
@@ -208,7 +209,7 @@ impl Waiter {
         &mut self,
         io: &mut Io,
         sim: &mut Sim,
-        mission: &str,
+        mission: &Presence,
         (step, tick): (u64, u32),
     ) -> Result<Vec<u32>> {
         let mut pending: BTreeSet<usize> = (0..self.n).filter(|i| !self.dead.contains(i)).collect();
@@ -306,16 +307,25 @@ impl Waiter {
 }
 
 /// Runs the mission's world until SIGTERM/SIGINT.
-pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) -> Result<()> {
+pub fn serve(
+    s: &Scenario,
+    mut sim: Sim,
+    mission: &str,
+    out: &Path,
+    mode: Mode,
+    opts: &BusOptions,
+) -> Result<()> {
     let n = s.mission.uavs;
-    let node = MissionNode::open(mission, NodeRole::Worldsim, ServiceSettings::for_agents(n))
-        .map_err(|e| anyhow!("opening the mission node: {e}"))?;
+    let node = Bus::open(mission, NodeRole::Worldsim, opts)
+        .map_err(|e| anyhow!("opening the mission on {}: {e}", opts.transport))?;
     let ids: Vec<u32> = (0..n as u32).collect();
     let sense = ids
         .iter()
-        .map(|&id| SensePublisher::open(&node, id).map_err(|e| anyhow!("sense/{id}: {e}")))
+        .map(|&id| node.sense_sink(id).map_err(|e| anyhow!("sense/{id}: {e}")))
         .collect::<Result<Vec<_>>>()?;
-    let cmd = CommandSubscriber::open(&node, &ids).map_err(|e| anyhow!("cmd services: {e}"))?;
+    let cmd = node
+        .command_source(&ids)
+        .map_err(|e| anyhow!("cmd services: {e}"))?;
     let path = out.join("trajectory.csv");
     let mut traj = std::io::BufWriter::new(
         std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?,
@@ -343,6 +353,7 @@ pub fn serve(s: &Scenario, mut sim: Sim, mission: &str, out: &Path, mode: Mode) 
     };
     emit(&WorldEvent::Ready { uavs: n });
     let mut step: u64 = 0;
+    let mission = &node.presence();
     'steps: while !stop_requested() {
         let step_start = sim.time();
         let mut late = Vec::new();

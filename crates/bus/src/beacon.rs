@@ -54,6 +54,16 @@ impl BeaconMsg {
     }
 }
 
+/// A received beacon for agent `id` of the mission with hash `mission`,
+/// or `None` (dropped and counted by the caller) when it does not decode,
+/// is another mission's, carries `id` itself (forged or own) or a
+/// non-finite number. The same check on every transport.
+pub(crate) fn accept_beacon(bytes: &[u8], mission: u64, id: u32) -> Option<BeaconMsg> {
+    wire::decode::<BeaconMsg>(bytes)
+        .ok()
+        .filter(|m| m.mission == mission && m.id != id && m.is_finite())
+}
+
 /// One agent's beacon publisher and subscriber.
 #[derive(Debug)]
 pub struct BeaconLink {
@@ -93,13 +103,9 @@ impl BeaconLink {
             if sample.origin() == own {
                 return None;
             }
-            match wire::decode::<BeaconMsg>(sample.payload()) {
-                Ok(m) if m.mission == mission && m.id != id && m.is_finite() => Some(m),
-                _ => {
-                    *rejected += 1;
-                    None
-                }
-            }
+            let m = accept_beacon(sample.payload(), mission, id);
+            *rejected += u64::from(m.is_none());
+            m
         })
     }
 

@@ -1,6 +1,6 @@
 //! One error enum per operation family: opening ports, sending, receiving.
-//! Variants carry iceoryx2's error text (its errors are enums without
-//! payload; the text names the variant).
+//! Variants carry the transport's error text (iceoryx2's errors are enums
+//! without payload, Zenoh's are boxed; the text names the cause).
 
 use crate::mission::MissionError;
 use crate::wire::EncodeError;
@@ -54,6 +54,23 @@ pub enum OpenError {
     /// The WaitSet could not be created.
     #[error("cannot create waitset: {0}")]
     WaitSet(String),
+    /// The transport is not built into this binary (a cargo feature).
+    #[error(
+        "the {0} transport is not built into this binary; rebuild with --features swarm-tests/zenoh (workspace) or --features zenoh (one binary)"
+    )]
+    Unavailable(crate::transport::Transport),
+    /// The Zenoh configuration (file or endpoints) was rejected.
+    #[error("zenoh configuration: {0}")]
+    ZenohConfig(String),
+    /// A Zenoh session, publisher, subscriber or token could not be
+    /// declared (Zenoh's reason).
+    #[error("zenoh: cannot {what}: {reason}")]
+    Zenoh {
+        /// What was being opened.
+        what: String,
+        /// Zenoh's reason.
+        reason: String,
+    },
 }
 
 /// Why a message could not be sent.
@@ -79,6 +96,9 @@ pub enum SendError {
     /// The wake-up event could not be sent (iceoryx2's reason).
     #[error("cannot notify listeners: {0}")]
     Notify(String),
+    /// Zenoh refused the publication (its reason).
+    #[error("cannot publish: {0}")]
+    Publish(String),
 }
 
 /// Why receiving failed (a malformed message is never an error: it is

@@ -35,6 +35,21 @@ pub fn cmd_service(id: u32) -> String {
 /// The event service all command publishers notify.
 pub const CMD_EVENT: &str = "cmd";
 
+/// A received sense message for UAV `id`, or `None` (dropped and counted
+/// by the caller) when it does not decode or is another UAV's. The same
+/// check on every transport.
+pub(crate) fn accept_sense(bytes: &[u8], id: u32) -> Option<SenseMsg> {
+    wire::decode::<SenseMsg>(bytes).ok().filter(|m| m.id == id)
+}
+
+/// A received command on UAV `id`'s service, or `None` (dropped and
+/// counted by the caller) when it does not decode or names another UAV.
+pub(crate) fn accept_command(bytes: &[u8], id: u32) -> Option<CommandMsg> {
+    wire::decode::<CommandMsg>(bytes)
+        .ok()
+        .filter(|m| m.id == id)
+}
+
 /// What worldsim tells one agent each setpoint period: its own state, and
 /// at the first period of a planning step (tick 0) its own lidar scan.
 /// Nothing else about the world reaches an agent.
@@ -139,13 +154,9 @@ impl SenseSubscriber {
         let id = self.id;
         let rejected = &mut self.rejected;
         self.inbox.recv_with(timeout, |_, s| {
-            match wire::decode::<SenseMsg>(s.payload()) {
-                Ok(m) if m.id == id => Some(m),
-                _ => {
-                    *rejected += 1;
-                    None
-                }
-            }
+            let m = accept_sense(s.payload(), id);
+            *rejected += u64::from(m.is_none());
+            m
         })
     }
 
@@ -205,13 +216,9 @@ impl CommandSubscriber {
         let ids = &self.ids;
         let rejected = &mut self.rejected;
         self.inbox.recv_with(timeout, |i, s| {
-            match wire::decode::<CommandMsg>(s.payload()) {
-                Ok(m) if m.id == ids[i] => Some(m),
-                _ => {
-                    *rejected += 1;
-                    None
-                }
-            }
+            let m = accept_command(s.payload(), ids[i]);
+            *rejected += u64::from(m.is_none());
+            m
         })
     }
 

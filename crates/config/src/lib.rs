@@ -27,7 +27,7 @@ pub use error::{ConfigError, Diagnostic};
 pub use scenario::{load, parse};
 pub use schema::{
     Comms, Formation, Mission, Mode, Obstacle, Planner, RandomForest, Run, Safety, Scenario,
-    Sensing, Shape, Vehicle, Weights, World,
+    Sensing, Shape, Transport, Vehicle, Weights, World,
 };
 pub use world::WorldSpec;
 

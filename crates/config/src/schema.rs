@@ -252,6 +252,19 @@ pub struct Comms {
     pub round_timeout_ms: u64,
     /// Heartbeat deadline after which a peer counts as lost, ms. Default 1000.
     pub peer_timeout_ms: u64,
+    /// Which transport every process of the mission uses: `"iceoryx2"`
+    /// (shared memory, one host; the default) or `"zenoh"` (TCP/UDP, one
+    /// host or many; needs a build with the `zenoh` cargo feature).
+    pub transport: Transport,
+    /// Zenoh only: a Zenoh JSON5 configuration file (routers, TLS, access
+    /// control), relative to the working directory of the processes.
+    /// `--zenoh-listen` / `--zenoh-connect` override its endpoints. Default
+    /// none: peer mode, endpoints from the command line.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub zenoh_config: Option<std::path::PathBuf>,
+    /// Zenoh only: multicast scouting (peers on the LAN find each other).
+    /// Default false, so that concurrent missions never find each other.
+    pub zenoh_scouting: bool,
 }
 
 impl Default for Comms {
@@ -260,6 +273,41 @@ impl Default for Comms {
             r_com: 100.0,
             round_timeout_ms: 200,
             peer_timeout_ms: 1000,
+            transport: Transport::Iceoryx2,
+            zenoh_config: None,
+            zenoh_scouting: false,
+        }
+    }
+}
+
+/// `comms.transport`: what carries the swarm bus, the world services
+/// (sense, command, beacons) and liveness.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Transport {
+    /// iceoryx2 shared memory, one host (the default).
+    #[default]
+    Iceoryx2,
+    /// Zenoh in peer mode over TCP (or UDP), one host or many.
+    Zenoh,
+}
+
+impl Transport {
+    /// Whether this build carries the transport (`zenoh` needs the cargo
+    /// feature `zenoh` of this crate, which the binaries' `zenoh` features
+    /// enable together with the bus crate's).
+    pub fn is_built(self) -> bool {
+        match self {
+            Transport::Iceoryx2 => true,
+            Transport::Zenoh => cfg!(feature = "zenoh"),
+        }
+    }
+
+    /// The name as written in the scenario file.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Transport::Iceoryx2 => "iceoryx2",
+            Transport::Zenoh => "zenoh",
         }
     }
 }

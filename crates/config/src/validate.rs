@@ -201,11 +201,50 @@ fn check_planner_sensing(s: &Scenario) -> Check {
     positive("sensing.lidar_hz", se.lidar_hz)
 }
 
+/// `comms.transport` must be built into this binary; the Zenoh keys only
+/// mean something with Zenoh.
+fn check_transport(c: &crate::schema::Comms) -> Check {
+    if !c.transport.is_built() {
+        return fail(
+            "comms.transport",
+            format!(
+                "\"{}\" is not built into this binary; build with the zenoh feature \
+                 (cargo build --workspace --release --bins --features swarm-tests/zenoh)",
+                c.transport.as_str()
+            ),
+        );
+    }
+    if c.transport != crate::schema::Transport::Zenoh {
+        if c.zenoh_config.is_some() {
+            return fail(
+                "comms.zenoh_config",
+                "only with comms.transport = \"zenoh\"",
+            );
+        }
+        if c.zenoh_scouting {
+            return fail(
+                "comms.zenoh_scouting",
+                "only with comms.transport = \"zenoh\"",
+            );
+        }
+    }
+    if let Some(p) = &c.zenoh_config
+        && !p.is_file()
+    {
+        return fail(
+            "comms.zenoh_config",
+            format!("{}: no such file", p.display()),
+        );
+    }
+    Ok(())
+}
+
 fn check_comms_vehicle_run(s: &Scenario) -> Check {
     let (c, v, r) = (&s.comms, &s.vehicle, &s.run);
     positive("comms.r_com", c.r_com)?;
     at_least("comms.round_timeout_ms", c.round_timeout_ms, 1)?;
     at_least("comms.peer_timeout_ms", c.peer_timeout_ms, 1)?;
+    check_transport(c)?;
     positive("vehicle.v_pref", v.v_pref)?;
     positive("vehicle.radius", v.radius)?;
     at_least("vehicle.physics_hz", v.physics_hz, 100)?;

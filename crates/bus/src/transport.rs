@@ -1,0 +1,405 @@
+//! The one seam between the processes and the transport (issue 15).
+//!
+//! A process opens its [`Bus`] once — iceoryx2 shared memory on one host,
+//! or Zenoh over TCP/UDP between hosts (cargo feature `zenoh`) — and asks
+//! it for the ports it needs, as trait objects: the swarm link
+//! ([`SwarmPort`], a [`consensus::Link`]), the world services
+//! ([`SenseSource`] / [`SenseSink`], [`CommandSink`] / [`CommandSource`]),
+//! the beacons ([`BeaconPort`]) and who is alive ([`Presence`]). Agent and
+//! worldsim code is written once over these traits and never asks which
+//! transport carries it.
+//!
+//! Both transports carry the same bytes ([`crate::wire`]) and apply the
+//! same checks on receipt: a message that does not decode, belongs to
+//! another mission or UAV, or is longer than the service's limit is dropped
+//! and counted, never returned and never an error.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use consensus::{Envelope, Link, LinkError};
+use serde::{Deserialize, Serialize};
+
+use crate::beacon::{BeaconLink, BeaconMsg};
+use crate::error::{OpenError, RecvError, SendError};
+use crate::liveness::{LivenessError, NodeInfo};
+use crate::mission::MissionId;
+use crate::port::{MissionNode, ServiceSettings};
+use crate::role::Role;
+use crate::swarm::{RejectCounts, SwarmLink};
+use crate::world::{
+    CommandMsg, CommandPublisher, CommandSubscriber, SenseMsg, SensePublisher, SenseSubscriber,
+};
+
+/// Which transport carries a mission.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Transport {
+    /// iceoryx2 shared memory on one host (the default).
+    #[default]
+    Iceoryx2,
+    /// Zenoh in peer mode (needs the `zenoh` cargo feature).
+    Zenoh,
+}
+
+impl Transport {
+    /// Whether this build carries the transport.
+    pub fn is_built(self) -> bool {
+        match self {
+            Transport::Iceoryx2 => true,
+            Transport::Zenoh => cfg!(feature = "zenoh"),
+        }
+    }
+
+    /// `"iceoryx2"` or `"zenoh"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Transport::Iceoryx2 => "iceoryx2",
+            Transport::Zenoh => "zenoh",
+        }
+    }
+}
+
+impl std::fmt::Display for Transport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Transport {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "iceoryx2" => Ok(Transport::Iceoryx2),
+            "zenoh" => Ok(Transport::Zenoh),
+            _ => Err(format!(
+                "unknown transport {s:?} (\"iceoryx2\" or \"zenoh\")"
+            )),
+        }
+    }
+}
+
+/// How a Zenoh session is opened (ignored by iceoryx2).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ZenohOptions {
+    /// A Zenoh JSON5 configuration file to start from (routers, TLS, access
+    /// control); `None`: Zenoh's defaults in peer mode.
+    pub config_file: Option<PathBuf>,
+    /// Endpoints to listen on (`tcp/127.0.0.1:7447`); they replace the
+    /// file's. Empty and no file: `tcp/127.0.0.1:0` (loopback, any port),
+    /// so nothing is reachable from another host unless asked for.
+    pub listen: Vec<String>,
+    /// Endpoints to connect to (they replace the file's), retried until
+    /// the peer listens.
+    pub connect: Vec<String>,
+    /// Multicast scouting: off unless asked for, so that concurrent
+    /// missions on one network never find each other (this also overrides
+    /// the file). Gossip over the configured links stays on.
+    pub scouting: bool,
+}
+
+/// Everything [`Bus::open`] needs besides the mission and the role.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BusOptions {
+    /// The transport.
+    pub transport: Transport,
+    /// Limits of every service (message sizes on both transports, queue
+    /// and port counts on iceoryx2); equal in every process of a mission.
+    pub settings: ServiceSettings,
+    /// Zenoh session options.
+    pub zenoh: ZenohOptions,
+}
+
+impl BusOptions {
+    /// iceoryx2 with the limits of [`ServiceSettings::for_agents`]`(n)`.
+    pub fn iceoryx2(n: usize) -> Self {
+        Self {
+            transport: Transport::Iceoryx2,
+            settings: ServiceSettings::for_agents(n),
+            zenoh: ZenohOptions::default(),
+        }
+    }
+}
+
+/// One agent's swarm link, on either transport.
+pub trait SwarmPort: Link {
+    /// Dropped messages so far, per reason.
+    fn rejected(&self) -> RejectCounts;
+    /// Broadcasts raw `bytes` as one message, unchecked beyond the size
+    /// limit: fault injection and hostile-input tests only.
+    fn send_raw(&mut self, bytes: &[u8]) -> Result<(), SendError>;
+}
+
+impl Link for Box<dyn SwarmPort> {
+    fn send(&mut self, env: &Envelope) -> Result<(), LinkError> {
+        (**self).send(env)
+    }
+    fn recv(&mut self, timeout: Duration) -> Result<Option<Envelope>, LinkError> {
+        (**self).recv(timeout)
+    }
+    fn max_message_len(&self) -> usize {
+        (**self).max_message_len()
+    }
+}
+
+/// An agent's receiver of its own UAV's [`SenseMsg`].
+pub trait SenseSource {
+    /// The next message for this UAV, or `None` after `timeout`.
+    fn recv(&mut self, timeout: Duration) -> Result<Option<SenseMsg>, RecvError>;
+    /// Dropped messages (undecodable, oversized, for another UAV).
+    fn rejected(&self) -> u64;
+}
+
+/// worldsim's sender of one UAV's [`SenseMsg`].
+pub trait SenseSink {
+    /// The UAV id.
+    fn id(&self) -> u32;
+    /// Sends `msg` (whose `id` should be this sink's).
+    fn send(&self, msg: &SenseMsg) -> Result<(), SendError>;
+}
+
+/// An agent's sender of its setpoints.
+pub trait CommandSink {
+    /// Sends `msg`.
+    fn send(&self, msg: &CommandMsg) -> Result<(), SendError>;
+}
+
+/// worldsim's receiver of the setpoints of many UAVs.
+pub trait CommandSource {
+    /// The next command of any UAV, or `None` after `timeout`.
+    fn recv(&mut self, timeout: Duration) -> Result<Option<CommandMsg>, RecvError>;
+    /// Dropped messages (undecodable, oversized, on another UAV's key).
+    fn rejected(&self) -> u64;
+}
+
+/// One agent's beacon publisher and subscriber.
+pub trait BeaconPort {
+    /// Publishes `msg`.
+    fn send(&self, msg: &BeaconMsg) -> Result<(), SendError>;
+    /// The next valid beacon of another agent, or `None` after `timeout`.
+    fn recv(&mut self, timeout: Duration) -> Result<Option<BeaconMsg>, RecvError>;
+    /// Dropped beacons (undecodable, foreign, forged own id, non-finite).
+    fn rejected(&self) -> u64;
+}
+
+/// Who is alive in a mission, as the transport sees it: iceoryx2 node
+/// states, or Zenoh liveliness tokens. Cheap to clone.
+#[derive(Debug, Clone)]
+pub enum Presence {
+    /// iceoryx2: the node files of this mission.
+    Iceoryx2(MissionId),
+    /// Zenoh: the liveliness tokens this session has seen.
+    #[cfg(feature = "zenoh")]
+    Zenoh(std::sync::Arc<crate::zenoh_port::ZenohPresence>),
+}
+
+impl Presence {
+    /// The mission's processes with their state. On Zenoh a process whose
+    /// token was withdrawn (it exited, was killed, or its link broke:
+    /// Zenoh cannot tell these apart) is `Dead`; one never seen is absent.
+    pub fn list_nodes(&self) -> Result<Vec<NodeInfo>, LivenessError> {
+        match self {
+            Presence::Iceoryx2(m) => crate::liveness::list_nodes(m.as_str()),
+            #[cfg(feature = "zenoh")]
+            Presence::Zenoh(p) => Ok(p.list()),
+        }
+    }
+}
+
+/// A process's connection to its mission on one transport; the ports are
+/// opened from it and may outlive it only on iceoryx2 (keep it for as long
+/// as the ports are used).
+#[derive(Debug)]
+pub enum Bus {
+    /// iceoryx2: one node of the mission.
+    Iceoryx2(MissionNode),
+    /// Zenoh: one session with this process's liveliness token.
+    #[cfg(feature = "zenoh")]
+    Zenoh(crate::zenoh_port::ZenohNode),
+}
+
+impl Bus {
+    /// Opens the mission on `opts.transport` as `role`.
+    /// [`OpenError::Unavailable`] when the transport is not built in.
+    pub fn open(mission: &str, role: Role, opts: &BusOptions) -> Result<Self, OpenError> {
+        match opts.transport {
+            Transport::Iceoryx2 => Ok(Bus::Iceoryx2(MissionNode::open(
+                mission,
+                role,
+                opts.settings.clone(),
+            )?)),
+            #[cfg(feature = "zenoh")]
+            Transport::Zenoh => Ok(Bus::Zenoh(crate::zenoh_port::ZenohNode::open(
+                mission,
+                role,
+                opts.settings.clone(),
+                &opts.zenoh,
+            )?)),
+            #[cfg(not(feature = "zenoh"))]
+            Transport::Zenoh => Err(OpenError::Unavailable(Transport::Zenoh)),
+        }
+    }
+
+    /// The transport.
+    pub fn transport(&self) -> Transport {
+        match self {
+            Bus::Iceoryx2(_) => Transport::Iceoryx2,
+            #[cfg(feature = "zenoh")]
+            Bus::Zenoh(_) => Transport::Zenoh,
+        }
+    }
+
+    /// The mission.
+    pub fn mission(&self) -> &MissionId {
+        match self {
+            Bus::Iceoryx2(n) => n.mission(),
+            #[cfg(feature = "zenoh")]
+            Bus::Zenoh(n) => n.mission(),
+        }
+    }
+
+    /// The swarm link of agent `id`.
+    pub fn swarm(&self, id: u32) -> Result<Box<dyn SwarmPort>, OpenError> {
+        Ok(match self {
+            Bus::Iceoryx2(n) => Box::new(SwarmLink::with_node(n, id)?),
+            #[cfg(feature = "zenoh")]
+            Bus::Zenoh(n) => Box::new(n.swarm(id)?),
+        })
+    }
+
+    /// Agent `id`'s receiver of its sense messages.
+    pub fn sense_source(&self, id: u32) -> Result<Box<dyn SenseSource>, OpenError> {
+        Ok(match self {
+            Bus::Iceoryx2(n) => Box::new(SenseSubscriber::open(n, id)?),
+            #[cfg(feature = "zenoh")]
+            Bus::Zenoh(n) => Box::new(n.sense_source(id)?),
+        })
+    }
+
+    /// worldsim's sender of UAV `id`'s sense messages.
+    pub fn sense_sink(&self, id: u32) -> Result<Box<dyn SenseSink>, OpenError> {
+        Ok(match self {
+            Bus::Iceoryx2(n) => Box::new(SensePublisher::open(n, id)?),
+            #[cfg(feature = "zenoh")]
+            Bus::Zenoh(n) => Box::new(n.sense_sink(id)?),
+        })
+    }
+
+    /// Agent `id`'s sender of its setpoints.
+    pub fn command_sink(&self, id: u32) -> Result<Box<dyn CommandSink>, OpenError> {
+        Ok(match self {
+            Bus::Iceoryx2(n) => Box::new(CommandPublisher::open(n, id)?),
+            #[cfg(feature = "zenoh")]
+            Bus::Zenoh(n) => Box::new(n.command_sink(id)?),
+        })
+    }
+
+    /// worldsim's receiver of the setpoints of the UAVs `ids`.
+    pub fn command_source(&self, ids: &[u32]) -> Result<Box<dyn CommandSource>, OpenError> {
+        Ok(match self {
+            Bus::Iceoryx2(n) => Box::new(CommandSubscriber::open(n, ids)?),
+            #[cfg(feature = "zenoh")]
+            Bus::Zenoh(n) => Box::new(n.command_source(ids)?),
+        })
+    }
+
+    /// Agent `id`'s beacons.
+    pub fn beacons(&self, id: u32) -> Result<Box<dyn BeaconPort>, OpenError> {
+        Ok(match self {
+            Bus::Iceoryx2(n) => Box::new(BeaconLink::open(n, id)?),
+            #[cfg(feature = "zenoh")]
+            Bus::Zenoh(n) => Box::new(n.beacons(id)?),
+        })
+    }
+
+    /// Who is alive in the mission.
+    pub fn presence(&self) -> Presence {
+        match self {
+            Bus::Iceoryx2(n) => Presence::Iceoryx2(n.mission().clone()),
+            #[cfg(feature = "zenoh")]
+            Bus::Zenoh(n) => Presence::Zenoh(n.presence()),
+        }
+    }
+}
+
+// The iceoryx2 ports behind the traits (their inherent methods).
+
+impl SwarmPort for SwarmLink {
+    fn rejected(&self) -> RejectCounts {
+        SwarmLink::rejected(self)
+    }
+    fn send_raw(&mut self, bytes: &[u8]) -> Result<(), SendError> {
+        SwarmLink::send_raw(self, bytes)
+    }
+}
+
+impl SenseSource for SenseSubscriber {
+    fn recv(&mut self, timeout: Duration) -> Result<Option<SenseMsg>, RecvError> {
+        SenseSubscriber::recv(self, timeout)
+    }
+    fn rejected(&self) -> u64 {
+        SenseSubscriber::rejected(self)
+    }
+}
+
+impl SenseSink for SensePublisher {
+    fn id(&self) -> u32 {
+        SensePublisher::id(self)
+    }
+    fn send(&self, msg: &SenseMsg) -> Result<(), SendError> {
+        SensePublisher::send(self, msg)
+    }
+}
+
+impl CommandSink for CommandPublisher {
+    fn send(&self, msg: &CommandMsg) -> Result<(), SendError> {
+        CommandPublisher::send(self, msg)
+    }
+}
+
+impl CommandSource for CommandSubscriber {
+    fn recv(&mut self, timeout: Duration) -> Result<Option<CommandMsg>, RecvError> {
+        CommandSubscriber::recv(self, timeout)
+    }
+    fn rejected(&self) -> u64 {
+        CommandSubscriber::rejected(self)
+    }
+}
+
+impl BeaconPort for BeaconLink {
+    fn send(&self, msg: &BeaconMsg) -> Result<(), SendError> {
+        BeaconLink::send(self, msg)
+    }
+    fn recv(&mut self, timeout: Duration) -> Result<Option<BeaconMsg>, RecvError> {
+        BeaconLink::recv(self, timeout)
+    }
+    fn rejected(&self) -> u64 {
+        BeaconLink::rejected(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn transport_names_round_trip() {
+        for t in [Transport::Iceoryx2, Transport::Zenoh] {
+            assert_eq!(t.as_str().parse::<Transport>().unwrap(), t);
+        }
+        assert!("dds".parse::<Transport>().is_err());
+        assert_eq!(Transport::Zenoh.is_built(), cfg!(feature = "zenoh"));
+    }
+
+    #[cfg(not(feature = "zenoh"))]
+    #[test]
+    fn zenoh_without_the_feature_is_a_clear_error() {
+        let opts = BusOptions {
+            transport: Transport::Zenoh,
+            ..BusOptions::iceoryx2(2)
+        };
+        let e = Bus::open("no-zenoh", Role::Agent(0), &opts).unwrap_err();
+        assert!(matches!(e, OpenError::Unavailable(Transport::Zenoh)));
+        assert!(e.to_string().contains("--features"), "{e}");
+    }
+}

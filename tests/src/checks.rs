@@ -1,0 +1,186 @@
+//! Checks the end-to-end tests share (missions, faults, transports): a
+//! safe arrival recomputed from the run's files, the decision columns of
+//! steps.csv, and the survival of agents lost to faults.
+
+use crate::Run;
+use serde_json::Value;
+use std::collections::BTreeSet;
+
+/// A number of summary.json (the test fails when it is missing).
+pub fn f(run: &Run, key: &str) -> f64 {
+    run.summary[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("summary.{key} missing: {}\n{}", run.summary, run.stderr))
+}
+
+/// Goal reached, no collision, no disagreement.
+pub fn assert_safe_arrival(run: &Run) {
+    assert_eq!(
+        run.code, 0,
+        "launcher failed: {}\n{}",
+        run.summary, run.stderr
+    );
+    assert_eq!(run.summary["outcome"], "reached_goal", "{}", run.summary);
+    assert_eq!(f(run, "collisions"), 0.0, "{}", run.summary);
+    assert_eq!(f(run, "disagreements"), 0.0, "{}", run.summary);
+    let uavs = run.summary["uavs"].as_u64().unwrap() as usize;
+    assert_eq!(run.summary["path_length_m"].as_array().unwrap().len(), uavs);
+    // Recomputed from trajectory.csv and world.json: with the separation
+    // filter on (the default) centres stay ≥ 0.5 m apart (d_sep 0.6 m) and
+    // bodies ≥ 0.05 m from obstacles; the thesis's pipeline alone
+    // (`--set safety.enabled=false`) only has to stay clear of contact.
+    let m = crate::margins(&run.out);
+    let filtered = run.summary["safety"]["enabled"] != false;
+    let (sep, clear) = if filtered { (0.5, 0.05) } else { (0.4, 0.0) };
+    assert!(m.separation >= sep, "centres {m:?} (filter {filtered})");
+    assert!(m.clearance >= clear, "clearance {m:?} (filter {filtered})");
+    // No hyperplane dropped at a union's row cap: none in any agent's step
+    // record, and the summary says so.
+    let steps = std::fs::read_to_string(run.out.join("agent_steps.jsonl")).unwrap();
+    let capped = steps
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|r| {
+            r["events"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|e| e["kind"] == "union_rows_dropped")
+        })
+        .count();
+    assert_eq!(capped, 0);
+    assert_eq!(run.summary["union_rows_dropped"], 0, "{}", run.summary);
+}
+
+/// Decision columns of steps.csv (everything but the timing).
+pub fn decisions(run: &Run) -> Vec<Vec<String>> {
+    const KEYS: [&str; 12] = [
+        "step",
+        "group",
+        "members",
+        "split",
+        "heading_deg",
+        "waypoint_x",
+        "waypoint_y",
+        "waypoint_z",
+        "size",
+        "rotation",
+        "shape",
+        "hyperplanes",
+    ];
+    run.steps()
+        .iter()
+        .map(|r| KEYS.iter().map(|k| r[*k].clone()).collect())
+        .collect()
+}
+
+/// `comms.peer_timeout_ms` of the fault tests' scenarios (the default).
+pub const PEER_TIMEOUT_MS: f64 = 1000.0;
+/// Sanity bound on fault → drop wall time: the launcher's own deadline
+/// for agents to notice a loss (3 × peer timeout + 2 s); a drop later
+/// than that means detection is broken, not that the machine is busy.
+pub const DROP_SANITY_MS: f64 = 3.0 * PEER_TIMEOUT_MS + 2000.0;
+
+/// Every agent step record (agent_steps.jsonl).
+pub fn agent_steps(run: &Run) -> Vec<Value> {
+    std::fs::read_to_string(run.out.join("agent_steps.jsonl"))
+        .expect("agent_steps.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json line"))
+        .collect()
+}
+
+/// The agent ids of a step event of `kind` (`{"kind": "lost", "agents":
+/// [1, 3], …}`: the agreed drop); none for an event of another kind.
+pub fn event_ids(event: &Value, kind: &str) -> Vec<u32> {
+    if event["kind"] != kind {
+        return Vec::new();
+    }
+    event["agents"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{kind} event without agents: {event}"))
+        .iter()
+        .map(|v| v.as_u64().unwrap() as u32)
+        .collect()
+}
+
+/// How an agent was lost: SIGKILL (its node is dead at once) or SIGSTOP
+/// (alive but silent until the heartbeat deadline).
+#[derive(Clone, Copy, PartialEq)]
+pub enum Fault {
+    /// SIGKILL.
+    Kill,
+    /// SIGSTOP.
+    Stop,
+}
+
+/// Goal reached, no collision, no disagreement, the `lost` agents (and
+/// only they) lost, each dropped by every survivor at one step, after
+/// which no survivor names it as a member. A killed agent is dropped at
+/// the first step it sends nothing in: after the last step it reported
+/// (`L`), and at the latest at `L + 2` (it may have sent part of `L + 1`
+/// before it died).
+pub fn assert_survived(run: &Run, lost: &[u32], fault: Fault) {
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal", "{s}");
+    assert_eq!(s["collisions"], 0, "{s}");
+    assert_eq!(s["disagreements"], 0, "{s}");
+    let got: Vec<u32> = s["agents_lost"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap() as u32)
+        .collect();
+    assert_eq!(got, lost, "{s}");
+    let steps = agent_steps(run);
+    for loss in s["agents_lost_at"].as_array().unwrap() {
+        let id = loss["id"].as_u64().unwrap() as u32;
+        let dropped = loss["dropped_step"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("agent {id} never dropped: {s}"));
+        let ms = loss["fault_to_drop_ms"].as_f64().unwrap();
+        assert!(
+            ms <= DROP_SANITY_MS,
+            "agent {id} dropped {ms} ms after the fault: {s}"
+        );
+        assert!(dropped >= loss["fault_step"].as_u64().unwrap());
+        if fault == Fault::Kill {
+            let last = steps
+                .iter()
+                .filter(|r| r["id"].as_u64() == Some(u64::from(id)))
+                .map(|r| r["step"].as_u64().unwrap())
+                .max()
+                .unwrap_or(0);
+            assert!(
+                (last + 1..=last + 2).contains(&dropped),
+                "agent {id} last reported step {last}, dropped at {dropped}: {s}"
+            );
+        }
+        // Every survivor reports the drop at the same step …
+        let reporters: BTreeSet<u64> = steps
+            .iter()
+            .filter(|r| {
+                r["events"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|e| event_ids(e, "lost").contains(&id))
+            })
+            .map(|r| r["step"].as_u64().unwrap())
+            .collect();
+        assert_eq!(reporters, BTreeSet::from([dropped]), "agent {id}");
+        // … and no one counts it as a member afterwards.
+        for r in steps
+            .iter()
+            .filter(|r| r["step"].as_u64().unwrap() > dropped)
+        {
+            let members = r["members"].as_array().unwrap();
+            assert!(
+                !members.iter().any(|m| m.as_u64() == Some(u64::from(id))),
+                "agent {id} still a member: {r}"
+            );
+            assert_ne!(r["id"].as_u64(), Some(u64::from(id)), "{r}");
+        }
+    }
+}
