@@ -10,7 +10,6 @@
 //! [`consensus::LossFlood`] so every survivor removes it at the same step.
 
 use bus::Presence;
-use bus::liveness::{NodeLiveness, Role};
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
 
@@ -20,23 +19,7 @@ pub fn alive_agents(mission: &Presence, ids: &BTreeSet<u32>) -> BTreeSet<u32> {
     if ids.is_empty() {
         return BTreeSet::new();
     }
-    match alive(mission) {
-        Some(a) => ids.intersection(&a).copied().collect(),
-        None => ids.clone(),
-    }
-}
-
-fn alive(mission: &Presence) -> Option<BTreeSet<u32>> {
-    mission.list_nodes().ok().map(|nodes| {
-        nodes
-            .into_iter()
-            .filter(|n| n.state == NodeLiveness::Alive)
-            .filter_map(|n| match n.role {
-                Some(Role::Agent(i)) => Some(i),
-                _ => None,
-            })
-            .collect()
-    })
+    mission.alive_agents(ids).unwrap_or_else(|| ids.clone())
 }
 
 /// Steps in a row a peer may be absent from the agreed view (its cost row
@@ -143,7 +126,7 @@ impl PeerWatch {
         if absent.is_empty() {
             return BTreeSet::new();
         }
-        let alive = alive(mission);
+        let alive = mission.alive_agents(absent);
         absent
             .iter()
             .copied()

@@ -319,14 +319,6 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
     }
     let world_step = Arc::new(AtomicU64::new(0));
     let links = Links::new(plan)?;
-    let flood = plan.flood.map(|rate| {
-        Flood::start(
-            &plan.mission_id,
-            rate,
-            world_step.clone(),
-            links.flood_options(plan),
-        )
-    });
     let mut world_args = common_args(plan);
     world_args.extend(["--out".to_string(), plan.out.display().to_string()]);
     world_args.extend(links.args(None));
@@ -347,6 +339,15 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
             &plan.out.join(format!("logs/agent-{id}.log")),
         )?;
     }
+    // After the children: over Zenoh the flood connects to their endpoints.
+    let flood = plan.flood.map(|rate| {
+        Flood::start(
+            &plan.mission_id,
+            rate,
+            world_step.clone(),
+            links.flood_options(plan),
+        )
+    });
     let outcome = supervise(
         plan,
         &mut children,

@@ -76,12 +76,14 @@ fn forest_over_zenoh_drops_a_killed_agent_within_one_step() {
 
 /// A foreign session floods the Zenoh swarm bus with every kind of
 /// hostile message: the mission completes, and the agents count what
-/// they dropped per reason, as on iceoryx2 (tests/faults.rs).
+/// they dropped per reason, as on iceoryx2 (tests/faults.rs). The forest,
+/// not the three-UAV scenario: the flood's session needs a moment to
+/// link to every process, and the three UAVs arrive within a second.
 #[test]
 fn garbage_flood_over_zenoh_is_dropped_and_counted() {
     let run = launch(
         "zflood",
-        "tests/configs/faults-three.toml",
+        FOREST,
         &["--transport", "zenoh", "--flood", "2000", "--no-mcap"],
     );
     let s = &run.summary;

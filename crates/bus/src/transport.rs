@@ -14,6 +14,7 @@
 //! another mission or UAV, or is longer than the service's limit is dropped
 //! and counted, never returned and never an error.
 
+use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -22,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::beacon::{BeaconLink, BeaconMsg};
 use crate::error::{OpenError, RecvError, SendError};
-use crate::liveness::{LivenessError, NodeInfo};
+use crate::liveness::{LivenessError, NodeInfo, NodeLiveness};
 use crate::mission::MissionId;
 use crate::port::{MissionNode, ServiceSettings};
 use crate::role::Role;
@@ -203,6 +204,47 @@ impl Presence {
             #[cfg(feature = "zenoh")]
             Presence::Zenoh(p) => Ok(p.list()),
         }
+    }
+}
+
+impl Presence {
+    /// Of the agents `ids`, those that may be alive; `None` when the
+    /// transport cannot tell (never give up on a peer for that).
+    ///
+    /// iceoryx2: the agents whose node is `Alive` (nodes appear when the
+    /// process opens the mission, before it sends anything). Zenoh: the
+    /// agents whose token has not been withdrawn — a token not seen yet
+    /// (its link still coming up, or its declaration behind the peer's
+    /// first messages) is not taken for a death.
+    pub fn alive_agents(&self, ids: &BTreeSet<u32>) -> Option<BTreeSet<u32>> {
+        let nodes = self.list_nodes().ok()?;
+        let agent = |n: &NodeInfo| match n.role {
+            Some(Role::Agent(i)) => Some(i),
+            _ => None,
+        };
+        Some(match self {
+            Presence::Iceoryx2(_) => nodes
+                .iter()
+                .filter(|n| n.state == NodeLiveness::Alive)
+                .filter_map(agent)
+                .filter(|i| ids.contains(i))
+                .collect(),
+            #[cfg(feature = "zenoh")]
+            Presence::Zenoh(_) => {
+                let alive: BTreeSet<u32> = nodes
+                    .iter()
+                    .filter(|n| n.state == NodeLiveness::Alive)
+                    .filter_map(agent)
+                    .collect();
+                let dead: BTreeSet<u32> = nodes
+                    .iter()
+                    .filter(|n| n.state == NodeLiveness::Dead)
+                    .filter_map(agent)
+                    .filter(|i| !alive.contains(i))
+                    .collect();
+                ids.difference(&dead).copied().collect()
+            }
+        })
     }
 }
 

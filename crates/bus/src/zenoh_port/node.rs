@@ -19,9 +19,11 @@ use crate::port::ServiceSettings;
 use crate::role::Role;
 use crate::transport::ZenohOptions;
 
-/// How long opening a session waits for each `connect` endpoint before it
-/// goes on and keeps retrying in the background (the processes of a
-/// mission start at once; the start barrier covers late links).
+/// How long a connection attempt to a `connect` endpoint may take before
+/// it is retried (the processes of a mission start at once, so a lower
+/// id may not listen yet). Opening a session does not wait for them
+/// beyond Zenoh's scouting delay (500 ms): the agents' start barrier
+/// waits until every agent hears every other.
 pub const CONNECT_TIMEOUT_MS: u64 = 30_000;
 
 /// First and longest wait between connection attempts (ms).

@@ -103,4 +103,17 @@ mod tests {
         assert_eq!(dead[0].role, Some(Role::Agent(3)));
         assert_eq!(token_tail(&Role::Agent(3), 41), "agent-3/41");
     }
+
+    #[test]
+    fn only_a_withdrawn_token_is_a_dead_agent() {
+        let p = std::sync::Arc::new(ZenohPresence::new("fc/m/node/".into()));
+        p.update("fc/m/node/agent-0/10", SampleKind::Put);
+        p.update("fc/m/node/agent-1/11", SampleKind::Put);
+        p.update("fc/m/node/agent-1/11", SampleKind::Delete);
+        let presence = crate::transport::Presence::Zenoh(p);
+        let ids = [0, 1, 2].into_iter().collect();
+        // 2 was never seen (its link may still be coming up): not dead.
+        let alive = presence.alive_agents(&ids).unwrap();
+        assert_eq!(alive, [0, 2].into_iter().collect());
+    }
 }
