@@ -54,6 +54,12 @@ pub struct RunArgs {
     /// never meet.
     #[arg(long, value_name = "iceoryx2|zenoh")]
     pub transport: Option<String>,
+    /// With `--transport zenoh`: run worldsim and every agent in a Linux
+    /// network namespace of its own (`fc-<mission>-w`, `fc-<mission>-a<i>`),
+    /// joined by veth pairs to one bridge in `fc-<mission>-hub`, as if each
+    /// were a host; deleted on every exit. Needs root.
+    #[arg(long)]
+    pub netns: bool,
     /// Directory holding the `agent` and `worldsim` binaries
     /// (default: the launcher's own directory).
     #[arg(long, env = "FORMATION_BIN_DIR")]

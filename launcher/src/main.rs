@@ -10,6 +10,7 @@ mod children;
 mod cli;
 mod faults;
 mod mission;
+mod netns;
 mod output;
 mod plan;
 mod plots;

@@ -136,6 +136,22 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
             );
         }
     }
+    if args.netns {
+        if scenario.comms.transport != config::Transport::Zenoh {
+            bail!("--netns needs --transport zenoh (iceoryx2 is shared memory on one host)");
+        }
+        if args.flood.is_some() {
+            bail!(
+                "--netns and --flood: the flood runs in the launcher's namespace and cannot reach the mission's"
+            );
+        }
+        // SAFETY: geteuid(2) has no preconditions and cannot fail.
+        if unsafe { libc::geteuid() } != 0 {
+            bail!(
+                "--netns needs root: it creates network namespaces, veth pairs and a bridge (run the launcher as root, or fly without --netns)"
+            );
+        }
+    }
     let progress = args.progress || std::io::stderr().is_terminal();
     Ok(Plan {
         scenario,
@@ -147,6 +163,7 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         faults,
         flood: args.flood,
         mcap: !args.no_mcap,
+        netns: args.netns,
     })
 }
 
@@ -170,14 +187,17 @@ fn alive_nodes(mission: &str, except: Option<i32>) -> Vec<String> {
         .unwrap_or_default()
 }
 
-/// The Zenoh endpoints of a mission's processes on this host: worldsim
-/// and every agent listen on a loopback port of their own; each agent
-/// connects to worldsim and to every agent of a lower id, so the peers
-/// form a full mesh without multicast scouting and no other mission can
-/// reach them. Empty on iceoryx2.
+/// The Zenoh endpoints of a mission's processes: worldsim and every agent
+/// listen on an endpoint of their own — a loopback port on this host, or
+/// their address in their network namespace with `--netns` — and each
+/// agent connects to worldsim and to every agent of a lower id, so the
+/// peers form a full mesh without multicast scouting and no other mission
+/// can reach them. Empty on iceoryx2.
 struct Links {
     /// worldsim's endpoint, then agent 0's, 1's, …
     endpoints: Vec<String>,
+    /// `--netns`: the namespaces, deleted when the links go.
+    netns: Option<crate::netns::Netns>,
 }
 
 impl Links {
@@ -185,15 +205,52 @@ impl Links {
         if plan.transport() != config::Transport::Zenoh {
             return Ok(Self {
                 endpoints: Vec::new(),
+                netns: None,
             });
         }
-        let n = plan.scenario.mission.uavs + 1;
+        let n = plan.scenario.mission.uavs;
+        if plan.netns {
+            let ns = crate::netns::Netns::create(&plan.mission_id, n)?;
+            let endpoints = std::iter::once(None)
+                .chain((0..n as u32).map(Some))
+                .map(|id| ns.endpoint(id))
+                .collect();
+            return Ok(Self {
+                endpoints,
+                netns: Some(ns),
+            });
+        }
         Ok(Self {
-            endpoints: free_loopback_ports(n)?
+            endpoints: free_loopback_ports(n + 1)?
                 .into_iter()
                 .map(|p| format!("tcp/127.0.0.1:{p}"))
                 .collect(),
+            netns: None,
         })
+    }
+
+    /// The program and arguments that start worldsim (`None`) or agent
+    /// `id`: as given, or under `ip netns exec <namespace>` (which execs
+    /// the program, so the child's pid is the program's).
+    fn command(
+        &self,
+        id: Option<u32>,
+        program: PathBuf,
+        args: Vec<String>,
+    ) -> (PathBuf, Vec<String>) {
+        match &self.netns {
+            None => (program, args),
+            Some(ns) => {
+                let mut a = vec![
+                    "netns".to_string(),
+                    "exec".to_string(),
+                    ns.namespace(id),
+                    program.display().to_string(),
+                ];
+                a.extend(args);
+                (PathBuf::from("ip"), a)
+            }
+        }
     }
 
     /// The endpoint of worldsim (`None`) or of agent `id`.
@@ -322,9 +379,10 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
     let mut world_args = common_args(plan);
     world_args.extend(["--out".to_string(), plan.out.display().to_string()]);
     world_args.extend(links.args(None));
+    let (program, world_args) = links.command(None, plan.bin_dir.join("worldsim"), world_args);
     children.spawn(
         Role::World,
-        &plan.bin_dir.join("worldsim"),
+        &program,
         &world_args,
         &plan.out.join("logs/worldsim.log"),
     )?;
@@ -332,9 +390,10 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
         let mut a = common_args(plan);
         a.extend(["--id".to_string(), id.to_string()]);
         a.extend(links.args(Some(id as u32)));
+        let (program, a) = links.command(Some(id as u32), plan.bin_dir.join("agent"), a);
         children.spawn(
             Role::Agent(id as u32),
-            &plan.bin_dir.join("agent"),
+            &program,
             &a,
             &plan.out.join(format!("logs/agent-{id}.log")),
         )?;

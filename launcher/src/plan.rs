@@ -19,6 +19,8 @@ pub struct Plan {
     pub flood: Option<u32>,
     /// Write `flight.mcap` (not `--no-mcap`).
     pub mcap: bool,
+    /// `--netns`: every process in a network namespace of its own.
+    pub netns: bool,
 }
 
 impl Plan {

@@ -21,7 +21,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use swarm_tests::checks::{Fault, PEER_TIMEOUT_MS, agent_steps, assert_survived, event_ids};
-use swarm_tests::{Run, assert_no_leftovers, bin_dir, launch, mission_id, root};
+use swarm_tests::{assert_no_leftovers, bin_dir, launch, mission_id, root};
 
 /// Missions of this file fly one at a time (some spawn launchers
 /// themselves, outside the harness's own lock).

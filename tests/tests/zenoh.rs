@@ -100,3 +100,133 @@ fn garbage_flood_over_zenoh_is_dropped_and_counted() {
         assert!(rej[reason].as_u64().unwrap_or(0) > 0, "{reason}: {rej}");
     }
 }
+
+/// Network namespaces named after a mission (`ip netns list`).
+fn namespaces_of(mission: &str) -> Vec<String> {
+    let out = std::process::Command::new("ip")
+        .args(["netns", "list"])
+        .output()
+        .expect("ip netns list");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| l.contains(&format!("fc-{mission}-")))
+        .map(str::to_string)
+        .collect()
+}
+
+/// Network interfaces of the host's own namespace (`ip -o link`).
+fn host_links() -> Vec<String> {
+    let out = std::process::Command::new("ip")
+        .args(["-o", "link"])
+        .output()
+        .expect("ip -o link");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.split(':').nth(1).map(|n| n.trim().to_string()))
+        .collect()
+}
+
+/// Hosts simulated on one machine: worldsim and each agent in a network
+/// namespace of its own, joined by veth pairs to a bridge in a hub
+/// namespace. The three-UAV mission arrives, and afterwards no namespace
+/// of the mission is left and the host's interfaces are as before
+/// (nothing was created in its namespace). Needs root: without it the
+/// launcher must refuse with exit 2 and say so, which is asserted then
+/// instead (under CI, which runs as root, a missing root fails).
+#[test]
+fn three_uavs_in_network_namespaces_leave_nothing_behind() {
+    let mission = swarm_tests::mission_id("znetns");
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    // SAFETY: geteuid(2) has no preconditions.
+    let root = unsafe { libc_geteuid() } == 0;
+    if !root {
+        swarm_tests::tool_missing("--netns needs root");
+    }
+    let before = host_links();
+    let run = launch(
+        "znetns",
+        "tests/configs/faults-three.toml",
+        &["--transport", "zenoh", "--netns", "--no-mcap"],
+    );
+    if !root {
+        assert_eq!(run.code, 2, "{}", run.stderr);
+        assert!(run.stderr.contains("needs root"), "{}", run.stderr);
+        return;
+    }
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal", "{s}");
+    assert_eq!(s["collisions"], 0);
+    assert_eq!(s["disagreements"], 0);
+    // Every child ran in its own namespace (it logged its endpoint there).
+    let log = std::fs::read_to_string(run.out.join("logs/worldsim.log")).unwrap();
+    assert!(log.contains("10.77.0.1:7447"), "{log}");
+    assert_eq!(namespaces_of(&mission), Vec::<String>::new());
+    assert_eq!(host_links(), before);
+}
+
+unsafe extern "C" {
+    #[link_name = "geteuid"]
+    fn libc_geteuid() -> u32;
+}
+
+/// Ctrl-C in the middle of a mission in network namespaces: the launcher
+/// ends the mission ("Interrupted", exit 1) and still deletes every
+/// namespace; no process of the mission is left.
+#[test]
+fn ctrl_c_in_network_namespaces_leaves_nothing_behind() {
+    use std::io::BufRead;
+    // SAFETY: geteuid(2) has no preconditions.
+    if unsafe { libc_geteuid() } != 0 {
+        swarm_tests::tool_missing("--netns needs root");
+        return;
+    }
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let id = swarm_tests::mission_id("zctrlc");
+    let out = swarm_tests::OutDir(std::env::temp_dir().join(format!("formation-e2e-{id}")));
+    let mut child = std::process::Command::new(swarm_tests::bin_dir().join("launcher"))
+        .arg("run")
+        .arg(swarm_tests::root().join("configs/open-field.toml"))
+        .args([
+            "--uavs",
+            "24",
+            "--transport",
+            "zenoh",
+            "--netns",
+            "--no-mcap",
+        ])
+        .args(["--mission-id", &id, "--progress", "--out"])
+        .arg(&*out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    while !String::from_utf8_lossy(&seen).contains("step ") {
+        let mut chunk = Vec::new();
+        assert!(
+            err.read_until(b'\r', &mut chunk).unwrap() > 0,
+            "mission ended early: {}",
+            String::from_utf8_lossy(&seen)
+        );
+        seen.extend_from_slice(&chunk);
+    }
+    assert!(!namespaces_of(&id).is_empty(), "no namespace while flying");
+    let int = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(int.success());
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(1), "{rest}");
+    assert!(rest.contains("Interrupted"), "{rest}");
+    assert_eq!(namespaces_of(&id), Vec::<String>::new());
+    swarm_tests::assert_no_leftovers(&id);
+}
+
+/// The netns tests fly one at a time (the other tests of this file go
+/// through `launch`, which has its own lock).
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());

@@ -4,17 +4,18 @@
 //!
 //! | key expression | who publishes | what |
 //! |---|---|---|
-//! | `fc/<m>/swarm` | every agent | consensus envelopes ([`ZenohSwarmLink`]) |
+//! | `fc/<m>/swarm/<id>` | agent `id` | consensus envelopes ([`ZenohSwarmLink`]) |
 //! | `fc/<m>/sense/<id>` | worldsim | UAV `id`'s state and scan |
 //! | `fc/<m>/cmd/<id>` | agent `id` | its setpoints; worldsim subscribes to `fc/<m>/cmd/*` |
-//! | `fc/<m>/beacon` | every agent | state beacons |
+//! | `fc/<m>/beacon/<id>` | agent `id` | state beacons |
 //! | `fc/<m>/node/<role>/<pid>` | every process | a liveliness token ([`ZenohPresence`]) |
 //!
 //! The payloads are the bytes of [`crate::wire`], checked on receipt as
 //! on iceoryx2 ([`crate::swarm`], [`crate::world`], [`crate::beacon`]).
-//! Publications never loop back into the own session, and they are
-//! dropped, not waited for, when a peer's queue is full (a stopped peer
-//! must not stall the others, as iceoryx2's safe overflow does not).
+//! Every sender publishes on a key of its own, and a receiver queues each
+//! key apart (iceoryx2's per-publisher buffers): a flooding sender evicts
+//! only its own samples. Publications never loop back into the own
+//! session.
 
 mod inbox;
 mod node;

@@ -1,12 +1,17 @@
-//! The swarm bus over Zenoh: [`ZenohSwarmLink`], a [`consensus::Link`] on
-//! `fc/<mission>/swarm` with the checks of [`crate::swarm`] (own sender,
-//! oversized, decode, version, mission; counted in [`RejectCounts`]). The
-//! own publications never come back (remote destinations only), so `own`
-//! counts forged own sender ids alone.
+//! The swarm bus over Zenoh: [`ZenohSwarmLink`], a [`consensus::Link`].
+//! Agent `i` publishes on `fc/<mission>/swarm/<i>` and subscribes to
+//! `fc/<mission>/swarm/*`, one queue per sender key (as iceoryx2 keeps one
+//! per publisher); every received sample gets the checks of
+//! [`crate::swarm`] (own sender, oversized, decode, version, mission;
+//! counted in [`RejectCounts`]). The own publications never come back
+//! (remote destinations only), so `own` counts forged own sender ids
+//! alone. Publications wait for room in a peer's transmit queue rather
+//! than being dropped for it: a round's message must reach every member.
 
 use std::time::Duration;
 
 use consensus::{Envelope, Link, LinkError};
+use zenoh::qos::CongestionControl;
 
 use super::inbox::{Inbox, Outbox};
 use super::node::ZenohNode;
@@ -15,10 +20,11 @@ use crate::swarm::{HEADER_SLACK, RejectCounts, SWARM_SERVICE, classify};
 use crate::transport::SwarmPort;
 use crate::wire;
 
-/// Swarm messages queued per participant before the oldest is dropped
-/// (iceoryx2 queues `swarm_buffer` per publisher; one Zenoh ring holds
-/// every publisher's, and a round's chunks arrive back to back).
-pub const SWARM_QUEUE_PER_PARTICIPANT: usize = 64;
+/// Swarm messages queued per sender before its oldest is dropped
+/// (iceoryx2 queues `swarm_buffer` per publisher and wakes the agent per
+/// sample; here a step's messages of one sender may arrive while the
+/// agent flies its setpoints, so the queue holds several rounds).
+pub const SWARM_QUEUE_PER_SENDER: usize = 64;
 
 /// One agent's link to the swarm bus of its mission over Zenoh.
 #[derive(Debug)]
@@ -36,13 +42,18 @@ impl ZenohSwarmLink {
     pub fn open(node: &ZenohNode, agent_id: u32) -> Result<Self, OpenError> {
         let s = node.settings();
         let key = node.key(SWARM_SERVICE);
-        let participants = s.max_agents + s.extra_participants;
         let inbox = Inbox::open(
             node.session(),
-            key.clone(),
-            SWARM_QUEUE_PER_PARTICIPANT * participants,
+            format!("{key}/*"),
+            SWARM_QUEUE_PER_SENDER,
+            s.max_agents + s.extra_participants,
         )?;
-        let outbox = Outbox::open(node.session(), key, s.swarm_slice_len)?;
+        let outbox = Outbox::open(
+            node.session(),
+            format!("{key}/{agent_id}"),
+            s.swarm_slice_len,
+            CongestionControl::Block,
+        )?;
         Ok(Self {
             inbox,
             outbox,

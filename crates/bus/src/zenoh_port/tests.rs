@@ -117,12 +117,13 @@ fn envelopes_cross_and_hostile_bytes_are_dropped_and_counted() {
     assert_eq!(next(&mut la), back);
     assert_eq!(lb.rejected().total(), 0);
 
-    // Hostile bytes from a raw publisher of a's session without a size
-    // limit, then a valid marker: the same peer's samples arrive in order,
-    // so once the marker is in every hostile sample has been looked at.
+    // Hostile bytes from a raw publisher of a's session on a key of its
+    // own, without a size limit, then a valid marker on the same key: one
+    // key's samples are taken in order, so once the marker is in every
+    // hostile sample has been looked at.
     let raw = a
         .session()
-        .declare_publisher(a.key(SWARM_SERVICE))
+        .declare_publisher(format!("{}/raw", a.key(SWARM_SERVICE)))
         .wait()
         .unwrap();
     let good = wire::encode(&valid).unwrap();
@@ -148,7 +149,7 @@ fn envelopes_cross_and_hostile_bytes_are_dropped_and_counted() {
         raw.put(bytes.clone()).wait().unwrap();
     }
     let marker = envelope(&mission, 0, 14);
-    la.send_envelope(&marker).unwrap();
+    raw.put(wire::encode(&marker).unwrap()).wait().unwrap();
     assert_eq!(next(&mut lb), marker);
     let r = lb.rejected();
     assert_eq!(r.decode, decode_bad.len() as u64, "{r:?}");
@@ -226,6 +227,9 @@ fn world_services_deliver_and_drop_foreign_samples() {
             break;
         }
     }
+    // The other key's sample arrived before the marker (one link, in
+    // order) and may still be queued: look at everything queued.
+    assert_eq!(cmds.recv(Duration::ZERO).unwrap(), None);
     assert_eq!(cmds.rejected(), 2);
 }
 

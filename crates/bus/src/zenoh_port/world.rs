@@ -1,11 +1,17 @@
 //! The world services and the beacons over Zenoh, with the checks of
 //! [`crate::world`] and [`crate::beacon`]: `sense/<id>` (worldsim → agent),
 //! `cmd/<id>` (agent → worldsim, which subscribes to `cmd/*` once and
-//! takes the UAV id from the key) and `beacon` (every agent to every
-//! agent). A message longer than its service's limit is dropped and
-//! counted like one that does not decode (on iceoryx2 it cannot arrive).
+//! takes the UAV id from the key) and `beacon/<id>` (agent `id` to every
+//! agent, which subscribes to `beacon/*`). A message longer than its
+//! service's limit is dropped and counted like one that does not decode
+//! (on iceoryx2 it cannot arrive). Commands wait for room in worldsim's
+//! transmit queue (lockstep waits for every one); sense messages (resent
+//! by worldsim) and beacons (one per setpoint period) are dropped for a
+//! peer whose queue is full.
 
 use std::time::Duration;
+
+use zenoh::qos::CongestionControl;
 
 use super::inbox::{Inbox, Outbox};
 use super::node::ZenohNode;
@@ -17,10 +23,10 @@ use crate::world::{
     CommandMsg, SenseMsg, accept_command, accept_sense, cmd_service, sense_service,
 };
 
-/// Sense messages an agent's ring holds (it reads the newest each tick).
+/// Sense messages an agent's queue holds (it reads each tick's in turn).
 const SENSE_QUEUE: usize = 4;
-/// Messages per participant in the command and beacon rings.
-const QUEUE_PER_PARTICIPANT: usize = 16;
+/// Messages per sender in the command and beacon queues.
+const QUEUE_PER_SENDER: usize = 16;
 
 /// An agent's receiver of its own UAV's sense messages.
 #[derive(Debug)]
@@ -35,7 +41,7 @@ impl ZenohSenseSource {
     /// Subscribes to `sense/<id>`.
     pub fn open(node: &ZenohNode, id: u32) -> Result<Self, OpenError> {
         Ok(Self {
-            inbox: Inbox::open(node.session(), node.key(&sense_service(id)), SENSE_QUEUE)?,
+            inbox: Inbox::open(node.session(), node.key(&sense_service(id)), SENSE_QUEUE, 1)?,
             id,
             max_len: node.settings().sense_slice_len,
             rejected: 0,
@@ -75,6 +81,7 @@ impl ZenohSenseSink {
                 node.session(),
                 node.key(&sense_service(id)),
                 node.settings().sense_slice_len,
+                CongestionControl::Drop,
             )?,
             id,
         })
@@ -104,6 +111,7 @@ impl ZenohCommandSink {
                 node.session(),
                 node.key(&cmd_service(id)),
                 node.settings().cmd_slice_len,
+                CongestionControl::Block,
             )?,
         })
     }
@@ -135,7 +143,8 @@ impl ZenohCommandSource {
             inbox: Inbox::open(
                 node.session(),
                 format!("{prefix}*"),
-                QUEUE_PER_PARTICIPANT * (ids.len() + s.extra_participants),
+                QUEUE_PER_SENDER,
+                ids.len() + s.extra_participants,
             )?,
             prefix,
             ids: ids.to_vec(),
@@ -184,10 +193,16 @@ impl ZenohBeacons {
         Ok(Self {
             inbox: Inbox::open(
                 node.session(),
-                key.clone(),
-                QUEUE_PER_PARTICIPANT * (s.max_agents + s.extra_participants),
+                format!("{key}/*"),
+                QUEUE_PER_SENDER,
+                s.max_agents + s.extra_participants,
             )?,
-            outbox: Outbox::open(node.session(), key, s.beacon_slice_len)?,
+            outbox: Outbox::open(
+                node.session(),
+                format!("{key}/{id}"),
+                s.beacon_slice_len,
+                CongestionControl::Drop,
+            )?,
             id,
             mission: node.mission().hash(),
             rejected: 0,
