@@ -36,6 +36,7 @@ fn decision_columns(run: &Run) -> Vec<Vec<String>> {
 
 #[test]
 fn forest_over_zenoh_takes_the_decisions_of_iceoryx2() {
+    let _t = turn();
     let zenoh = launch("zforest", FOREST, &["--transport", "zenoh", "--no-mcap"]);
     let iox = launch(
         "ziforest",
@@ -65,6 +66,7 @@ fn forest_over_zenoh_takes_the_decisions_of_iceoryx2() {
 
 #[test]
 fn forest_over_zenoh_drops_a_killed_agent_within_one_step() {
+    let _t = turn();
     let run = launch(
         "zkill",
         FOREST,
@@ -81,6 +83,7 @@ fn forest_over_zenoh_drops_a_killed_agent_within_one_step() {
 /// link to every process, and the three UAVs arrive within a second.
 #[test]
 fn garbage_flood_over_zenoh_is_dropped_and_counted() {
+    let _t = turn();
     let run = launch(
         "zflood",
         FOREST,
@@ -136,7 +139,7 @@ fn host_links() -> Vec<String> {
 #[test]
 fn three_uavs_in_network_namespaces_leave_nothing_behind() {
     let mission = swarm_tests::mission_id("znetns");
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _t = turn();
     // SAFETY: geteuid(2) has no preconditions.
     let root = unsafe { libc_geteuid() } == 0;
     if !root {
@@ -181,7 +184,7 @@ fn ctrl_c_in_network_namespaces_leaves_nothing_behind() {
         swarm_tests::tool_missing("--netns needs root");
         return;
     }
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _t = turn();
     let id = swarm_tests::mission_id("zctrlc");
     let out = swarm_tests::OutDir(std::env::temp_dir().join(format!("formation-e2e-{id}")));
     let mut child = std::process::Command::new(swarm_tests::bin_dir().join("launcher"))
@@ -227,6 +230,10 @@ fn ctrl_c_in_network_namespaces_leaves_nothing_behind() {
     swarm_tests::assert_no_leftovers(&id);
 }
 
-/// The netns tests fly one at a time (the other tests of this file go
-/// through `launch`, which has its own lock).
+/// Missions of this file fly one at a time (the Ctrl-C test spawns its
+/// launcher itself, outside the harness's own lock).
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn turn() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
