@@ -99,6 +99,15 @@ pub struct ConsensusArgs {
     /// Round timeout (ms).
     #[arg(long, default_value_t = 2000)]
     pub round_timeout_ms: u64,
+    /// Also run the steps over Zenoh, listening on this endpoint (runs 5
+    /// and 6 of the JSON line: full steps and Alg. 3.1 only). Needs the
+    /// zenoh feature.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_listen: Option<String>,
+    /// With `--zenoh-listen`: endpoints to connect to (the lower ids').
+    /// Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_connect: Vec<String>,
 }
 
 /// `agent bench pingpong`.
@@ -541,13 +550,45 @@ fn consensus_bench(a: &ConsensusArgs) -> Result<()> {
     )?;
     let sock_full = run_steps(&mut sock, a, Dissemination::Full, 3_000_000, mission, false)?;
     let sock_costs = run_steps(&mut sock, a, Dissemination::Delta, 5_000_000, mission, true)?;
-    let runs = vec![
+    // Runs 5-6 over Zenoh (after the sockets, which keep draining).
+    let mut zenoh = None;
+    let mut zenoh_runs = Vec::new();
+    if let Some(listen) = &a.zenoh_listen {
+        let opts = bus::BusOptions {
+            transport: bus::Transport::Zenoh,
+            settings: settings.clone(),
+            zenoh: bus::ZenohOptions {
+                listen: vec![listen.clone()],
+                connect: a.zenoh_connect.clone(),
+                ..bus::ZenohOptions::default()
+            },
+        };
+        let node = bus::Bus::open(&a.mission_id, bus::Role::Agent(a.id), &opts)
+            .map_err(|e| anyhow!("opening the mission on Zenoh: {e}"))?;
+        let mut link = node
+            .swarm(a.id)
+            .map_err(|e| anyhow!("opening the Zenoh swarm bus: {e}"))?;
+        let full = run_steps(
+            &mut link,
+            a,
+            Dissemination::Delta,
+            6_000_000,
+            mission,
+            false,
+        )?;
+        let costs = run_steps(&mut link, a, Dissemination::Delta, 7_000_000, mission, true)?;
+        zenoh_runs.push(stats_json("zenoh", Dissemination::Delta, &full, false));
+        zenoh_runs.push(stats_json("zenoh", Dissemination::Delta, &costs, true));
+        zenoh = Some((node, link));
+    }
+    let mut runs = vec![
         stats_json("iceoryx2", Dissemination::Delta, &iox_full, false),
         stats_json("socket", Dissemination::Delta, &sock_delta, false),
         stats_json("socket", Dissemination::Full, &sock_full, false),
         stats_json("iceoryx2", Dissemination::Delta, &iox_costs, true),
         stats_json("socket", Dissemination::Delta, &sock_costs, true),
     ];
+    runs.extend(zenoh_runs);
     let line = json!({
         "id": a.id,
         "agents": a.agents,
@@ -559,7 +600,10 @@ fn consensus_bench(a: &ConsensusArgs) -> Result<()> {
         "runs": runs,
     });
     println!("{line}");
-    wait_for_stdin_eof(&mut [&mut iox, &mut sock]);
+    match &mut zenoh {
+        Some((_node, link)) => wait_for_stdin_eof(&mut [&mut iox, &mut sock, link]),
+        None => wait_for_stdin_eof(&mut [&mut iox, &mut sock]),
+    }
     Ok(())
 }
 
@@ -929,6 +973,8 @@ mod tests {
             planes_min: 20,
             planes_max: 60,
             round_timeout_ms: 100,
+            zenoh_listen: None,
+            zenoh_connect: Vec::new(),
         };
         // d = 1: one own row (1024 B) and ≤ 66 planes (2640 B) per round,
         // one part each (+1 for packing): 2·2 + 2 = 6.

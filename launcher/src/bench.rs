@@ -75,6 +75,12 @@ pub struct ConsensusArgs {
     /// Directory holding the `agent` binary (default: the launcher's).
     #[arg(long, env = "FORMATION_BIN_DIR")]
     pub bin_dir: Option<PathBuf>,
+    /// `zenoh`: also run the steps over Zenoh (one loopback endpoint per
+    /// agent, a full mesh), beside iceoryx2 and the sockets in the same
+    /// processes; needs a build with the zenoh feature. `iceoryx2` (the
+    /// default): iceoryx2 and sockets only.
+    #[arg(long, value_name = "iceoryx2|zenoh", default_value = "iceoryx2")]
+    pub transport: String,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -445,8 +451,16 @@ fn consensus_n(
     let mission = mission_id("cons", n);
     eprintln!("N = {n}: {n} agents, mission {mission}…");
     let mut g = Group::new(&mission)?;
+    let zenoh: Vec<String> = match a.transport.as_str() {
+        "iceoryx2" => Vec::new(),
+        "zenoh" => crate::mission::free_loopback_ports(n as usize)?
+            .into_iter()
+            .map(|p| format!("tcp/127.0.0.1:{p}"))
+            .collect(),
+        t => bail!("--transport {t}: iceoryx2 or zenoh"),
+    };
     for id in 0..n {
-        let args: Vec<String> = vec![
+        let mut args: Vec<String> = vec![
             "bench".into(),
             "consensus".into(),
             "--id".into(),
@@ -464,6 +478,12 @@ fn consensus_n(
             "--round-timeout-ms".into(),
             a.round_timeout_ms.to_string(),
         ];
+        if let Some(listen) = zenoh.get(id as usize) {
+            args.extend(["--zenoh-listen".into(), listen.clone()]);
+            for lower in &zenoh[..id as usize] {
+                args.extend(["--zenoh-connect".into(), lower.clone()]);
+            }
+        }
         g.spawn(id, agent, &args)?;
     }
     let agents = g.collect(n as usize, Duration::from_secs(7200))?;
@@ -501,12 +521,23 @@ fn summarize(
             .collect()
     };
     let cpu = |run: usize| mean(&run_num(run, "cpu_us")) / steps.max(1) as f64;
-    let lost: f64 = (0..5)
+    // Runs 5-6: over Zenoh (`--transport zenoh`).
+    let zenoh = agents
+        .first()
+        .and_then(|a| a["runs"].as_array())
+        .is_some_and(|r| r.len() > 5);
+    let runs = if zenoh { 7 } else { 5 };
+    let lost: f64 = (0..runs)
         .map(|r| run_num(r, "lost_steps").iter().sum::<f64>())
         .sum();
+    let full_runs: &[usize] = if zenoh { &[0, 1, 2, 5] } else { &[0, 1, 2] };
     let digests: std::collections::BTreeSet<String> = agents
         .iter()
-        .flat_map(|a| (0..3).map(|r| a["runs"][r]["digest"].as_str().unwrap_or("?").to_string()))
+        .flat_map(|a| {
+            full_runs
+                .iter()
+                .map(|&r| a["runs"][r]["digest"].as_str().unwrap_or("?").to_string())
+        })
         .collect();
     let rss: Vec<f64> = agents.iter().map(|a| num(a, "rss_kib")).collect();
     let d = agents
@@ -519,6 +550,17 @@ fn summarize(
         .and_then(|a| a["runs"][0]["rounds_per_step"].as_u64())
         .unwrap_or(0);
     let med = |q: &Value| q["median"].as_f64().unwrap_or(f64::NAN);
+    let zround = quantiles(&gather(agents, 5, "round_us"));
+    let zenoh_fields = zenoh.then(|| {
+        json!({
+            "round_us": zround,
+            "latency_us": quantiles(&gather(agents, 5, "latency_us")),
+            "step_us": quantiles(&gather(agents, 5, "step_us")),
+            "alg31_only_round_us": quantiles(&gather(agents, 6, "round_us")),
+            "cpu_us_per_agent_step": cpu(5),
+            "over_iceoryx2_round": med(&zround) / med(&round),
+        })
+    });
     json!({
         "agents": n,
         "diameter": d,
@@ -558,6 +600,7 @@ fn summarize(
         "rss_kib_max": rss.iter().copied().fold(0.0, f64::max),
         "rss_kib_median": quantiles(&rss)["median"],
         "swarm_buffer": agents.first().map(|a| a["swarm_buffer"].clone()),
+        "zenoh": zenoh_fields,
     })
 }
 
@@ -578,6 +621,21 @@ fn print_row(r: &Value) {
         r["lost_steps"],
         r["agree"],
     );
+    let z = &r["zenoh"];
+    if !z.is_null() {
+        let zq = |k: &str, f: &str| z[k][f].as_f64().unwrap_or(f64::NAN);
+        eprintln!(
+            "  N = {}: Zenoh round {:.0}/{:.0}/{:.0} µs (latency {:.0} µs median), {:.1} × iceoryx2, step {:.0} µs, Alg. 3.1 only {:.0} µs",
+            r["agents"],
+            zq("round_us", "median"),
+            zq("round_us", "p99"),
+            zq("round_us", "max"),
+            zq("latency_us", "median"),
+            z["over_iceoryx2_round"].as_f64().unwrap_or(f64::NAN),
+            zq("step_us", "median"),
+            zq("alg31_only_round_us", "median"),
+        );
+    }
 }
 
 fn print_table(rs: &[Value], payload: u64, hop: f64, hop_sock: &Value) {

@@ -302,7 +302,7 @@ impl Links {
 
 /// `n` TCP ports free on 127.0.0.1 right now (all bound at once, so they
 /// differ, then released for the children to listen on).
-fn free_loopback_ports(n: usize) -> Result<Vec<u16>> {
+pub(crate) fn free_loopback_ports(n: usize) -> Result<Vec<u16>> {
     let listeners = (0..n)
         .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
         .collect::<std::io::Result<Vec<_>>>()

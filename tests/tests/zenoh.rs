@@ -237,3 +237,33 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 fn turn() -> std::sync::MutexGuard<'static, ()> {
     ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
 }
+
+/// `launcher bench consensus --transport zenoh`: the Zenoh runs beside
+/// iceoryx2 and the sockets in the same agent processes, every run
+/// complete (no lost step) and every transport's final digest equal.
+#[test]
+fn consensus_bench_runs_over_zenoh_beside_iceoryx2() {
+    let _t = turn();
+    let json = std::env::temp_dir().join(format!("bench-zenoh-{}.json", std::process::id()));
+    let _ = std::fs::remove_file(&json);
+    let out = std::process::Command::new(swarm_tests::bin_dir().join("launcher"))
+        .args(["bench", "consensus", "--agents", "4", "--rounds", "5"])
+        .args(["--pings", "50", "--transport", "zenoh", "--json"])
+        .arg(&json)
+        .output()
+        .expect("launcher runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let text = std::fs::read_to_string(&json).expect("bench JSON");
+    std::fs::remove_file(&json).unwrap();
+    let rows: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let r = &rows[0];
+    assert_eq!(r["agents"], 4);
+    assert_eq!(r["lost_steps"], 0, "{r}");
+    assert_eq!(r["agree"], true, "{r}");
+    let z = r["zenoh"]["round_us"]["median"]
+        .as_f64()
+        .expect("zenoh rounds");
+    assert!(z > 0.0, "{r}");
+    assert!(stderr.contains("Zenoh round"), "{stderr}");
+}
