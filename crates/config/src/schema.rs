@@ -251,6 +251,7 @@ pub struct Comms {
     /// Time to wait for one consensus round, ms. Default 200.
     pub round_timeout_ms: u64,
     /// Heartbeat deadline after which a peer counts as lost, ms. Default 1000.
+    /// The floor of the deadline actually used: see `pace_factor`.
     pub peer_timeout_ms: u64,
     /// Which transport every process of the mission uses: `"iceoryx2"`
     /// (shared memory, one host; the default) or `"zenoh"` (TCP/UDP, one
@@ -265,6 +266,12 @@ pub struct Comms {
     /// Zenoh only: multicast scouting (peers on the LAN find each other).
     /// Default false, so that concurrent missions never find each other.
     pub zenoh_scouting: bool,
+    /// The peer deadline (and the rounds' patience for live peers, and
+    /// worldsim's wait for a late agent) is at least this many times the
+    /// slowest of the last 20 complete steps' wall time (issue 16: a
+    /// swarm slow everywhere is waited for; a hung peer is still dropped).
+    /// Default 4; 0 keeps `peer_timeout_ms` fixed.
+    pub pace_factor: f64,
 }
 
 impl Default for Comms {
@@ -276,6 +283,7 @@ impl Default for Comms {
             transport: Transport::Iceoryx2,
             zenoh_config: None,
             zenoh_scouting: false,
+            pace_factor: 4.0,
         }
     }
 }
