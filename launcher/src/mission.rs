@@ -97,6 +97,11 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
             .set("mission.seed", &s.to_string())
             .map_err(|e| anyhow::anyhow!("--seed: {e}"))?;
     }
+    if let Some(t) = &args.transport {
+        scenario
+            .set("comms.transport", &format!("\"{t}\""))
+            .map_err(|e| anyhow::anyhow!("--transport: {e}"))?;
+    }
     for kv in &args.set {
         let (key, value) = kv
             .split_once('=')
@@ -138,6 +143,22 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
             );
         }
     }
+    if args.netns {
+        if scenario.comms.transport != config::Transport::Zenoh {
+            bail!("--netns needs --transport zenoh (iceoryx2 is shared memory on one host)");
+        }
+        if args.flood.is_some() {
+            bail!(
+                "--netns and --flood: the flood runs in the launcher's namespace and cannot reach the mission's"
+            );
+        }
+        // SAFETY: geteuid(2) has no preconditions and cannot fail.
+        if unsafe { libc::geteuid() } != 0 {
+            bail!(
+                "--netns needs root: it creates network namespaces, veth pairs and a bridge (run the launcher as root, or fly without --netns)"
+            );
+        }
+    }
     let progress = args.progress || std::io::stderr().is_terminal();
     Ok(Plan {
         scenario,
@@ -149,6 +170,7 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         faults,
         flood: args.flood,
         mcap: !args.no_mcap,
+        netns: args.netns,
     })
 }
 
@@ -170,6 +192,133 @@ fn alive_nodes(mission: &str, except: Option<i32>) -> Vec<String> {
                 .collect()
         })
         .unwrap_or_default()
+}
+
+/// The Zenoh endpoints of a mission's processes: worldsim and every agent
+/// listen on an endpoint of their own — a loopback port on this host, or
+/// their address in their network namespace with `--netns` — and each
+/// agent connects to worldsim and to every agent of a lower id, so the
+/// peers form a full mesh without multicast scouting and no other mission
+/// can reach them. Empty on iceoryx2.
+struct Links {
+    /// worldsim's endpoint, then agent 0's, 1's, …
+    endpoints: Vec<String>,
+    /// `--netns`: the namespaces, deleted when the links go.
+    netns: Option<crate::netns::Netns>,
+}
+
+impl Links {
+    fn new(plan: &Plan) -> Result<Self> {
+        if plan.transport() != config::Transport::Zenoh {
+            return Ok(Self {
+                endpoints: Vec::new(),
+                netns: None,
+            });
+        }
+        let n = plan.scenario.mission.uavs;
+        if plan.netns {
+            let ns = crate::netns::Netns::create(&plan.mission_id, n)?;
+            let endpoints = std::iter::once(None)
+                .chain((0..n as u32).map(Some))
+                .map(|id| ns.endpoint(id))
+                .collect();
+            return Ok(Self {
+                endpoints,
+                netns: Some(ns),
+            });
+        }
+        Ok(Self {
+            endpoints: free_loopback_ports(n + 1)?
+                .into_iter()
+                .map(|p| format!("tcp/127.0.0.1:{p}"))
+                .collect(),
+            netns: None,
+        })
+    }
+
+    /// The program and arguments that start worldsim (`None`) or agent
+    /// `id`: as given, or under `ip netns exec <namespace>` (which execs
+    /// the program, so the child's pid is the program's).
+    fn command(
+        &self,
+        id: Option<u32>,
+        program: PathBuf,
+        args: Vec<String>,
+    ) -> (PathBuf, Vec<String>) {
+        match &self.netns {
+            None => (program, args),
+            Some(ns) => {
+                let mut a = vec![
+                    "netns".to_string(),
+                    "exec".to_string(),
+                    ns.namespace(id),
+                    program.display().to_string(),
+                ];
+                a.extend(args);
+                (PathBuf::from("ip"), a)
+            }
+        }
+    }
+
+    /// The endpoint of worldsim (`None`) or of agent `id`.
+    fn of(&self, id: Option<u32>) -> Option<&String> {
+        self.endpoints.get(id.map_or(0, |i| i as usize + 1))
+    }
+
+    /// What worldsim (`None`: nothing) or agent `id` connects to:
+    /// worldsim's endpoint and those of the agents below `id`.
+    fn connects(&self, id: Option<u32>) -> Vec<String> {
+        match id {
+            Some(i) => self
+                .endpoints
+                .iter()
+                .take(i as usize + 1)
+                .cloned()
+                .collect(),
+            None => Vec::new(),
+        }
+    }
+
+    /// `--zenoh-listen …` and `--zenoh-connect …` of one process.
+    fn args(&self, id: Option<u32>) -> Vec<String> {
+        let mut a = Vec::new();
+        if let Some(e) = self.of(id) {
+            a.extend(["--zenoh-listen".to_string(), e.clone()]);
+        }
+        for e in self.connects(id) {
+            a.extend(["--zenoh-connect".to_string(), e]);
+        }
+        a
+    }
+
+    /// Bus options of the flood: it connects to every process.
+    fn flood_options(&self, plan: &Plan) -> bus::BusOptions {
+        let c = &plan.scenario.comms;
+        bus::BusOptions {
+            transport: c.transport.as_str().parse().unwrap_or_default(),
+            settings: bus::ServiceSettings::for_agents(plan.scenario.mission.uavs),
+            zenoh: bus::ZenohOptions {
+                config_file: c.zenoh_config.clone(),
+                listen: Vec::new(),
+                connect: self.endpoints.clone(),
+                scouting: c.zenoh_scouting,
+            },
+        }
+    }
+}
+
+/// `n` TCP ports free on 127.0.0.1 right now (all bound at once, so they
+/// differ, then released for the children to listen on).
+pub(crate) fn free_loopback_ports(n: usize) -> Result<Vec<u16>> {
+    let listeners = (0..n)
+        .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
+        .collect::<std::io::Result<Vec<_>>>()
+        .context("reserving loopback ports for Zenoh")?;
+    listeners
+        .iter()
+        .map(|l| Ok(l.local_addr()?.port()))
+        .collect::<std::io::Result<Vec<_>>>()
+        .context("reading the reserved ports")
 }
 
 fn timestamp() -> String {
@@ -233,27 +382,38 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
         return Ok(None);
     }
     let world_step = Arc::new(AtomicU64::new(0));
-    let flood = plan
-        .flood
-        .map(|rate| Flood::start(&plan.mission_id, n, rate, world_step.clone()));
+    let links = Links::new(plan)?;
     let mut world_args = common_args(plan);
     world_args.extend(["--out".to_string(), plan.out.display().to_string()]);
+    world_args.extend(links.args(None));
+    let (program, world_args) = links.command(None, plan.bin_dir.join("worldsim"), world_args);
     children.spawn(
         Role::World,
-        &plan.bin_dir.join("worldsim"),
+        &program,
         &world_args,
         &plan.out.join("logs/worldsim.log"),
     )?;
     for id in 0..n {
         let mut a = common_args(plan);
         a.extend(["--id".to_string(), id.to_string()]);
+        a.extend(links.args(Some(id as u32)));
+        let (program, a) = links.command(Some(id as u32), plan.bin_dir.join("agent"), a);
         children.spawn(
             Role::Agent(id as u32),
-            &plan.bin_dir.join("agent"),
+            &program,
             &a,
             &plan.out.join(format!("logs/agent-{id}.log")),
         )?;
     }
+    // After the children: over Zenoh the flood connects to their endpoints.
+    let flood = plan.flood.map(|rate| {
+        Flood::start(
+            &plan.mission_id,
+            rate,
+            world_step.clone(),
+            links.flood_options(plan),
+        )
+    });
     let outcome = supervise(
         plan,
         &mut children,

@@ -19,4 +19,13 @@ pub struct Plan {
     pub flood: Option<u32>,
     /// Write `flight.mcap` (not `--no-mcap`).
     pub mcap: bool,
+    /// `--netns`: every process in a network namespace of its own.
+    pub netns: bool,
+}
+
+impl Plan {
+    /// The mission's transport (`comms.transport`, `--transport`).
+    pub fn transport(&self) -> config::Transport {
+        self.scenario.comms.transport
+    }
 }

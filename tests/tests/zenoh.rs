@@ -1,0 +1,269 @@
+//! The Zenoh transport end to end (issue 15; built with `--features
+//! swarm-tests/zenoh`, which also puts Zenoh into the binaries): the real
+//! launcher flies the forest over Zenoh and over iceoryx2, and the two
+//! flights must take the very same decisions; an agent killed over Zenoh
+//! must be dropped as on iceoryx2; hostile bytes on the Zenoh swarm bus
+//! are dropped and counted. The harness checks that no process and no
+//! file of any mission is left behind.
+//!
+//! Over Zenoh the launcher gives every process its own loopback endpoint
+//! (worldsim listens, the agents connect to it and to each other) and
+//! multicast scouting is off, so these missions cannot meet another test's.
+
+use swarm_tests::checks::{Fault, assert_safe_arrival, assert_survived, decisions, f};
+use swarm_tests::{Run, launch};
+
+const FOREST: &str = "configs/forest.toml";
+
+/// The steps.csv columns the brief of issue 15 names (a transport must not
+/// change a single one), with the step and group they belong to.
+fn decision_columns(run: &Run) -> Vec<Vec<String>> {
+    const KEYS: [&str; 8] = [
+        "step",
+        "group",
+        "members",
+        "split",
+        "heading_deg",
+        "size",
+        "rotation",
+        "shape",
+    ];
+    run.steps()
+        .iter()
+        .map(|r| KEYS.iter().map(|k| r[*k].clone()).collect())
+        .collect()
+}
+
+#[test]
+fn forest_over_zenoh_takes_the_decisions_of_iceoryx2() {
+    let _t = turn();
+    let zenoh = launch("zforest", FOREST, &["--transport", "zenoh", "--no-mcap"]);
+    let iox = launch(
+        "ziforest",
+        FOREST,
+        &["--transport", "iceoryx2", "--no-mcap"],
+    );
+    assert_safe_arrival(&zenoh);
+    assert_safe_arrival(&iox);
+    assert!(f(&zenoh, "splits") >= 1.0, "{}", zenoh.summary);
+    assert!(f(&zenoh, "merges") >= 1.0, "{}", zenoh.summary);
+    let (a, b) = (decision_columns(&zenoh), decision_columns(&iox));
+    assert!(a.len() > 60, "only {} rows over Zenoh", a.len());
+    for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+        assert_eq!(x, y, "steps.csv row {i}: Zenoh ≠ iceoryx2");
+    }
+    assert_eq!(
+        a.len(),
+        b.len(),
+        "rows: Zenoh {} ≠ iceoryx2 {}",
+        a.len(),
+        b.len()
+    );
+    // Lockstep with every message delivered: the waypoints and hyperplane
+    // counts agree too.
+    assert_eq!(decisions(&zenoh), decisions(&iox));
+}
+
+#[test]
+fn forest_over_zenoh_drops_a_killed_agent_within_one_step() {
+    let _t = turn();
+    let run = launch(
+        "zkill",
+        FOREST,
+        &["--transport", "zenoh", "--kill", "1@step:5", "--no-mcap"],
+    );
+    assert_survived(&run, &[1], Fault::Kill);
+    assert_eq!(run.summary["faults"][0]["step"], 5);
+}
+
+/// A foreign session floods the Zenoh swarm bus with every kind of
+/// hostile message: the mission completes, and the agents count what
+/// they dropped per reason, as on iceoryx2 (tests/faults.rs). The forest,
+/// not the three-UAV scenario: the flood's session needs a moment to
+/// link to every process, and the three UAVs arrive within a second.
+#[test]
+fn garbage_flood_over_zenoh_is_dropped_and_counted() {
+    let _t = turn();
+    let run = launch(
+        "zflood",
+        FOREST,
+        &["--transport", "zenoh", "--flood", "2000", "--no-mcap"],
+    );
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal");
+    assert_eq!(s["collisions"], 0);
+    assert_eq!(s["disagreements"], 0);
+    assert_eq!(s["agents_lost"], serde_json::json!([]));
+    let sent: std::collections::BTreeMap<String, u64> =
+        serde_json::from_value(s["injected_messages"].clone()).unwrap();
+    assert!(sent.values().sum::<u64>() > 200, "{sent:?}");
+    let rej = &s["rejected_messages"];
+    for reason in ["decode", "version", "mission"] {
+        assert!(rej[reason].as_u64().unwrap_or(0) > 0, "{reason}: {rej}");
+    }
+}
+
+/// Network namespaces named after a mission (`ip netns list`).
+fn namespaces_of(mission: &str) -> Vec<String> {
+    let out = std::process::Command::new("ip")
+        .args(["netns", "list"])
+        .output()
+        .expect("ip netns list");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| l.contains(&format!("fc-{mission}-")))
+        .map(str::to_string)
+        .collect()
+}
+
+/// Network interfaces of the host's own namespace (`ip -o link`).
+fn host_links() -> Vec<String> {
+    let out = std::process::Command::new("ip")
+        .args(["-o", "link"])
+        .output()
+        .expect("ip -o link");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.split(':').nth(1).map(|n| n.trim().to_string()))
+        .collect()
+}
+
+/// Hosts simulated on one machine: worldsim and each agent in a network
+/// namespace of its own, joined by veth pairs to a bridge in a hub
+/// namespace. The three-UAV mission arrives, and afterwards no namespace
+/// of the mission is left and the host's interfaces are as before
+/// (nothing was created in its namespace). Needs root: without it the
+/// launcher must refuse with exit 2 and say so, which is asserted then
+/// instead (under CI, which runs as root, a missing root fails).
+#[test]
+fn three_uavs_in_network_namespaces_leave_nothing_behind() {
+    let mission = swarm_tests::mission_id("znetns");
+    let _t = turn();
+    // SAFETY: geteuid(2) has no preconditions.
+    let root = unsafe { libc_geteuid() } == 0;
+    if !root {
+        swarm_tests::tool_missing("--netns needs root");
+    }
+    let before = host_links();
+    let run = launch(
+        "znetns",
+        "tests/configs/faults-three.toml",
+        &["--transport", "zenoh", "--netns", "--no-mcap"],
+    );
+    if !root {
+        assert_eq!(run.code, 2, "{}", run.stderr);
+        assert!(run.stderr.contains("needs root"), "{}", run.stderr);
+        return;
+    }
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal", "{s}");
+    assert_eq!(s["collisions"], 0);
+    assert_eq!(s["disagreements"], 0);
+    // Every child ran in its own namespace (it logged its endpoint there).
+    let log = std::fs::read_to_string(run.out.join("logs/worldsim.log")).unwrap();
+    assert!(log.contains("10.77.0.1:7447"), "{log}");
+    assert_eq!(namespaces_of(&mission), Vec::<String>::new());
+    assert_eq!(host_links(), before);
+}
+
+unsafe extern "C" {
+    #[link_name = "geteuid"]
+    fn libc_geteuid() -> u32;
+}
+
+/// Ctrl-C in the middle of a mission in network namespaces: the launcher
+/// ends the mission ("Interrupted", exit 1) and still deletes every
+/// namespace; no process of the mission is left.
+#[test]
+fn ctrl_c_in_network_namespaces_leaves_nothing_behind() {
+    use std::io::BufRead;
+    // SAFETY: geteuid(2) has no preconditions.
+    if unsafe { libc_geteuid() } != 0 {
+        swarm_tests::tool_missing("--netns needs root");
+        return;
+    }
+    let _t = turn();
+    let id = swarm_tests::mission_id("zctrlc");
+    let out = swarm_tests::OutDir(std::env::temp_dir().join(format!("formation-e2e-{id}")));
+    let mut child = std::process::Command::new(swarm_tests::bin_dir().join("launcher"))
+        .arg("run")
+        .arg(swarm_tests::root().join("configs/open-field.toml"))
+        .args([
+            "--uavs",
+            "24",
+            "--transport",
+            "zenoh",
+            "--netns",
+            "--no-mcap",
+        ])
+        .args(["--mission-id", &id, "--progress", "--out"])
+        .arg(&*out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    while !String::from_utf8_lossy(&seen).contains("step ") {
+        let mut chunk = Vec::new();
+        assert!(
+            err.read_until(b'\r', &mut chunk).unwrap() > 0,
+            "mission ended early: {}",
+            String::from_utf8_lossy(&seen)
+        );
+        seen.extend_from_slice(&chunk);
+    }
+    assert!(!namespaces_of(&id).is_empty(), "no namespace while flying");
+    let int = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(int.success());
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(1), "{rest}");
+    assert!(rest.contains("Interrupted"), "{rest}");
+    assert_eq!(namespaces_of(&id), Vec::<String>::new());
+    swarm_tests::assert_no_leftovers(&id);
+}
+
+/// Missions of this file fly one at a time (the Ctrl-C test spawns its
+/// launcher itself, outside the harness's own lock).
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn turn() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// `launcher bench consensus --transport zenoh`: the Zenoh runs beside
+/// iceoryx2 and the sockets in the same agent processes, every run
+/// complete (no lost step) and every transport's final digest equal.
+#[test]
+fn consensus_bench_runs_over_zenoh_beside_iceoryx2() {
+    let _t = turn();
+    let json = std::env::temp_dir().join(format!("bench-zenoh-{}.json", std::process::id()));
+    let _ = std::fs::remove_file(&json);
+    let out = std::process::Command::new(swarm_tests::bin_dir().join("launcher"))
+        .args(["bench", "consensus", "--agents", "4", "--rounds", "5"])
+        .args(["--pings", "50", "--transport", "zenoh", "--json"])
+        .arg(&json)
+        .output()
+        .expect("launcher runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let text = std::fs::read_to_string(&json).expect("bench JSON");
+    std::fs::remove_file(&json).unwrap();
+    let rows: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let r = &rows[0];
+    assert_eq!(r["agents"], 4);
+    assert_eq!(r["lost_steps"], 0, "{r}");
+    assert_eq!(r["agree"], true, "{r}");
+    let z = r["zenoh"]["round_us"]["median"]
+        .as_f64()
+        .expect("zenoh rounds");
+    assert!(z > 0.0, "{r}");
+    assert!(stderr.contains("Zenoh round"), "{stderr}");
+}
