@@ -215,7 +215,7 @@ struct Verdict {
     own_differs: bool,
     /// Members whose digest differed from the resolved one.
     disagreeing: BTreeSet<u32>,
-    /// Members whose digest did not arrive.
+    /// Members whose digest did not arrive and whose process is alive.
     missing: BTreeSet<u32>,
 }
 
@@ -680,7 +680,11 @@ impl Agent<'_> {
         let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
         cx.busy += t.elapsed();
         cx.stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
-        let verdict = self.decision(&mut cx, &fd, prev, &present, aim.digest())?;
+        let mut verdict = self.decision(&mut cx, &fd, prev, &present, aim.digest())?;
+        // A member whose process is dead commands nothing: its missing
+        // digest cannot lead to divergent commands (a kill mid-step must
+        // not hold the survivors).
+        verdict.missing = crate::peers::alive_agents(&self.mission, &verdict.missing);
         let lost = self.membership_change(&mut cx, swarm, &present, &others)?;
         if bus::signals::continued() && !stop_requested() {
             return Ok(None);
