@@ -504,11 +504,7 @@ impl Agent<'_> {
             };
             let every = Duration::from_millis(self.s.comms.round_timeout_ms);
             let (link, inbox) = (&mut self.link, &self.inbox);
-            let mut resend = || {
-                consensus::round::resend_previous(link, inbox)
-                    .map(|_| ())
-                    .map_err(|e| anyhow!("{e}"))
-            };
+            let mut resend = || resend_last_round(link, inbox);
             let (end, record) =
                 self.setpoints
                     .fly(&mut self.vehicle, &period, (every, &mut resend))?;
@@ -530,11 +526,7 @@ impl Agent<'_> {
             step += 1;
             let every = Duration::from_millis(self.s.comms.round_timeout_ms);
             let (link, inbox) = (&mut self.link, &self.inbox);
-            let mut resend = || {
-                consensus::round::resend_previous(link, inbox)
-                    .map(|_| ())
-                    .map_err(|e| anyhow!("{e}"))
-            };
+            let mut resend = || resend_last_round(link, inbox);
             msg = match self
                 .vehicle
                 .state((step, 0), budget, (every, &mut resend))?
@@ -1231,6 +1223,14 @@ impl Agent<'_> {
         self.path_held = target.is_none() && !fd.targets.is_empty();
         target.map(Into::into)
     }
+}
+
+/// While waiting for the simulator: the last round's envelopes again, on a
+/// link that may lose them ([`consensus::round::resend_previous`]).
+fn resend_last_round(link: &mut impl Link, inbox: &Inbox) -> Result<()> {
+    consensus::round::resend_previous(link, inbox)
+        .map(|_| ())
+        .map_err(|e| anyhow!("{e}"))
 }
 
 /// The rows an agent contributes to the union when its own IRIS failed
