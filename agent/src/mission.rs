@@ -147,6 +147,10 @@ struct Agent<'a> {
     pace: consensus::Pace,
     /// This step's longest wait for a neighbour that answered (µs).
     step_wait_us: u64,
+    /// What `comms.link_faults` dropped so far (`None`: no link faults).
+    faults: Option<bus::impair::FaultCounters>,
+    /// Drops already reported in an earlier step's record.
+    link_dropped: u64,
 }
 
 /// See [`Agent::memory`].
@@ -175,6 +179,8 @@ impl GroupMemory {
 struct Rounds {
     wall_us: Vec<u64>,
     latency_us: Vec<u64>,
+    /// Rounds sent again (`ExchangeReport::resent`).
+    resent: u64,
 }
 
 /// Why the agent leaves, typed for the launcher, with a sentence for people.
@@ -272,8 +278,19 @@ pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()
     let link = node
         .swarm(id)
         .map_err(|e| anyhow!("opening the swarm bus: {e}"))?;
+    let beacons = node
+        .beacons(id)
+        .map_err(|e| anyhow!("opening the beacon service: {e}"))?;
+    let (link, beacons, faults) = match &s.comms.link_faults {
+        Some(f) => {
+            tracing::info!("agent {id}: link faults {f} on every receipt");
+            let (link, beacons, counters) = bus::impair::impair(f, id, link, beacons);
+            (link, beacons, Some(counters))
+        }
+        None => (link, beacons, None),
+    };
     let vehicle = Vehicle::open(&node, id)?;
-    let setpoints = SetpointLoop::open(s, &node, id, params::safety(s))?;
+    let setpoints = SetpointLoop::open(s, &node, id, beacons, params::safety(s))?;
     let planner = params::planner(s);
     let mut a = Agent {
         s,
@@ -297,6 +314,8 @@ pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()
         memory: GroupMemory::new(s, &planner)?,
         pace: consensus::Pace::new(s.comms.pace_factor),
         step_wait_us: 0,
+        faults,
+        link_dropped: 0,
     };
     let exit = match a.run() {
         Ok(r) => r,
@@ -334,6 +353,15 @@ impl Agent<'_> {
             reason,
             rejected,
         });
+    }
+
+    /// Receipts the link faults dropped since the previous step's record.
+    fn link_dropped_since_last(&mut self) -> u64 {
+        let Some(c) = &self.faults else { return 0 };
+        let total = c.envelopes_dropped() + c.beacons_dropped();
+        let new = total.saturating_sub(self.link_dropped);
+        self.link_dropped = total;
+        new
     }
 
     fn count(&mut self, report: &consensus::ExchangeReport) {
@@ -587,6 +615,7 @@ impl Agent<'_> {
         drop(ctx);
         cx.rounds.wall_us.extend(&report.round_us);
         cx.rounds.latency_us.extend(&report.latency_us);
+        cx.rounds.resent += report.resent;
         self.count(&report);
         self.peers.heard(heard);
         self.peers.missed(report.missing.iter().copied());
@@ -741,6 +770,8 @@ impl Agent<'_> {
             events: cx.events,
             target,
             region: region::to_rows(&merged),
+            resent_rounds: cx.rounds.resent,
+            link_dropped: self.link_dropped_since_last(),
         })));
         let next_formation = if reassign { None } else { Some(fd.state) };
         self.prev_t = Some(msg.t);

@@ -50,6 +50,21 @@ const BODY_SLACK: f64 = 0.03;
 /// of theirs can bind within a planning period.
 const FILTER_RANGE: f64 = 10.0;
 
+/// How long a tick waits for the live peers' beacons: a round timeout,
+/// or on a lossy link (`comms.link_faults`) twice the longest delay plus
+/// 20 ms, when that is shorter. A lost beacon is common there (2 % of 5
+/// peers at 20 Hz is two a second), and waiting a round timeout for each
+/// stalled the whole lockstep; the peer is then flown around where its
+/// last beacon put it, inflated by its age (`formation::safety`), which
+/// is what a lost beacon means anyway.
+fn beacon_timeout(s: &config::Scenario) -> Duration {
+    let round = Duration::from_millis(s.comms.round_timeout_ms);
+    match &s.comms.link_faults {
+        Some(f) if f.loses() => round.min(2 * (f.delay + f.jitter) + Duration::from_millis(20)),
+        _ => round,
+    }
+}
+
 /// What the planning step hands the setpoint loop.
 pub struct Period<'a> {
     /// Planning step.
@@ -104,11 +119,9 @@ impl SetpointLoop {
         s: &config::Scenario,
         node: &bus::Bus,
         id: u32,
+        beacons: Box<dyn BeaconPort>,
         settings: SafetySettings,
     ) -> Result<Self> {
-        let beacons = node
-            .beacons(id)
-            .map_err(|e| anyhow!("opening the beacon service: {e}"))?;
         let ticks = s.setpoint_ticks();
         Ok(Self {
             id,
@@ -121,7 +134,7 @@ impl SetpointLoop {
             tick_s: s.planning_period() / f64::from(ticks),
             controller: crate::params::controller(s),
             radius: s.vehicle.radius,
-            beacon_timeout: Duration::from_millis(s.comms.round_timeout_ms),
+            beacon_timeout: beacon_timeout(s),
             state_budget: Duration::from_millis(s.comms.peer_timeout_ms),
             latest: BTreeMap::new(),
             silent: BTreeSet::new(),

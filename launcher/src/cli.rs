@@ -60,6 +60,13 @@ pub struct RunArgs {
     /// were a host; deleted on every exit. Needs root.
     #[arg(long)]
     pub netns: bool,
+    /// Impair every agent's receipts of swarm traffic (rounds and
+    /// beacons) on either transport, in user space:
+    /// `delay=20ms,jitter=5ms,loss=2%[,seed=S]` (each part optional; sets
+    /// `comms.link_faults`). Reproducible from the seed; counted in
+    /// summary.json (`link_dropped`, `resent_rounds`).
+    #[arg(long, value_name = "delay=MS,jitter=MS,loss=P%[,seed=S]")]
+    pub link_faults: Option<String>,
     /// Directory holding the `agent` and `worldsim` binaries
     /// (default: the launcher's own directory).
     #[arg(long, env = "FORMATION_BIN_DIR")]

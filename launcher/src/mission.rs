@@ -102,6 +102,15 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
             .set("comms.transport", &format!("\"{t}\""))
             .map_err(|e| anyhow::anyhow!("--transport: {e}"))?;
     }
+    if let Some(f) = &args.link_faults {
+        // Parsed here for a message naming the flag, not the key.
+        let f: consensus::LinkFaults = f
+            .parse()
+            .map_err(|e| anyhow::anyhow!("--link-faults {f}: {e}"))?;
+        scenario
+            .set("comms.link_faults", &format!("\"{f}\""))
+            .map_err(|e| anyhow::anyhow!("--link-faults: {e}"))?;
+    }
     for kv in &args.set {
         let (key, value) = kv
             .split_once('=')

@@ -325,6 +325,14 @@ impl Flight {
             .sum()
     }
 
+    /// Link-fault drops and resent rounds, summed over every agent step of
+    /// the flight.
+    fn link_record(&self) -> (u64, u64) {
+        self.agent_steps.values().fold((0, 0), |(d, r), s| {
+            (d + s.link_dropped, r + s.resent_rounds)
+        })
+    }
+
     /// One record per (step, group): the smallest-id member that reported.
     fn group_rows(&self) -> Vec<&AgentStep> {
         let mut seen = BTreeSet::new();
@@ -450,6 +458,9 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
         faults: flight.faults.iter().map(|f| f.0.clone()).collect(),
         injected_messages: flight.injected.clone(),
         union_rows_dropped: flight.union_rows_dropped(),
+        link_faults: s.comms.link_faults.map(|f| f.to_string()),
+        link_dropped: flight.link_record().0,
+        resent_rounds: flight.link_record().1,
     };
     let json = serde_json::to_string_pretty(&summary)?;
     std::fs::write(plan.out.join("summary.json"), json + "\n").context("writing summary.json")?;

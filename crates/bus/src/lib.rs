@@ -12,6 +12,7 @@
 
 pub mod beacon;
 pub mod error;
+pub mod impair;
 pub mod liveness;
 pub mod mission;
 pub mod port;

@@ -141,6 +141,9 @@ impl Link for Box<dyn SwarmPort> {
     fn max_message_len(&self) -> usize {
         (**self).max_message_len()
     }
+    fn may_lose(&self) -> bool {
+        (**self).may_lose()
+    }
 }
 
 /// An agent's receiver of its own UAV's [`SenseMsg`].

@@ -272,6 +272,12 @@ pub struct Comms {
     /// swarm slow everywhere is waited for; a hung peer is still dropped).
     /// Default 4; 0 keeps `peer_timeout_ms` fixed.
     pub pace_factor: f64,
+    /// Link faults on every agent's receipts of swarm traffic (rounds and
+    /// beacons), in user space over either transport:
+    /// `"delay=20ms,jitter=5ms,loss=2%,seed=7"` (issue 15; all parts
+    /// optional). Default none: the transport as it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub link_faults: Option<consensus::LinkFaults>,
 }
 
 impl Default for Comms {
@@ -284,6 +290,7 @@ impl Default for Comms {
             zenoh_config: None,
             zenoh_scouting: false,
             pace_factor: 4.0,
+            link_faults: None,
         }
     }
 }

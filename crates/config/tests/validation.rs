@@ -304,6 +304,24 @@ fn comms_vehicle_run_rules() {
             why,
         );
     }
+    let s = parse(
+        &with("[comms]\nlink_faults = \"loss=2%,delay=20ms,jitter=5ms,seed=9\"\n"),
+        "t.toml",
+    )
+    .unwrap();
+    let f = s.comms.link_faults.unwrap();
+    assert_eq!(
+        (f.delay.as_millis(), f.jitter.as_millis(), f.seed),
+        (20, 5, 9)
+    );
+    assert!((f.loss - 0.02).abs() < 1e-12);
+    // What the launcher writes for the agents reads back the same.
+    let again = parse(&s.to_toml(), "scenario.toml").unwrap();
+    assert_eq!(again.comms.link_faults, Some(f));
+    assert_eq!(parse(BASE, "t.toml").unwrap().comms.link_faults, None);
+    let e = err(&with("[comms]\nlink_faults = \"loss=80%\"\n"));
+    assert_eq!(e.key(), Some("comms.link_faults"), "{e}");
+    assert!(e.to_string().contains("0%..50%"), "{e}");
     invalid(
         &with("[vehicle]\nv_pref = 0.0\n"),
         "vehicle.v_pref",

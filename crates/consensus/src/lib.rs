@@ -7,7 +7,7 @@
 //!
 //! Modules: [`graph`] (communication graph and diameter `d`, §3.1.7),
 //! [`max_merge`] (Alg. 3.1), [`union`] (Alg. 3.4), [`digest`] (decision
-//! digests), [`loss`] (agreed membership change after a failure), [`pace`] (timeouts
+//! digests), [`impair`] (link faults: delay, jitter, loss), [`loss`] (agreed membership change after a failure), [`pace`] (timeouts
 //! that follow the measured pace), [`round`] (the `d`-round driver [`run_exchange`]),
 //! [`membership`] (the group and its agreed positions), [`wire`] (messages
 //! and their size bounds).
@@ -18,6 +18,7 @@ pub mod clock;
 pub mod digest;
 pub mod graph;
 pub mod groups;
+pub mod impair;
 pub mod loss;
 pub mod max_merge;
 pub mod membership;
@@ -35,6 +36,7 @@ pub use clock::{Clock, SystemClock, TickClock};
 pub use digest::{DigestFlood, Fnv1a, Tally, digest_f64s, tally};
 pub use graph::CommGraph;
 pub use groups::SummaryFlood;
+pub use impair::{Impaired, LinkFaults};
 pub use loss::LossFlood;
 pub use max_merge::MaxMerge;
 pub use membership::Membership;

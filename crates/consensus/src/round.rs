@@ -215,9 +215,22 @@ pub struct Inbox {
     held: BTreeMap<(u64, Phase, u32), Vec<Envelope>>,
     len: usize,
     /// The envelopes of the round this agent sent before the current one
-    /// (possibly the last round of the previous exchange): a neighbour is
-    /// at most one round behind, so a retransmission repeats it too.
+    /// (possibly the last round of the previous exchange): a neighbour of
+    /// the own group is at most one round behind, so a retransmission
+    /// repeats it too.
     previous: Vec<Envelope>,
+    /// On a lossy link, every envelope this agent sent in the rounds of
+    /// step `history_step` so far. A member of the other group can be
+    /// several exchanges behind after the swarm-wide `Groups` flood (the
+    /// own group ran on without it), so a retransmission repeats the whole
+    /// step: the previous round alone left one UAV waiting for a lost
+    /// summary for 5 s while the other group idled (forest, 2 % loss).
+    history: Vec<Envelope>,
+    history_step: Option<u64>,
+    /// The history of the step before `history_step`: the other group can
+    /// also be a whole step behind (worldsim moved on without a late
+    /// agent), waiting in that step's Groups flood for a lost summary.
+    older: Vec<Envelope>,
 }
 
 impl Inbox {
@@ -230,6 +243,9 @@ impl Inbox {
             held: BTreeMap::new(),
             len: 0,
             previous: Vec::new(),
+            history: Vec::new(),
+            history_step: None,
+            older: Vec::new(),
         }
     }
 
@@ -292,6 +308,34 @@ impl Inbox {
         for _ in self.take_phase(step, phase) {
             report.reject(Reject::Stale);
         }
+    }
+
+    /// Adds the envelopes of a finished round of `step` to the step's
+    /// history (a new step starts it afresh).
+    fn record(&mut self, step: u64, sent: &[Envelope]) {
+        if self.history_step != Some(step) {
+            self.older = if self.history_step.is_some_and(|k| k + 1 == step) {
+                std::mem::take(&mut self.history)
+            } else {
+                Vec::new()
+            };
+            self.history.clear();
+            self.history_step = Some(step);
+        }
+        self.history.extend_from_slice(sent);
+    }
+
+    /// What a retransmission repeats besides the current round: every
+    /// round of the latest two steps recorded, and the previous round when
+    /// it is not among them (on a link that loses nothing, only the
+    /// previous round is kept).
+    fn recent(&self) -> impl Iterator<Item = &Envelope> {
+        let last = self.history_step;
+        let previous_elsewhere = self.previous.first().map(|e| e.step) != last;
+        self.older
+            .iter()
+            .chain(&self.history)
+            .chain(self.previous.iter().filter(move |_| previous_elsewhere))
     }
 
     /// Keeps an envelope that arrived while the agent was not in an
@@ -449,6 +493,9 @@ pub fn run_exchange<L: Link, M: Protocol>(
         }
         report.missing.extend(silent);
         report.round_us.push(ctx.clock.now_us().saturating_sub(t0));
+        if round_io_lossy {
+            inbox.record(h.step, &mine);
+        }
         inbox.previous = mine;
     }
     inbox.finish(h.step, h.phase, &mut report);
@@ -464,10 +511,12 @@ pub fn resend_previous<L: Link>(link: &mut L, inbox: &Inbox) -> Result<usize, Co
     if !link.may_lose() {
         return Ok(0);
     }
-    for env in &inbox.previous {
+    let mut sent = 0;
+    for env in inbox.recent() {
         link.send(env)?;
+        sent += 1;
     }
-    Ok(inbox.previous.len())
+    Ok(sent)
 }
 
 /// Whether every neighbour's parts of the current round are in.
@@ -495,10 +544,11 @@ struct RoundIo<'r, L, M> {
 }
 
 impl<L: Link, M: Protocol> RoundIo<'_, L, M> {
-    /// Sends the previous round's envelopes and `current` again.
+    /// Sends the step's earlier rounds (and the previous round) and
+    /// `current` again ([`Inbox::recent`]).
     fn resend(&mut self, current: &[Envelope]) -> Result<(), ConsensusError> {
         self.report.resent += 1;
-        for env in self.inbox.previous.iter().chain(current) {
+        for env in self.inbox.recent().chain(current) {
             self.report.bytes_sent += envelope_len_bound(env) as u64;
             self.report.envelopes_sent += 1;
             self.link.send(env)?;

@@ -1161,3 +1161,93 @@ impl Link for Box<dyn Link + Send> {
         (**self).may_lose()
     }
 }
+
+/// Link faults (issue 15): six agents in two groups over links that lose
+/// 15 % of receipts and delay them 2 ± 1 ms run 40 steps of five exchanges
+/// each, in a chain (d up to 5) and all-to-all (d = 1). Every exchange completes on
+/// every agent with every row: retransmission recovers each loss, also of
+/// the last exchange, whose sender has moved on (it repeats its step while
+/// it waits, as the agent does while it waits for its simulator). A lost
+/// message is recovered by one of the next few resends, not by luck.
+#[test]
+fn lossy_links_complete_every_exchange_by_retransmission() {
+    for r_com in [1.5, 100.0] {
+        lossy_exchanges(r_com);
+    }
+}
+
+fn lossy_exchanges(r_com: f64) {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    // Two groups, {0, 1, 2} and {3, 4, 5}, that meet only in the
+    // swarm-wide Groups flood (the merge test, Alg. 3.3), as after a
+    // split: the group that completes it runs its other exchanges without
+    // the other group, which may still wait for one of its summaries.
+    let all: Vec<_> = (0..6).map(|i| (i, [i as f64, 0.0, 0.0])).collect();
+    let swarm = Membership::new(all.clone());
+    let groups = [
+        Membership::new(all[..3].to_vec()),
+        Membership::new(all[3..].to_vec()),
+    ];
+    let members = all;
+    let faults: crate::LinkFaults = "delay=2ms,jitter=1ms,loss=15%,seed=21".parse().unwrap();
+    let links = Hub::endpoints(&ids(&members), usize::MAX);
+    let finished = AtomicUsize::new(0);
+    let phases = [
+        Phase::Costs,
+        Phase::Groups,
+        Phase::Region,
+        Phase::Decision,
+        Phase::Membership,
+    ];
+    let run = |link: crate::testing::HubLink, me: u32| {
+        let mut link = crate::Impaired::new(link, faults.impairment(me, 0));
+        let clock = crate::SystemClock::new();
+        let alive = |silent: &BTreeSet<u32>| silent.clone();
+        let mut inbox = Inbox::default();
+        let mut out = Vec::new();
+        for step in 0..40u64 {
+            for phase in phases {
+                let mut h = header(me, [me as f64, 0.0, 0.0], phase);
+                h.step = step;
+                let (group, gid) = match phase {
+                    Phase::Groups => (&swarm, u32::MAX),
+                    _ => (&groups[me as usize / 3], me / 3 * 3),
+                };
+                h.group = gid;
+                let ctx = RoundCtx::new(h, group, r_com, Duration::from_millis(10), &clock)
+                    .unwrap()
+                    .with_patience(LONG, &alive);
+                let mut m =
+                    MaxMerge::new(row_at(me), M, group.ids(), Dissemination::Delta).unwrap();
+                let r = run_exchange(&mut link, &ctx, &mut m, &mut inbox).unwrap();
+                let want: Vec<u32> = group.ids().collect();
+                out.push((m.rows().keys().copied().collect::<Vec<u32>>() == want, r));
+            }
+        }
+        finished.fetch_add(1, Ordering::SeqCst);
+        while finished.load(Ordering::SeqCst) < 6 {
+            crate::round::resend_previous(&mut link, &inbox).unwrap();
+            let _ = link.recv(Duration::from_millis(10));
+        }
+        (out, link.counts().dropped())
+    };
+    let results: Vec<_> = std::thread::scope(|s| {
+        let handles: Vec<_> = links
+            .into_iter()
+            .zip(0u32..)
+            .map(|(l, me)| s.spawn(move || run(l, me)))
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (out, dropped) in &results {
+        // 15 % of some 400 receipts: the links did lose messages.
+        assert!(*dropped > 20, "{dropped}");
+        assert_eq!(out.len(), 40 * phases.len());
+        for (complete, r) in out {
+            assert!(complete, "r_com {r_com}: {r:?}");
+            assert!(r.missing.is_empty(), "r_com {r_com}: {r:?}");
+            // Eight resends in a row all lost: p ≈ 0.15⁸ ≈ 3e-7.
+            assert!(r.resent <= 8, "r_com {r_com}: {r:?}");
+        }
+    }
+}

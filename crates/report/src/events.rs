@@ -107,6 +107,15 @@ pub struct AgentStep {
     /// snapshots of the report.
     #[serde(default)]
     pub region: Vec<[f64; 4]>,
+    /// Rounds whose message was sent again this step because a live
+    /// neighbour stayed silent past a round timeout (on a lossy link;
+    /// `ExchangeReport::resent`).
+    #[serde(default)]
+    pub resent_rounds: u64,
+    /// Swarm envelopes and beacons the link faults (`comms.link_faults`)
+    /// dropped on this agent's receipt during this step.
+    #[serde(default)]
+    pub link_dropped: u64,
 }
 
 /// What an agent's separation filter did over one planning period

@@ -131,6 +131,20 @@ pub struct Summary {
     /// inside the dropped rows).
     #[serde(default)]
     pub union_rows_dropped: u64,
+    /// The link faults every agent's receipts suffered
+    /// (`comms.link_faults`, `launcher run --link-faults`), in their text
+    /// form; `null` without.
+    #[serde(default)]
+    pub link_faults: Option<String>,
+    /// Swarm envelopes and beacons the link faults dropped, summed over
+    /// the agents.
+    #[serde(default)]
+    pub link_dropped: u64,
+    /// Rounds whose message an agent sent again because a live neighbour
+    /// stayed silent past a round timeout, summed over the agents (only
+    /// on a lossy link).
+    #[serde(default)]
+    pub resent_rounds: u64,
 }
 
 impl Summary {

@@ -133,6 +133,13 @@ pub fn page(data: &RunData, plots: &[Plot]) -> String {
             s.union_rows_dropped.to_string(),
         ),
         (
+            "Link faults: messages dropped / rounds resent",
+            match &s.link_faults {
+                Some(f) => format!("{f}: {} / {}", s.link_dropped, s.resent_rounds),
+                None => format!("none: 0 / {}", s.resent_rounds),
+            },
+        ),
+        (
             "Planning time per agent-step mean / p99 / max (ms)",
             stats(&s.planning_ms, 2),
         ),

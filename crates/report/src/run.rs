@@ -208,6 +208,8 @@ pub(crate) mod tests {
                     events,
                     target: [tx, wy, 1.5],
                     region,
+                    resent_rounds: 0,
+                    link_dropped: 0,
                 };
                 jsonl.push_str(&serde_json::to_string(&rec).unwrap());
                 jsonl.push('\n');

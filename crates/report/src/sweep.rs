@@ -527,6 +527,9 @@ mod tests {
             faults: vec![],
             injected_messages: Default::default(),
             union_rows_dropped: 0,
+            link_faults: None,
+            link_dropped: 0,
+            resent_rounds: 0,
             safety: Default::default(),
         };
         SweepRow::new(&x.to_string(), PathBuf::from("r"), Some(&s))
