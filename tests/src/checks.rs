@@ -184,3 +184,25 @@ pub fn assert_survived(run: &Run, lost: &[u32], fault: Fault) {
         }
     }
 }
+
+/// A flight under `--link-faults FAULTS` (issue 15; FAULTS written as
+/// `delay=…ms,jitter=…ms,loss=…%,seed=…`): messages were lost and
+/// recovered by retransmission, and summary.json's counts are the sums of
+/// the agents' step records.
+pub fn assert_impaired(run: &Run, faults: &str) {
+    assert_safe_arrival(run);
+    let s = &run.summary;
+    // `faults` is written in the canonical form the launcher records.
+    assert_eq!(s["link_faults"], faults, "{s}");
+    let steps = agent_steps(run);
+    let sum = |k: &str| steps.iter().map(|r| r[k].as_u64().unwrap()).sum::<u64>();
+    let (dropped, resent) = (sum("link_dropped"), sum("resent_rounds"));
+    assert!(
+        dropped > 0 && resent > 0,
+        "dropped {dropped}, resent {resent}"
+    );
+    assert_eq!(s["link_dropped"], dropped, "{s}");
+    assert_eq!(s["resent_rounds"], resent, "{s}");
+    // Every round still completed: no live agent dropped, none missing.
+    assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
+}

@@ -20,7 +20,9 @@ use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
-use swarm_tests::checks::{Fault, PEER_TIMEOUT_MS, agent_steps, assert_survived, event_ids};
+use swarm_tests::checks::{
+    Fault, PEER_TIMEOUT_MS, agent_steps, assert_impaired, assert_survived, event_ids,
+};
 use swarm_tests::{assert_no_leftovers, bin_dir, launch, mission_id, root};
 
 /// Missions of this file fly one at a time (some spawn launchers
@@ -304,6 +306,23 @@ fn killed_simulator_is_reported_and_every_agent_notices() {
 /// A foreign node floods the swarm bus with every kind of hostile sample
 /// during the mission: the mission completes as without it, and the
 /// agents count what they dropped, per reason.
+/// Link faults over iceoryx2 (issue 15): 20 ± 5 ms of delay and 2 % loss
+/// on every receipt of rounds and beacons. The forest is flown to the goal
+/// with no contact (recomputed from the files) and no disagreement: the
+/// lost messages are sent again.
+#[test]
+fn forest_under_delay_jitter_and_loss() {
+    let _t = turn();
+    let faults = "delay=20ms,jitter=5ms,loss=2%,seed=3";
+    let run = launch("lfforest", FOREST, &["--link-faults", faults, "--no-mcap"]);
+    assert_impaired(&run, faults);
+    assert!(
+        run.summary["splits"].as_u64().unwrap() >= 1,
+        "{}",
+        run.summary
+    );
+}
+
 #[test]
 fn garbage_flood_is_dropped_and_counted() {
     let _t = turn();

@@ -173,6 +173,37 @@ unsafe extern "C" {
     fn libc_geteuid() -> u32;
 }
 
+/// Link faults over Zenoh between network namespaces (issue 15): the
+/// urban scenario with 20 ± 5 ms of delay and 2 % loss on every receipt
+/// arrives with no contact and no disagreement, and leaves no namespace.
+#[test]
+fn urban_in_network_namespaces_under_delay_jitter_and_loss() {
+    let mission = swarm_tests::mission_id("zlfurban");
+    let _t = turn();
+    // SAFETY: geteuid(2) has no preconditions.
+    if unsafe { libc_geteuid() } != 0 {
+        swarm_tests::tool_missing("--netns needs root");
+        return;
+    }
+    let before = host_links();
+    let faults = "delay=20ms,jitter=5ms,loss=2%,seed=4";
+    let run = launch(
+        "zlfurban",
+        "configs/urban.toml",
+        &[
+            "--transport",
+            "zenoh",
+            "--netns",
+            "--link-faults",
+            faults,
+            "--no-mcap",
+        ],
+    );
+    swarm_tests::checks::assert_impaired(&run, faults);
+    assert_eq!(namespaces_of(&mission), Vec::<String>::new());
+    assert_eq!(host_links(), before);
+}
+
 /// Ctrl-C in the middle of a mission in network namespaces: the launcher
 /// ends the mission ("Interrupted", exit 1) and still deletes every
 /// namespace; no process of the mission is left.
