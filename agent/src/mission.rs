@@ -213,6 +213,9 @@ struct StepOutcome {
     formation: Option<FormationState>,
     reassign: bool,
     target: Option<[f64; 3]>,
+    /// The own group and its agreed heading (degrees), as reported.
+    group: u32,
+    heading_deg: Option<f64>,
 }
 
 /// What the decision digests of a step say ([`consensus::tally`]).
@@ -497,6 +500,8 @@ impl Agent<'_> {
                 formation: next_formation,
                 reassign,
                 target,
+                group,
+                heading_deg,
             }) = self.step(step, &msg, &swarm, formation.as_ref(), force_reassign)?
             else {
                 if stop_requested() {
@@ -529,6 +534,8 @@ impl Agent<'_> {
                 target,
                 live: &peers,
                 fallen: &fallen,
+                group,
+                heading_deg,
             };
             let every = Duration::from_millis(self.s.comms.round_timeout_ms);
             let (link, inbox) = (&mut self.link, &self.inbox);
@@ -741,6 +748,7 @@ impl Agent<'_> {
             self.memory = GroupMemory::new(self.s, &self.p)?;
         }
 
+        let (gid, heading_deg) = (cx.gid, dir.heading.map(f64::to_degrees));
         emit(&AgentEvent::Step(Box::new(AgentStep {
             id: cx.me,
             step,
@@ -748,7 +756,7 @@ impl Agent<'_> {
             group: cx.gid,
             members: ids,
             split: swarm.split(),
-            heading_deg: dir.heading.map(f64::to_degrees),
+            heading_deg,
             waypoint: dir.waypoint.into(),
             size: fd.size,
             rotation: fd.rotation,
@@ -780,6 +788,8 @@ impl Agent<'_> {
             formation: next_formation,
             reassign,
             target: command,
+            group: gid,
+            heading_deg,
         }))
     }
 

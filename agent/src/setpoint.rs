@@ -30,6 +30,7 @@ use crate::vehicle::{Sensed, Vehicle};
 use anyhow::{Result, anyhow};
 use bus::BeaconPort;
 use bus::beacon::BeaconMsg;
+use bus::telemetry::TelemetryMsg;
 use bus::world::{CommandMsg, Motion, SenseMsg};
 use formation::nalgebra::Vector3;
 use formation::safety::{Neighbour, NeighbourKind, SafetyFilter, SafetySettings};
@@ -77,6 +78,10 @@ pub struct Period<'a> {
     pub live: &'a BTreeSet<u32>,
     /// Dropped agents (their UAVs hover: passive once their beacons stop).
     pub fallen: &'a BTreeSet<u32>,
+    /// The own group (its smallest member), for the telemetry.
+    pub group: u32,
+    /// The group's agreed heading (degrees), for the telemetry.
+    pub heading_deg: Option<f64>,
 }
 
 /// How a period ended.
@@ -92,6 +97,9 @@ pub enum PeriodEnd {
 /// The setpoint loop of one agent.
 pub struct SetpointLoop {
     id: u32,
+    /// `fc/<mission>/telemetry/<id>` (Zenoh only).
+    telemetry: Option<Box<dyn bus::telemetry::TelemetryPort>>,
+    mission_name: String,
     mission_hash: u64,
     /// Who of the mission is alive (dead agents are not waited for).
     mission: bus::Presence,
@@ -123,8 +131,13 @@ impl SetpointLoop {
         settings: SafetySettings,
     ) -> Result<Self> {
         let ticks = s.setpoint_ticks();
+        let telemetry = node
+            .telemetry(id)
+            .map_err(|e| anyhow!("opening the telemetry publisher: {e}"))?;
         Ok(Self {
             id,
+            telemetry,
+            mission_name: node.mission().as_str().to_string(),
             mission_hash: bus::mission::mission_hash(node.mission().as_str()),
             mission: node.presence(),
             beacons,
@@ -231,6 +244,25 @@ impl SetpointLoop {
                 id: self.id,
                 motion,
             })?;
+            if let Some(port) = &self.telemetry {
+                // A reader that fails never stops the flight.
+                let sent = port.publish(&TelemetryMsg {
+                    mission: self.mission_name.clone(),
+                    id: self.id,
+                    step: p.step,
+                    tick,
+                    t: state.t,
+                    position: state.position,
+                    velocity: state.velocity,
+                    group: p.group,
+                    heading_deg: p.heading_deg,
+                    target: p.target,
+                    setpoint: self.last_command.into(),
+                });
+                if let Err(e) = sent {
+                    tracing::warn!("agent {}: telemetry: {e}", self.id);
+                }
+            }
         }
         Ok((PeriodEnd::Flown, rec))
     }

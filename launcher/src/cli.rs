@@ -60,6 +60,12 @@ pub struct RunArgs {
     /// were a host; deleted on every exit. Needs root.
     #[arg(long)]
     pub netns: bool,
+    /// With `--transport zenoh`: every process also connects to this
+    /// endpoint, e.g. a Zenoh router or an outside tool listening on
+    /// `tcp/127.0.0.1:7450` that subscribes to
+    /// `fc/<mission>/telemetry/*` (JSON). Not with `--netns`. Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_connect: Vec<String>,
     /// Impair every agent's receipts of swarm traffic (rounds and
     /// beacons) on either transport, in user space:
     /// `delay=20ms,jitter=5ms,loss=2%[,seed=S]` (each part optional; sets

@@ -152,6 +152,16 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
             );
         }
     }
+    if !args.zenoh_connect.is_empty() {
+        if scenario.comms.transport != config::Transport::Zenoh {
+            bail!("--zenoh-connect needs --transport zenoh");
+        }
+        if args.netns {
+            bail!(
+                "--zenoh-connect and --netns: the namespaces cannot reach an endpoint of this host"
+            );
+        }
+    }
     if args.netns {
         if scenario.comms.transport != config::Transport::Zenoh {
             bail!("--netns needs --transport zenoh (iceoryx2 is shared memory on one host)");
@@ -180,6 +190,7 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         flood: args.flood,
         mcap: !args.no_mcap,
         netns: args.netns,
+        zenoh_connect: args.zenoh_connect.clone(),
     })
 }
 
@@ -212,6 +223,8 @@ fn alive_nodes(mission: &str, except: Option<i32>) -> Vec<String> {
 struct Links {
     /// worldsim's endpoint, then agent 0's, 1's, …
     endpoints: Vec<String>,
+    /// `--zenoh-connect`: outside endpoints every process connects to.
+    outside: Vec<String>,
     /// `--netns`: the namespaces, deleted when the links go.
     netns: Option<crate::netns::Netns>,
 }
@@ -221,6 +234,7 @@ impl Links {
         if plan.transport() != config::Transport::Zenoh {
             return Ok(Self {
                 endpoints: Vec::new(),
+                outside: Vec::new(),
                 netns: None,
             });
         }
@@ -233,6 +247,7 @@ impl Links {
                 .collect();
             return Ok(Self {
                 endpoints,
+                outside: Vec::new(),
                 netns: Some(ns),
             });
         }
@@ -241,6 +256,7 @@ impl Links {
                 .into_iter()
                 .map(|p| format!("tcp/127.0.0.1:{p}"))
                 .collect(),
+            outside: plan.zenoh_connect.clone(),
             netns: None,
         })
     }
@@ -294,7 +310,7 @@ impl Links {
         if let Some(e) = self.of(id) {
             a.extend(["--zenoh-listen".to_string(), e.clone()]);
         }
-        for e in self.connects(id) {
+        for e in self.connects(id).into_iter().chain(self.outside.clone()) {
             a.extend(["--zenoh-connect".to_string(), e]);
         }
         a

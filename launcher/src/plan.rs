@@ -21,6 +21,8 @@ pub struct Plan {
     pub mcap: bool,
     /// `--netns`: every process in a network namespace of its own.
     pub netns: bool,
+    /// `--zenoh-connect`: endpoints every process also connects to.
+    pub zenoh_connect: Vec<String>,
 }
 
 impl Plan {

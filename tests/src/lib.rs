@@ -63,6 +63,34 @@ fn missing_tool(ci: bool, what: &str) {
     eprintln!("SKIPPED: {what}");
 }
 
+/// A Python interpreter that can `import module` (a PyPI package the
+/// tests read the run's output with, as an outside user would):
+/// `$TEST_PYTHON`, else `target/ci-venv/bin/python` (`.ci/run` makes that
+/// venv). Missing, or without the package, the test fails: it never skips.
+pub fn test_python(module: &str, package: &str) -> PathBuf {
+    let venv = root().join("target/ci-venv/bin/python");
+    let py = match std::env::var_os("TEST_PYTHON") {
+        Some(p) => PathBuf::from(p),
+        None if venv.is_file() => venv,
+        None => panic!(
+            "TEST_PYTHON is not set and {} does not exist: this test needs a Python with the \
+             `{package}` package (python3 -m venv target/ci-venv && \
+             target/ci-venv/bin/pip install {package}; .ci/run does this)",
+            venv.display()
+        ),
+    };
+    let ok = Command::new(&py)
+        .args(["-c", &format!("import {module}")])
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(
+        ok,
+        "{} cannot import {module} (pip install {package} into it)",
+        py.display()
+    );
+    py
+}
+
 /// What one `launcher run` produced.
 pub struct Run {
     /// Exit code of the launcher.

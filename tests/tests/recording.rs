@@ -4,7 +4,7 @@
 //! computed from `trajectory.csv`, `lidar.jsonl` and `agent_steps.jsonl`
 //! here, not from what the launcher reports.
 //!
-//! The interpreter is `$MCAP_PYTHON` (`.ci/run` makes a venv with the
+//! The interpreter is `$TEST_PYTHON` (`.ci/run` makes a venv with the
 //! package and sets it), else `target/ci-venv/bin/python` when present; a
 //! missing interpreter or package fails the test (it never skips).
 
@@ -18,27 +18,7 @@ const FOREST: &str = "configs/forest.toml";
 
 /// The Python with the `mcap` package.
 fn python() -> PathBuf {
-    let venv = root().join("target/ci-venv/bin/python");
-    let py = match std::env::var_os("MCAP_PYTHON") {
-        Some(p) => PathBuf::from(p),
-        None if venv.is_file() => venv,
-        None => panic!(
-            "MCAP_PYTHON is not set and {} does not exist: the MCAP test needs a Python with \
-             the `mcap` package (python3 -m venv target/ci-venv && target/ci-venv/bin/pip install mcap; \
-             .ci/run does this)",
-            venv.display()
-        ),
-    };
-    let ok = Command::new(&py)
-        .args(["-c", "import mcap.reader"])
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(
-        ok,
-        "{} cannot import mcap.reader (pip install mcap into it)",
-        py.display()
-    );
-    py
+    swarm_tests::test_python("mcap.reader", "mcap")
 }
 
 /// What `tests/read_mcap.py` read from `file`.

@@ -204,6 +204,90 @@ fn urban_in_network_namespaces_under_delay_jitter_and_loss() {
     assert_eq!(host_links(), before);
 }
 
+/// The telemetry key (issue 15) read by a client nobody here wrote: the
+/// `eclipse-zenoh` package of PyPI listens on a loopback port, the
+/// launcher's `--zenoh-connect` makes every process connect to it, and
+/// `tests/telemetry.py` checks each sample of `fc/<mission>/telemetry/*`
+/// against the run's trajectory.csv (state at the same simulated time) and
+/// steps.csv (group, membership and heading of the step).
+#[test]
+fn telemetry_is_read_by_the_python_zenoh_client() {
+    use std::io::{BufRead, BufReader, Write};
+    use std::process::{Command, Stdio};
+    let _t = turn();
+    let py = swarm_tests::test_python("zenoh", "eclipse-zenoh==1.10.2");
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .unwrap()
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mission = swarm_tests::mission_id("ztelemetry");
+    let mut reader = Command::new(py)
+        .arg(swarm_tests::root().join("tests/telemetry.py"))
+        .args([&endpoint, &mission])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python starts");
+    let mut lines = BufReader::new(reader.stdout.take().unwrap()).lines();
+    // The subscriber is declared before the mission starts.
+    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let run = launch(
+        "ztelemetry",
+        "configs/forest.toml",
+        &[
+            "--transport",
+            "zenoh",
+            "--zenoh-connect",
+            &endpoint,
+            "--no-mcap",
+        ],
+    );
+    let mut stdin = reader.stdin.take().unwrap();
+    writeln!(stdin, "{}", run.out.display()).unwrap();
+    drop(stdin);
+    let report: serde_json::Value =
+        serde_json::from_str(&lines.next().expect("a report").unwrap()).unwrap();
+    assert!(reader.wait().unwrap().success());
+    eprintln!("telemetry.py: {report}");
+    assert_safe_arrival(&run);
+    assert_eq!(report["mismatches"], serde_json::json!([]), "{report}");
+    assert_eq!(report["undecodable"], serde_json::json!([]), "{report}");
+    assert_eq!(
+        report["ids"],
+        serde_json::json!([0, 1, 2, 3, 4, 5]),
+        "{report}"
+    );
+    // One sample per UAV and setpoint period (safety.jsonl counts the
+    // periods flown); a subscriber that joins late may miss the first.
+    let samples = report["samples"].as_u64().unwrap();
+    let periods: u64 = std::fs::read_to_string(run.out.join("safety.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["ticks"]
+                .as_u64()
+                .unwrap()
+        })
+        .sum();
+    // The step after the last one (flown while the mission ends) is in
+    // no file: at most one period of every UAV.
+    let after_end = report["after_end"].as_u64().unwrap();
+    assert!(after_end <= 6, "{report}");
+    let recorded = samples - after_end;
+    assert!(
+        recorded * 10 >= periods * 9,
+        "{samples} samples of {periods} periods"
+    );
+    assert!(
+        recorded <= periods,
+        "{samples} samples of {periods} periods"
+    );
+    assert_eq!(report["matched_steps"], recorded, "{report}");
+    // Every sample's state is within trajectory.csv's time span.
+    assert_eq!(report["matched_states"], recorded, "{report}");
+}
+
 /// Ctrl-C in the middle of a mission in network namespaces: the launcher
 /// ends the mission ("Interrupted", exit 1) and still deletes every
 /// namespace; no process of the mission is left.

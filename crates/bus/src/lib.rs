@@ -20,6 +20,7 @@ pub mod role;
 pub mod signals;
 pub mod socket;
 pub mod swarm;
+pub mod telemetry;
 pub mod transport;
 pub mod wire;
 pub mod world;

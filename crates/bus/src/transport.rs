@@ -28,6 +28,7 @@ use crate::mission::MissionId;
 use crate::port::{MissionNode, ServiceSettings};
 use crate::role::Role;
 use crate::swarm::{RejectCounts, SwarmLink};
+use crate::telemetry::TelemetryPort;
 use crate::world::{
     CommandMsg, CommandPublisher, CommandSubscriber, SenseMsg, SensePublisher, SenseSubscriber,
 };
@@ -354,6 +355,19 @@ impl Bus {
             Bus::Iceoryx2(n) => Box::new(BeaconLink::open(n, id)?),
             #[cfg(feature = "zenoh")]
             Bus::Zenoh(n) => Box::new(n.beacons(id)?),
+        })
+    }
+
+    /// Agent `id`'s telemetry publisher (`fc/<mission>/telemetry/<id>`,
+    /// JSON): on Zenoh only, `None` on iceoryx2 ([`crate::telemetry`]).
+    pub fn telemetry(&self, id: u32) -> Result<Option<Box<dyn TelemetryPort>>, OpenError> {
+        Ok(match self {
+            Bus::Iceoryx2(_) => {
+                let _ = id;
+                None
+            }
+            #[cfg(feature = "zenoh")]
+            Bus::Zenoh(n) => Some(Box::new(crate::zenoh_port::ZenohTelemetry::open(n, id)?)),
         })
     }
 

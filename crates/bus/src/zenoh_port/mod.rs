@@ -8,6 +8,7 @@
 //! | `fc/<m>/sense/<id>` | worldsim | UAV `id`'s state and scan |
 //! | `fc/<m>/cmd/<id>` | agent `id` | its setpoints; worldsim subscribes to `fc/<m>/cmd/*` |
 //! | `fc/<m>/beacon/<id>` | agent `id` | state beacons |
+//! | `fc/<m>/telemetry/<id>` | agent `id` | its state and decision in JSON, for outside tools ([`ZenohTelemetry`]) |
 //! | `fc/<m>/node/<role>/<pid>` | every process | a liveliness token ([`ZenohPresence`]) |
 //!
 //! The payloads are the bytes of [`crate::wire`], checked on receipt as
@@ -21,11 +22,13 @@ mod inbox;
 mod node;
 mod presence;
 mod swarm;
+mod telemetry;
 mod world;
 
 pub use node::ZenohNode;
 pub use presence::ZenohPresence;
 pub use swarm::ZenohSwarmLink;
+pub use telemetry::ZenohTelemetry;
 pub use world::{
     ZenohBeacons, ZenohCommandSink, ZenohCommandSource, ZenohSenseSink, ZenohSenseSource,
 };
