@@ -206,3 +206,25 @@ pub fn assert_impaired(run: &Run, faults: &str) {
     // Every round still completed: no live agent dropped, none missing.
     assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
 }
+
+/// Agent `id` was stopped (SIGSTOP) and continued 2 s later: the swarm
+/// dropped it after the heartbeat deadline, not before; it resumed before
+/// the goal, noticed, and left "kept out"; its envelopes for old steps
+/// were dropped by the others.
+pub fn assert_stopped_and_kept_out(run: &Run, id: u32) {
+    assert_survived(run, &[id], Fault::Stop);
+    let loss = &run.summary["agents_lost_at"][0];
+    let ms = loss["fault_to_drop_ms"].as_f64().unwrap();
+    assert!(ms >= PEER_TIMEOUT_MS * 0.9, "dropped after {ms} ms");
+    // Stopped early, so that the 2 s end well before the goal.
+    assert!(
+        run.stderr.contains(&format!("fault: continue agent-{id}")),
+        "the mission ended before the SIGCONT: {}",
+        run.stderr
+    );
+    let log = std::fs::read_to_string(run.out.join(format!("logs/agent-{id}.log"))).unwrap();
+    assert!(log.contains("kept out"), "{log}");
+    // (When it exits relative to the drop is a race: it may notice its
+    // SIGCONT and leave before the others' drop step, or after the goal.)
+    assert!(run.summary["rejected_messages"]["Stale"].as_u64().unwrap() > 0);
+}

@@ -21,7 +21,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use swarm_tests::checks::{
-    Fault, PEER_TIMEOUT_MS, agent_steps, assert_impaired, assert_survived, event_ids,
+    Fault, agent_steps, assert_impaired, assert_stopped_and_kept_out, assert_survived, event_ids,
 };
 use swarm_tests::{assert_no_leftovers, bin_dir, launch, mission_id, root};
 
@@ -270,24 +270,7 @@ fn all_agents_lost_is_a_failed_mission_with_a_summary() {
 fn sigstop_two_seconds_then_sigcont() {
     let _t = turn();
     let run = launch("stop2", FOREST, &["--stop", "2@step:1:for=2"]);
-    assert_survived(&run, &[2], Fault::Stop);
-    let loss = &run.summary["agents_lost_at"][0];
-    // Dropped after the heartbeat deadline, not before.
-    let ms = loss["fault_to_drop_ms"].as_f64().unwrap();
-    assert!(ms >= PEER_TIMEOUT_MS * 0.9, "dropped after {ms} ms");
-    // Stopped at step 1, so that the 2 s end well before the goal (the
-    // forest flies in about 3 s of wall time here).
-    assert!(
-        run.stderr.contains("fault: continue agent-2"),
-        "the mission ended before the SIGCONT: {}",
-        run.stderr
-    );
-    let log = std::fs::read_to_string(run.out.join("logs/agent-2.log")).unwrap();
-    assert!(log.contains("kept out"), "{log}");
-    // (When it exits relative to the drop is a race: it may notice its
-    // SIGCONT and leave before the others' drop step, or after the goal.)
-    // Its envelopes for old steps were dropped by the others.
-    assert!(run.summary["rejected_messages"]["Stale"].as_u64().unwrap() > 0);
+    assert_stopped_and_kept_out(&run, 2);
 }
 
 #[test]

@@ -76,6 +76,27 @@ fn forest_over_zenoh_drops_a_killed_agent_within_one_step() {
     assert_eq!(run.summary["faults"][0]["step"], 5);
 }
 
+/// SIGSTOP for 2 s over Zenoh: the stopped agent's liveliness token stays
+/// (its session's threads are stopped too, but the TCP links stay open), so
+/// it is dropped by the heartbeat deadline, as on iceoryx2, and leaves
+/// "kept out" when it resumes.
+#[test]
+fn sigstop_over_zenoh_is_dropped_by_the_deadline_and_kept_out() {
+    let _t = turn();
+    let run = launch(
+        "zstop",
+        FOREST,
+        &[
+            "--transport",
+            "zenoh",
+            "--stop",
+            "2@step:1:for=2",
+            "--no-mcap",
+        ],
+    );
+    swarm_tests::checks::assert_stopped_and_kept_out(&run, 2);
+}
+
 /// A foreign session floods the Zenoh swarm bus with every kind of
 /// hostile message: the mission completes, and the agents count what
 /// they dropped per reason, as on iceoryx2 (tests/faults.rs). The forest,
