@@ -52,6 +52,11 @@ const STARTUP: Duration = Duration::from_secs(60);
 /// When a round's silent neighbours are checked for dead processes (a
 /// killed member then costs this instead of `round_timeout_ms` per round).
 const EARLY_CHECK: Duration = Duration::from_millis(20);
+/// The retransmission timeout of a lossy link: this many times the median
+/// of recent exchanges' median round latency ([`consensus::Pace::bounded`]) …
+const RESEND_FACTOR: f64 = 3.0;
+/// … and never less than this.
+const RESEND_FLOOR: Duration = Duration::from_millis(20);
 /// Most rows a single IRIS region contributes (a cap for hostile input).
 const MAX_ROWS_PER_AGENT: usize = 256;
 
@@ -147,6 +152,9 @@ struct Agent<'a> {
     pace: consensus::Pace,
     /// This step's longest wait for a neighbour that answered (µs).
     step_wait_us: u64,
+    /// Median round latency of recent exchanges: the retransmission
+    /// timeout of a lossy link follows it.
+    rtt: consensus::Pace,
     /// What `comms.link_faults` dropped so far (`None`: no link faults).
     faults: Option<bus::impair::FaultCounters>,
     /// Drops already reported in an earlier step's record.
@@ -319,6 +327,7 @@ pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()
         step_wait_us: 0,
         faults,
         link_dropped: 0,
+        rtt: consensus::Pace::new(RESEND_FACTOR),
     };
     let exit = match a.run() {
         Ok(r) => r,
@@ -594,7 +603,18 @@ impl Agent<'_> {
         // step's own planning so far: the others plan the same problem,
         // and a hold step's SQP took 1.5 s on every member while the
         // previous steps' pace said 1 s (lattice-switch lost a row).
-        let round_timeout = Duration::from_millis(self.s.comms.round_timeout_ms);
+        // On a lossy link the round timeout is also when a silent live
+        // neighbour is sent the step's rounds again: it follows the
+        // measured round latency (3 × the typical recent median, from
+        // 20 ms up to `round_timeout_ms`), not the fixed value tuned for
+        // shared memory (issue 15: a 2 % loss at 20 ms delay waited
+        // 200 ms per lost message).
+        let configured = Duration::from_millis(self.s.comms.round_timeout_ms);
+        let round_timeout = if self.link.may_lose() {
+            self.rtt.bounded(RESEND_FLOOR, configured)
+        } else {
+            configured
+        };
         let own = cx.busy.mul_f64(self.s.comms.pace_factor);
         let patience = self.peers.timeout().max(own).saturating_sub(round_timeout);
         let (mission, peers) = (&self.mission, &self.peers);
@@ -623,6 +643,11 @@ impl Agent<'_> {
         cx.rounds.wall_us.extend(&report.round_us);
         cx.rounds.latency_us.extend(&report.latency_us);
         cx.rounds.resent += report.resent;
+        let mut latency = report.latency_us.clone();
+        latency.sort_unstable();
+        if let Some(median) = latency.get(latency.len() / 2) {
+            self.rtt.record(Duration::from_micros(*median));
+        }
         self.count(&report);
         self.peers.heard(heard);
         self.peers.missed(report.missing.iter().copied());

@@ -63,6 +63,29 @@ impl Pace {
         self.recent.iter().copied().max().unwrap_or(Duration::ZERO)
     }
 
+    /// The median recent sample (zero before the first).
+    pub fn typical(&self) -> Duration {
+        let mut v: Vec<Duration> = self.recent.iter().copied().collect();
+        v.sort_unstable();
+        v.get(v.len() / 2).copied().unwrap_or(Duration::ZERO)
+    }
+
+    /// `clamp(factor · typical, floor, cap)`, or `cap` before the first
+    /// sample or with `factor = 0`: a wait that follows a measured round
+    /// trip down from a configured bound (the retransmission timeout of a
+    /// lossy link, issue 15). The median, not the slowest: a round that
+    /// waited for a retransmission must not raise the timeout that
+    /// triggers the next one (with the slowest, 3 × one such round hit
+    /// the cap at once and the forest under 2 % loss was no faster).
+    pub fn bounded(&self, floor: Duration, cap: Duration) -> Duration {
+        if self.factor == 0.0 || self.recent.is_empty() {
+            return cap;
+        }
+        self.typical()
+            .mul_f64(self.factor)
+            .clamp(floor.min(cap), cap)
+    }
+
     /// `max(configured, factor · slowest)`.
     pub fn scale(&self, configured: Duration) -> Duration {
         if self.factor == 0.0 {
@@ -114,5 +137,29 @@ mod tests {
             p.record(ms(5000));
             assert_eq!(p.scale(ms(1000)), ms(1000), "factor {f}");
         }
+    }
+
+    #[test]
+    fn bounded_follows_the_round_trip_between_floor_and_cap() {
+        let (floor, cap) = (ms(20), ms(200));
+        let mut p = Pace::new(3.0);
+        assert_eq!(
+            p.bounded(floor, cap),
+            cap,
+            "no sample: the configured bound"
+        );
+        p.record(ms(25));
+        assert_eq!(p.bounded(floor, cap), ms(75));
+        p.record(ms(30));
+        p.record(ms(400));
+        assert_eq!(p.typical(), ms(30));
+        assert_eq!(p.bounded(floor, cap), ms(90), "the median, not the slowest");
+        let mut q = Pace::new(3.0);
+        q.record(ms(1));
+        assert_eq!(q.bounded(floor, cap), floor);
+        q.record(ms(500));
+        q.record(ms(500));
+        assert_eq!(q.bounded(floor, cap), cap);
+        assert_eq!(Pace::new(0.0).bounded(floor, cap), cap);
     }
 }
