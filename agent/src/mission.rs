@@ -332,8 +332,13 @@ pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()
     let exit = match a.run() {
         Ok(r) => r,
         Err(e) => {
+            let kind = if e.downcast_ref::<crate::vehicle::SimulatorGone>().is_some() {
+                ExitKind::SimulatorGone
+            } else {
+                ExitKind::Error
+            };
             a.exit(Exit {
-                kind: ExitKind::Error,
+                kind,
                 reason: format!("error: {e:#}"),
             });
             return Err(e);

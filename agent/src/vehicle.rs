@@ -2,7 +2,7 @@
 //! mission's transport today; a MAVLink autopilot later). State and scan
 //! in, setpoints out.
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Result, anyhow};
 use bus::liveness::{NodeLiveness, Role as NodeRole};
 use bus::signals::stop_requested;
 use bus::world::{CommandMsg, SenseMsg};
@@ -91,10 +91,12 @@ impl Vehicle {
                 Some(_) => {}
                 None if since.elapsed() >= budget => {
                     if !self.worldsim_alive() {
-                        bail!(
-                            "the simulator is gone (no sense message for step {step} tick {tick} within {} ms and no live worldsim node)",
-                            budget.as_millis()
-                        );
+                        return Err(SimulatorGone {
+                            step,
+                            tick,
+                            budget_ms: budget.as_millis(),
+                        }
+                        .into());
                     }
                     since = Instant::now();
                 }
@@ -110,3 +112,26 @@ impl Vehicle {
             .map_err(|e| anyhow!("cmd/{}: {e}", self.id))
     }
 }
+
+/// The simulator ended (or died): no sense message within the budget and
+/// no live worldsim node. Typed, so that the agent's exit says so
+/// (`ExitKind::SimulatorGone`): for agents started apart from their
+/// simulator (`launcher run --only`) it is how a mission ends.
+#[derive(Debug)]
+pub struct SimulatorGone {
+    step: u64,
+    tick: u32,
+    budget_ms: u128,
+}
+
+impl std::fmt::Display for SimulatorGone {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the simulator is gone (no sense message for step {} tick {} within {} ms and no live worldsim node)",
+            self.step, self.tick, self.budget_ms
+        )
+    }
+}
+
+impl std::error::Error for SimulatorGone {}

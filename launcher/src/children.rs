@@ -93,6 +93,11 @@ impl Children {
     }
 
     /// Roles whose process has exited (reaped here), with their status text.
+    /// Children not yet reaped.
+    pub fn running(&self) -> usize {
+        self.procs.len()
+    }
+
     pub fn reap_exited(&mut self) -> Vec<(Role, String)> {
         let mut gone = Vec::new();
         self.procs

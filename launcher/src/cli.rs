@@ -66,6 +66,21 @@ pub struct RunArgs {
     /// `fc/<mission>/telemetry/*` (JSON). Not with `--netns`. Repeatable.
     #[arg(long, value_name = "ENDPOINT")]
     pub zenoh_connect: Vec<String>,
+    /// With `--transport zenoh`: start only this part of the mission, for
+    /// a swarm spread over hosts: `worldsim` (writes trajectory.csv and
+    /// summary.json), or agents `A..B` (both included) or `A` (write
+    /// agent_steps.jsonl and safety.jsonl, and end when their simulator
+    /// does). The other parts are started by hand or by other launchers
+    /// with the same CONFIG and `--mission-id`; see the README's
+    /// three-host recipe. Needs `--zenoh-listen` and, for agents,
+    /// `--zenoh-connect`.
+    #[arg(long, value_name = "worldsim|A..B")]
+    pub only: Option<String>,
+    /// With `--only`: the endpoint the processes started here listen on,
+    /// e.g. `tcp/0.0.0.0:7447` for worldsim, `tcp/10.0.0.2:0` for agents
+    /// (port 0: one free port each). Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_listen: Vec<String>,
     /// Impair every agent's receipts of swarm traffic (rounds and
     /// beacons) on either transport, in user space:
     /// `delay=20ms,jitter=5ms,loss=2%[,seed=S]` (each part optional; sets

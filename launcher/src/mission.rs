@@ -4,9 +4,9 @@ use crate::children::{ChildMsg, Children, Role};
 use crate::cli::RunArgs;
 use crate::faults::{Action, Flood, Target};
 use crate::output::{self, Flight};
-use crate::plan::Plan;
+use crate::plan::{Only, Plan};
 use anyhow::{Context, Result, bail};
-use report::events::{AgentEvent, WorldEvent};
+use report::events::{AgentEvent, ExitKind, WorldEvent};
 use report::files::{FaultRecord, Outcome};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -52,6 +52,9 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         Some(r) => r,
         None => return Ok(ExitCode::from(2)),
     };
+    if let Some(Only::Agents(ids)) = &plan.only {
+        return agents_only_end(&plan, ids, &flight);
+    }
     let summary = output::write_all(&plan, outcome, &flight)?;
     eprintln!(
         "{}: {:?} after {:.2} s ({} steps), {} collisions, paths {:.2}–{:.2} m, results in {}",
@@ -69,6 +72,43 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         plan.out.display()
     );
     Ok(if summary.reached_goal {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+/// The end of `--only A..B`: the agents' records written, one line, and
+/// exit 0 when every agent here flew and left with its simulator (or was
+/// stopped), 1 otherwise.
+fn agents_only_end(plan: &Plan, ids: &[u32], flight: &Flight) -> Result<ExitCode> {
+    output::write_agent_records(plan, flight)?;
+    let steps = flight.agent_step_count();
+    let bad: Vec<String> = ids
+        .iter()
+        .filter(|i| {
+            !matches!(
+                flight.exits.get(i),
+                Some(ExitKind::SimulatorGone | ExitKind::Stopped)
+            )
+        })
+        .map(|i| match flight.exits.get(i) {
+            Some(k) => format!("agent {i}: {k:?}"),
+            None => format!("agent {i}: no exit reported"),
+        })
+        .collect();
+    eprintln!(
+        "{}: agents {:?} flew {steps} agent-steps{}, results in {}",
+        plan.mission_id,
+        ids,
+        if bad.is_empty() {
+            " and ended with their simulator".to_string()
+        } else {
+            format!("; {}", bad.join(", "))
+        },
+        plan.out.display()
+    );
+    Ok(if bad.is_empty() && steps > 0 {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
@@ -152,6 +192,42 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
             );
         }
     }
+    let only = match &args.only {
+        Some(o) => Some(Only::parse(o, scenario.mission.uavs).map_err(anyhow::Error::msg)?),
+        None => None,
+    };
+    if let Some(o) = &only {
+        if scenario.comms.transport != config::Transport::Zenoh {
+            bail!("--only needs --transport zenoh (the other parts run on other hosts)");
+        }
+        if args.netns || args.flood.is_some() {
+            bail!("--only runs one part of a mission: not with --netns or --flood");
+        }
+        if args.zenoh_listen.is_empty() {
+            bail!("--only needs --zenoh-listen ENDPOINT: where the other hosts reach this part");
+        }
+        let local = Only::agents(Some(o), scenario.mission.uavs);
+        if let Some(f) = faults.iter().find(|f| match f.target {
+            crate::faults::Target::Agent(i) => !local.contains(&i),
+            crate::faults::Target::Worldsim => !Only::runs_world(Some(o)),
+        }) {
+            bail!(
+                "{}: not started by this launcher (--only {})",
+                f.spec,
+                o.describe()
+            );
+        }
+        if local.len() > 1 && args.zenoh_listen.iter().any(|e| !e.ends_with(":0")) {
+            bail!(
+                "--only with several agents: give --zenoh-listen with port 0 (one free port each)"
+            );
+        }
+        if matches!(o, Only::Agents(_)) && args.zenoh_connect.is_empty() {
+            bail!("--only A..B needs --zenoh-connect ENDPOINT: the simulator's host");
+        }
+    } else if !args.zenoh_listen.is_empty() {
+        bail!("--zenoh-listen is for --only (the launcher picks the endpoints of a whole mission)");
+    }
     if !args.zenoh_connect.is_empty() {
         if scenario.comms.transport != config::Transport::Zenoh {
             bail!("--zenoh-connect needs --transport zenoh");
@@ -191,6 +267,8 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         mcap: !args.no_mcap,
         netns: args.netns,
         zenoh_connect: args.zenoh_connect.clone(),
+        only,
+        zenoh_listen: args.zenoh_listen.clone(),
     })
 }
 
@@ -225,6 +303,9 @@ struct Links {
     endpoints: Vec<String>,
     /// `--zenoh-connect`: outside endpoints every process connects to.
     outside: Vec<String>,
+    /// `--only` with `--zenoh-listen`: every process started here listens
+    /// there (the mission's other hosts connect to it).
+    listen: Vec<String>,
     /// `--netns`: the namespaces, deleted when the links go.
     netns: Option<crate::netns::Netns>,
 }
@@ -235,10 +316,19 @@ impl Links {
             return Ok(Self {
                 endpoints: Vec::new(),
                 outside: Vec::new(),
+                listen: Vec::new(),
                 netns: None,
             });
         }
         let n = plan.scenario.mission.uavs;
+        if plan.only.is_some() {
+            return Ok(Self {
+                endpoints: Vec::new(),
+                outside: plan.zenoh_connect.clone(),
+                listen: plan.zenoh_listen.clone(),
+                netns: None,
+            });
+        }
         if plan.netns {
             let ns = crate::netns::Netns::create(&plan.mission_id, n)?;
             let endpoints = std::iter::once(None)
@@ -248,6 +338,7 @@ impl Links {
             return Ok(Self {
                 endpoints,
                 outside: Vec::new(),
+                listen: Vec::new(),
                 netns: Some(ns),
             });
         }
@@ -257,6 +348,7 @@ impl Links {
                 .map(|p| format!("tcp/127.0.0.1:{p}"))
                 .collect(),
             outside: plan.zenoh_connect.clone(),
+            listen: Vec::new(),
             netns: None,
         })
     }
@@ -307,7 +399,7 @@ impl Links {
     /// `--zenoh-listen …` and `--zenoh-connect …` of one process.
     fn args(&self, id: Option<u32>) -> Vec<String> {
         let mut a = Vec::new();
-        if let Some(e) = self.of(id) {
+        for e in self.of(id).into_iter().chain(&self.listen) {
             a.extend(["--zenoh-listen".to_string(), e.clone()]);
         }
         for e in self.connects(id).into_iter().chain(self.outside.clone()) {
@@ -373,52 +465,33 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
     children.world_channel(world_tx);
     let mut flight = Flight::new(n);
     // Missions are isolated by id: refuse while another one of this id is
-    // alive, clean its files when it is dead.
-    let running = alive_nodes(&plan.mission_id, None);
-    if !running.is_empty() {
-        eprintln!(
-            "launcher: mission id '{}' is in use by a running mission: {}",
-            plan.mission_id,
-            running.join(", ")
-        );
-        return Ok(None);
-    }
-    if let Err(e) = bus::liveness::cleanup_stale(&plan.mission_id) {
-        eprintln!(
-            "launcher: cleaning stale resources of {}: {e}",
-            plan.mission_id
-        );
-    }
-    // The launcher's own node marks the id as taken from now on.
-    let own = bus::port::MissionNode::open(
-        &plan.mission_id,
-        bus::Role::Launcher,
-        bus::port::ServiceSettings::for_agents(n),
-    )?;
-    // Two launchers started at once: both see the other's node now.
-    let others = alive_nodes(&plan.mission_id, Some(std::process::id() as i32));
-    if !others.is_empty() {
-        eprintln!(
-            "launcher: mission id '{}' is in use by a running mission: {}",
-            plan.mission_id,
-            others.join(", ")
-        );
-        drop(own);
-        return Ok(None);
-    }
+    // alive, clean its files when it is dead. A part of a mission spread
+    // over hosts (`--only`) shares its id with the launchers of the other
+    // parts, which may run on this host too (network namespaces).
+    let own = if plan.only.is_some() {
+        None
+    } else {
+        match own_node(plan)? {
+            Some(node) => Some(node),
+            None => return Ok(None),
+        }
+    };
     let world_step = Arc::new(AtomicU64::new(0));
     let links = Links::new(plan)?;
     let mut world_args = common_args(plan);
     world_args.extend(["--out".to_string(), plan.out.display().to_string()]);
     world_args.extend(links.args(None));
     let (program, world_args) = links.command(None, plan.bin_dir.join("worldsim"), world_args);
-    children.spawn(
-        Role::World,
-        &program,
-        &world_args,
-        &plan.out.join("logs/worldsim.log"),
-    )?;
-    for id in 0..n {
+    if Only::runs_world(plan.only.as_ref()) {
+        children.spawn(
+            Role::World,
+            &program,
+            &world_args,
+            &plan.out.join("logs/worldsim.log"),
+        )?;
+    }
+    for id in Only::agents(plan.only.as_ref(), n) {
+        let id = id as usize;
         let mut a = common_args(plan);
         a.extend(["--id".to_string(), id.to_string()]);
         a.extend(links.args(Some(id as u32)));
@@ -439,14 +512,18 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
             links.flood_options(plan),
         )
     });
-    let outcome = supervise(
-        plan,
-        &mut children,
-        (&mut world_rx, &mut rx),
-        &mut flight,
-        &world_step,
-    )
-    .await;
+    let outcome = if Only::runs_world(plan.only.as_ref()) {
+        supervise(
+            plan,
+            &mut children,
+            (&mut world_rx, &mut rx),
+            &mut flight,
+            &world_step,
+        )
+        .await
+    } else {
+        supervise_agents(&mut children, &mut rx, &mut flight).await
+    };
     flight.end();
     if matches!(outcome, Ok(Outcome::SimulatorLost)) {
         // Every agent must notice on its own (within peer_timeout_ms).
@@ -483,6 +560,44 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
         eprintln!();
     }
     Ok(Some((outcome?, flight)))
+}
+
+/// The launcher's own iceoryx2 node of the mission, which marks the id as
+/// taken on this host; `None` (exit 2) when a live mission has the id.
+fn own_node(plan: &Plan) -> Result<Option<bus::port::MissionNode>> {
+    let n = plan.scenario.mission.uavs;
+    let running = alive_nodes(&plan.mission_id, None);
+    if !running.is_empty() {
+        eprintln!(
+            "launcher: mission id '{}' is in use by a running mission: {}",
+            plan.mission_id,
+            running.join(", ")
+        );
+        return Ok(None);
+    }
+    if let Err(e) = bus::liveness::cleanup_stale(&plan.mission_id) {
+        eprintln!(
+            "launcher: cleaning stale resources of {}: {e}",
+            plan.mission_id
+        );
+    }
+    // The launcher's own node marks the id as taken from now on.
+    let own = bus::port::MissionNode::open(
+        &plan.mission_id,
+        bus::Role::Launcher,
+        bus::port::ServiceSettings::for_agents(n),
+    )?;
+    // Two launchers started at once: both see the other's node now.
+    let others = alive_nodes(&plan.mission_id, Some(std::process::id() as i32));
+    if !others.is_empty() {
+        eprintln!(
+            "launcher: mission id '{}' is in use by a running mission: {}",
+            plan.mission_id,
+            others.join(", ")
+        );
+        return Ok(None);
+    }
+    Ok(Some(own))
 }
 
 /// Applies the faults due after world step `step` (simulated time `t`);
@@ -546,6 +661,41 @@ fn absorb(role: Role, line: &str, flight: &mut Flight) {
             Ok(e) => flight.agent(e),
             Err(_) => eprintln!("{role}: {line}"),
         },
+    }
+}
+
+/// `--only A..B`: the agents started here fly until they all exited
+/// (their simulator, on another host, ends the mission; the goal test is
+/// its launcher's). How each left is in `flight.exits`.
+async fn supervise_agents(
+    children: &mut Children,
+    rx: &mut mpsc::UnboundedReceiver<ChildMsg>,
+    flight: &mut Flight,
+) -> Result<Outcome> {
+    let mut tick = tokio::time::interval(Duration::from_millis(50));
+    let ctrl_c = tokio::signal::ctrl_c();
+    tokio::pin!(ctrl_c);
+    loop {
+        let event = tokio::select! {
+            biased;
+            _ = &mut ctrl_c => return Ok(Outcome::Interrupted),
+            _ = tick.tick() => None,
+            m = rx.recv() => Some(m),
+        };
+        match event {
+            None => {
+                for (role, status) in children.reap_exited() {
+                    eprintln!("launcher: {role} exited ({status})");
+                }
+                if children.running() == 0 {
+                    // (`fly` reads their last lines.)
+                    return Ok(Outcome::AllAgentsLost);
+                }
+            }
+            Some(None) => return Ok(Outcome::AllAgentsLost),
+            Some(Some(ChildMsg::Closed(_))) => {}
+            Some(Some(ChildMsg::Line(role, line))) => absorb(role, &line, flight),
+        }
     }
 }
 

@@ -36,6 +36,8 @@ pub struct Flight {
     /// The outcome is decided: drops reported while the processes are
     /// being stopped are the shutdown, not a fault.
     ended: bool,
+    /// How each agent that reported its exit left.
+    pub exits: BTreeMap<u32, ExitKind>,
 }
 
 impl Flight {
@@ -54,6 +56,7 @@ impl Flight {
             faults: Vec::new(),
             injected: BTreeMap::new(),
             ended: false,
+            exits: BTreeMap::new(),
         }
     }
 
@@ -124,6 +127,7 @@ impl Flight {
                 reason,
                 rejected,
             } => {
+                self.exits.insert(id, kind);
                 if kind == ExitKind::KeptOut {
                     self.kept_out.insert(id);
                 }
@@ -155,6 +159,11 @@ impl Flight {
     pub fn lost(&mut self, id: u32) {
         let step = self.world_steps.last().map(|s| s.0).unwrap_or(0);
         self.lost.entry(id).or_insert(step);
+    }
+
+    /// Agent step records received.
+    pub fn agent_step_count(&self) -> usize {
+        self.agent_steps.len()
     }
 
     pub fn lost_count(&self) -> usize {
@@ -357,6 +366,13 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
     let s = &plan.scenario;
     let rows = flight.group_rows();
     files::write_steps_csv(&plan.out.join("steps.csv"), &rows).context("writing steps.csv")?;
+    write_agent_records(plan, flight)?;
+    write_summary(plan, outcome, flight, &rows, s)
+}
+
+/// agent_steps.jsonl and safety.jsonl: what the agents reported (all a
+/// launcher of agents alone, `--only A..B`, writes).
+pub fn write_agent_records(plan: &Plan, flight: &Flight) -> Result<()> {
     let mut jsonl = String::new();
     for r in flight.agent_steps.values() {
         jsonl.push_str(&serde_json::to_string(r)?);
@@ -370,6 +386,16 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
         jsonl.push('\n');
     }
     std::fs::write(plan.out.join("safety.jsonl"), jsonl).context("writing safety.jsonl")?;
+    Ok(())
+}
+
+fn write_summary(
+    plan: &Plan,
+    outcome: Outcome,
+    flight: &Flight,
+    rows: &[&AgentStep],
+    s: &config::Scenario,
+) -> Result<Summary> {
     let traj =
         files::read_trajectory(&plan.out.join("trajectory.csv"), flight.uavs).unwrap_or_default();
     let path_length_m: Vec<f64> = (0..flight.uavs)
@@ -461,6 +487,7 @@ pub fn write_all(plan: &Plan, outcome: Outcome, flight: &Flight) -> Result<Summa
         link_faults: s.comms.link_faults.map(|f| f.to_string()),
         link_dropped: flight.link_record().0,
         resent_rounds: flight.link_record().1,
+        only: plan.only.as_ref().map(|o| o.describe()),
     };
     let json = serde_json::to_string_pretty(&summary)?;
     std::fs::write(plan.out.join("summary.json"), json + "\n").context("writing summary.json")?;

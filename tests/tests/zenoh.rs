@@ -309,6 +309,221 @@ fn telemetry_is_read_by_the_python_zenoh_client() {
     assert_eq!(report["matched_states"], recorded, "{report}");
 }
 
+/// Three hosts in network namespaces the test makes itself (`fc-<m>-A`,
+/// `-B`, `-C` on a bridge in `fc-<m>-hub`), deleted on drop.
+struct Hosts {
+    names: Vec<String>,
+}
+
+impl Hosts {
+    fn ip(args: &[&str]) {
+        let out = std::process::Command::new("ip")
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
+    fn new(mission: &str) -> Self {
+        let hub = format!("fc-{mission}-hub");
+        let mut me = Hosts {
+            names: vec![hub.clone()],
+        };
+        Self::ip(&["netns", "add", &hub]);
+        Self::ip(&["-n", &hub, "link", "add", "br0", "type", "bridge"]);
+        Self::ip(&["-n", &hub, "link", "set", "br0", "up"]);
+        for (k, h) in ["A", "B", "C"].iter().enumerate() {
+            let ns = format!("fc-{mission}-{h}");
+            Self::ip(&["netns", "add", &ns]);
+            me.names.push(ns.clone());
+            let veth = format!("v{k}");
+            Self::ip(&[
+                "-n", &hub, "link", "add", &veth, "type", "veth", "peer", "name", "eth0", "netns",
+                &ns,
+            ]);
+            Self::ip(&["-n", &hub, "link", "set", &veth, "master", "br0", "up"]);
+            let addr = format!("10.78.0.{}/24", k + 1);
+            Self::ip(&["-n", &ns, "addr", "add", &addr, "dev", "eth0"]);
+            Self::ip(&["-n", &ns, "link", "set", "eth0", "up"]);
+            Self::ip(&["-n", &ns, "link", "set", "lo", "up"]);
+        }
+        me
+    }
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        for ns in self.names.iter().rev() {
+            let _ = std::process::Command::new("ip")
+                .args(["netns", "delete", ns])
+                .status();
+        }
+    }
+}
+
+/// The README's three-host recipe, recorded in network namespaces: host A
+/// runs the simulator (`launcher run --only worldsim`), host B agents 0–2
+/// and host C agents 3–5 (`--only 0..2`, `--only 3..5`), each started on
+/// its own, connected only through A's endpoint (the agents find each
+/// other by Zenoh's gossip). The forest is flown to the goal with no
+/// contact (recomputed from A's trajectory.csv and world.json), every
+/// agent's record of every step is the one the same flight on one host
+/// over iceoryx2 takes, and nothing is left behind.
+#[test]
+fn three_hosts_fly_the_forest_as_one_host_does() {
+    use std::process::{Command, Stdio};
+    let _t = turn();
+    // SAFETY: geteuid(2) has no preconditions.
+    if unsafe { libc_geteuid() } != 0 {
+        swarm_tests::tool_missing("network namespaces need root");
+        return;
+    }
+    let mission = swarm_tests::mission_id("z3hosts");
+    let before = host_links();
+    let hosts = Hosts::new(&mission);
+    let launcher = swarm_tests::bin_dir().join("launcher");
+    let config = swarm_tests::root().join(FOREST);
+    let out = |h: &str| std::env::temp_dir().join(format!("formation-e2e-{mission}-{h}"));
+    let parts: [(&str, &[&str]); 3] = [
+        (
+            "A",
+            &["--only", "worldsim", "--zenoh-listen", "tcp/10.78.0.1:7447"],
+        ),
+        (
+            "B",
+            &[
+                "--only",
+                "0..2",
+                "--zenoh-listen",
+                "tcp/10.78.0.2:0",
+                "--zenoh-connect",
+                "tcp/10.78.0.1:7447",
+            ],
+        ),
+        (
+            "C",
+            &[
+                "--only",
+                "3..5",
+                "--zenoh-listen",
+                "tcp/10.78.0.3:0",
+                "--zenoh-connect",
+                "tcp/10.78.0.1:7447",
+            ],
+        ),
+    ];
+    let children: Vec<_> = parts
+        .iter()
+        .map(|(h, extra)| {
+            let _ = std::fs::remove_dir_all(out(h));
+            Command::new("ip")
+                .args(["netns", "exec", &format!("fc-{mission}-{h}")])
+                .arg(&launcher)
+                .arg("run")
+                .arg(&config)
+                .args([
+                    "--transport",
+                    "zenoh",
+                    "--mission-id",
+                    &mission,
+                    "--no-mcap",
+                    "--out",
+                ])
+                .arg(out(h))
+                .args(*extra)
+                .stderr(Stdio::piped())
+                .spawn()
+                .expect("launcher starts")
+        })
+        .collect();
+    let ends: Vec<_> = children
+        .into_iter()
+        .map(|c| c.wait_with_output().unwrap())
+        .collect();
+    drop(hosts);
+    for ((h, _), e) in parts.iter().zip(&ends) {
+        assert!(
+            e.status.success(),
+            "host {h}: {}\n{}",
+            e.status,
+            String::from_utf8_lossy(&e.stderr)
+        );
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out("A").join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["only"], "worldsim");
+    let a = Run {
+        code: 0,
+        out: out("A"),
+        summary,
+        stderr: String::from_utf8_lossy(&ends[0].stderr).into(),
+    };
+    assert_safe_arrival(&a);
+    // What the agents of B and C recorded, against one host.
+    let records = |dir: &std::path::Path| -> Vec<serde_json::Value> {
+        std::fs::read_to_string(dir.join("agent_steps.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    };
+    let key = |r: &serde_json::Value| (r["step"].as_u64().unwrap(), r["id"].as_u64().unwrap());
+    const DECISION: [&str; 9] = [
+        "group",
+        "members",
+        "split",
+        "heading_deg",
+        "waypoint",
+        "size",
+        "rotation",
+        "shape",
+        "target",
+    ];
+    let pick = |rs: Vec<serde_json::Value>| -> std::collections::BTreeMap<(u64, u64), Vec<serde_json::Value>> {
+        rs.into_iter()
+            .map(|r| (key(&r), DECISION.iter().map(|k| r[*k].clone()).collect()))
+            .collect()
+    };
+    let mut spread = pick(records(&out("B")));
+    spread.extend(pick(records(&out("C"))));
+    let one = launch(
+        "z3hosts1",
+        FOREST,
+        &["--transport", "iceoryx2", "--no-mcap"],
+    );
+    assert_safe_arrival(&one);
+    let single = pick(records(&one.out));
+    assert_eq!(
+        spread.len(),
+        single.len(),
+        "agent-steps: three hosts ≠ one host"
+    );
+    for (k, v) in &single {
+        assert_eq!(
+            spread.get(k),
+            Some(v),
+            "step {} agent {}: three hosts ≠ one host",
+            k.0,
+            k.1
+        );
+    }
+    for r in records(&out("B")).iter().chain(&records(&out("C"))) {
+        assert_eq!(r["disagreements"], 0, "{r}");
+    }
+    assert_eq!(namespaces_of(&mission), Vec::<String>::new());
+    assert_eq!(host_links(), before);
+    swarm_tests::assert_no_leftovers(&mission);
+    for h in ["A", "B", "C"] {
+        let _ = std::fs::remove_dir_all(out(h));
+    }
+}
+
 /// Ctrl-C in the middle of a mission in network namespaces: the launcher
 /// ends the mission ("Interrupted", exit 1) and still deletes every
 /// namespace; no process of the mission is left.

@@ -234,6 +234,8 @@ pub enum ExitKind {
     KeptOut,
     /// It failed (the reason says how).
     Error,
+    /// Its simulator ended or died (no sense message, no live worldsim).
+    SimulatorGone,
 }
 
 /// One line of an agent's stdout.

@@ -145,6 +145,12 @@ pub struct Summary {
     /// on a lossy link).
     #[serde(default)]
     pub resent_rounds: u64,
+    /// `launcher run --only worldsim`: this launcher ran the simulator
+    /// alone, so the agent-derived fields (steps.csv, disagreements,
+    /// planning and round timing, rejected messages) are empty; the agents'
+    /// launchers have their records. `null`: the whole mission.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub only: Option<String>,
 }
 
 impl Summary {

@@ -530,6 +530,7 @@ mod tests {
             link_faults: None,
             link_dropped: 0,
             resent_rounds: 0,
+            only: None,
             safety: Default::default(),
         };
         SweepRow::new(&x.to_string(), PathBuf::from("r"), Some(&s))
