@@ -79,8 +79,8 @@ def check(samples, bad_keys, mission, run_dir):
     }
     bad = out["mismatches"]
     for key, m in samples:
-        if key != f"fc/{mission}/telemetry/{m['id']}" or m["mission"] != mission:
-            bad.append(f"{key}: mission {m['mission']} id {m['id']}")
+        if key != f"fc/{mission}/telemetry/{m['id']}" or m["mission_id"] != mission:
+            bad.append(f"{key}: mission {m['mission_id']} id {m['id']}")
             continue
         if m["step"] > last_step:
             # Flown while the launcher was ending the mission: not in

@@ -193,17 +193,18 @@ impl SetpointLoop {
             };
             let pos = Vector3::from(state.position);
             let vel = Vector3::from(state.velocity);
+            let beacon = BeaconMsg {
+                mission: self.mission_hash,
+                id: self.id,
+                step: p.step,
+                tick,
+                t: state.t,
+                position: state.position,
+                velocity: state.velocity,
+                setpoint: self.last_command.into(),
+            };
             self.beacons
-                .send(&BeaconMsg {
-                    mission: self.mission_hash,
-                    id: self.id,
-                    step: p.step,
-                    tick,
-                    t: state.t,
-                    position: state.position,
-                    velocity: state.velocity,
-                    setpoint: self.last_command.into(),
-                })
+                .send(&beacon)
                 .map_err(|e| anyhow!("beacon: {e}"))?;
             self.gather((p.step, tick), p.live)?;
             if tick == 0 {
@@ -247,17 +248,14 @@ impl SetpointLoop {
             if let Some(port) = &self.telemetry {
                 // A reader that fails never stops the flight.
                 let sent = port.publish(&TelemetryMsg {
-                    mission: self.mission_name.clone(),
-                    id: self.id,
-                    step: p.step,
-                    tick,
-                    t: state.t,
-                    position: state.position,
-                    velocity: state.velocity,
+                    mission_id: self.mission_name.clone(),
+                    state: BeaconMsg {
+                        setpoint: self.last_command.into(),
+                        ..beacon
+                    },
                     group: p.group,
                     heading_deg: p.heading_deg,
                     target: p.target,
-                    setpoint: self.last_command.into(),
                 });
                 if let Err(e) = sent {
                     tracing::warn!("agent {}: telemetry: {e}", self.id);

@@ -566,13 +566,17 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
 /// taken on this host; `None` (exit 2) when a live mission has the id.
 fn own_node(plan: &Plan) -> Result<Option<bus::port::MissionNode>> {
     let n = plan.scenario.mission.uavs;
-    let running = alive_nodes(&plan.mission_id, None);
-    if !running.is_empty() {
-        eprintln!(
-            "launcher: mission id '{}' is in use by a running mission: {}",
-            plan.mission_id,
-            running.join(", ")
-        );
+    let in_use = |nodes: Vec<String>| {
+        if !nodes.is_empty() {
+            eprintln!(
+                "launcher: mission id '{}' is in use by a running mission: {}",
+                plan.mission_id,
+                nodes.join(", ")
+            );
+        }
+        !nodes.is_empty()
+    };
+    if in_use(alive_nodes(&plan.mission_id, None)) {
         return Ok(None);
     }
     if let Err(e) = bus::liveness::cleanup_stale(&plan.mission_id) {
@@ -588,13 +592,10 @@ fn own_node(plan: &Plan) -> Result<Option<bus::port::MissionNode>> {
         bus::port::ServiceSettings::for_agents(n),
     )?;
     // Two launchers started at once: both see the other's node now.
-    let others = alive_nodes(&plan.mission_id, Some(std::process::id() as i32));
-    if !others.is_empty() {
-        eprintln!(
-            "launcher: mission id '{}' is in use by a running mission: {}",
-            plan.mission_id,
-            others.join(", ")
-        );
+    if in_use(alive_nodes(
+        &plan.mission_id,
+        Some(std::process::id() as i32),
+    )) {
         return Ok(None);
     }
     Ok(Some(own))

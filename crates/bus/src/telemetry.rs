@@ -11,37 +11,29 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::beacon::BeaconMsg;
 use crate::error::SendError;
 
 /// Service name tail: `telemetry/<id>`.
 pub const TELEMETRY_SERVICE: &str = "telemetry";
 
 /// One UAV's state and what its group decided, once per setpoint period.
+/// In JSON the state's fields are at the top level: `mission` (the
+/// mission id's hash), `id`, `step`, `tick`, `t`, `position`, `velocity`,
+/// `setpoint`, beside `mission_id`, `group`, `heading_deg` and `target`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TelemetryMsg {
     /// Mission id (as on the command line).
-    pub mission: String,
-    /// UAV id.
-    pub id: u32,
-    /// Planning step.
-    pub step: u64,
-    /// Setpoint period within the step.
-    pub tick: u32,
-    /// Simulated time of the state (s).
-    pub t: f64,
-    /// Position, world frame (m).
-    pub position: [f64; 3],
-    /// Velocity, world frame (m/s).
-    pub velocity: [f64; 3],
+    pub mission_id: String,
+    /// The state, as the agent beacons it to its neighbours.
+    #[serde(flatten)]
+    pub state: BeaconMsg,
     /// The UAV's group (its smallest member id), as in steps.csv.
     pub group: u32,
     /// The group's agreed heading (degrees; `null` when it has none).
     pub heading_deg: Option<f64>,
     /// The target the planner gave this UAV for the step (`null`: hold).
     pub target: Option<[f64; 3]>,
-    /// The velocity commanded for this period (m/s), after the separation
-    /// filter.
-    pub setpoint: [f64; 3],
 }
 
 /// A publisher of one UAV's telemetry.
