@@ -1167,8 +1167,10 @@ impl Link for Box<dyn Link + Send> {
 /// each, in a chain (d up to 5) and all-to-all (d = 1). Every exchange completes on
 /// every agent with every row: retransmission recovers each loss, also of
 /// the last exchange, whose sender has moved on (it repeats its step while
-/// it waits, as the agent does while it waits for its simulator). A lost
-/// message is recovered by one of the next few resends, not by luck.
+/// it waits, as the agent does while it waits for its simulator). (How
+/// many resends that takes depends on how the threads are scheduled, so
+/// it is not asserted: under the load of a full test run one exchange
+/// waited 2.3 s for a starved neighbour and resent 16 times.)
 #[test]
 fn lossy_links_complete_every_exchange_by_retransmission() {
     for r_com in [1.5, 100.0] {
@@ -1246,8 +1248,6 @@ fn lossy_exchanges(r_com: f64) {
         for (complete, r) in out {
             assert!(complete, "r_com {r_com}: {r:?}");
             assert!(r.missing.is_empty(), "r_com {r_com}: {r:?}");
-            // Eight resends in a row all lost: p ≈ 0.15⁸ ≈ 3e-7.
-            assert!(r.resent <= 8, "r_com {r_com}: {r:?}");
         }
     }
 }
