@@ -492,6 +492,13 @@ fn three_hosts_fly_the_forest_as_one_host_does() {
     };
     let mut spread = pick(records(&out("B")));
     spread.extend(pick(records(&out("C"))));
+    // The agents may have planned the step after the simulator's last one
+    // before they saw it end (no launcher on their hosts knows when the
+    // world ended): at most one step, not part of the flight.
+    let steps = a.summary["steps"].as_u64().unwrap();
+    let after = spread.keys().filter(|k| k.0 >= steps).count();
+    assert!(after <= 6, "{after} agent-steps after the last of {steps}");
+    spread.retain(|k, _| k.0 < steps);
     let one = launch(
         "z3hosts1",
         FOREST,
