@@ -450,3 +450,23 @@ fn lattice_switch_switches_and_switches_back() {
         assert!((12.0..=25.0).contains(&y), "lattice at y = {y}");
     }
 }
+
+/// worldsim in real time over iceoryx2 (twice real time): the forest is
+/// flown to the goal with no contact and no disagreement, in about half
+/// its simulated time of wall time.
+#[test]
+fn forest_in_real_time_reaches_the_goal() {
+    let run = launch(
+        "realtime",
+        "configs/forest.toml",
+        &[
+            "--set",
+            "run.mode=\"realtime\"",
+            "--set",
+            "run.realtime_factor=2",
+            "--no-mcap",
+        ],
+    );
+    assert_safe_arrival(&run);
+    assert!(f(&run, "mission_time_s") > 20.0, "{}", run.summary);
+}

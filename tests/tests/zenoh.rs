@@ -64,6 +64,30 @@ fn forest_over_zenoh_takes_the_decisions_of_iceoryx2() {
     assert_eq!(decisions(&zenoh), decisions(&iox));
 }
 
+/// worldsim in real time (`run.mode = "realtime"`) over Zenoh: the clock
+/// starts only once every agent has its first scan (an agent whose
+/// subscriber was not reached yet used to find the simulator a tick ahead
+/// and exit), and the forest is flown to the goal with no contact and no
+/// disagreement. Late agents keep their setpoint here, so the decisions
+/// are not compared with lockstep's. (At twice real time the agents fell
+/// a tick behind at step 13 and left: see how-it-works.md, known gaps.)
+#[test]
+fn forest_in_real_time_over_zenoh_reaches_the_goal() {
+    let _t = turn();
+    let run = launch(
+        "zrealtime",
+        FOREST,
+        &[
+            "--transport",
+            "zenoh",
+            "--set",
+            "run.mode=\"realtime\"",
+            "--no-mcap",
+        ],
+    );
+    assert_safe_arrival(&run);
+}
+
 #[test]
 fn forest_over_zenoh_drops_a_killed_agent_within_one_step() {
     let _t = turn();

@@ -22,9 +22,11 @@
 //! [`RESEND`] to agents that have not answered, so agents that connect
 //! late (pub/sub has no history) still get their first scan.
 //!
-//! **Realtime**: every `T / (ticks · realtime_factor)` of wall time the
-//! setpoints that arrived are applied and one setpoint period is
-//! simulated; late agents keep their last setpoint.
+//! **Realtime**: the first tick is waited for as in lockstep (every agent
+//! gets its first scan, re-sent as above); from then on, every
+//! `T / (ticks · realtime_factor)` of wall time the setpoints that arrived
+//! are applied and one setpoint period is simulated; late agents keep
+//! their last setpoint.
 
 use anyhow::{Context, Result, anyhow};
 use bus::liveness::{NodeLiveness, Role as NodeRole};
@@ -256,6 +258,16 @@ impl Waiter {
             let deadline = match self.mode {
                 Mode::Lockstep if waiting.is_empty() => return Ok(late),
                 Mode::Lockstep if first => started + budget,
+                // The clock starts once every agent has its first scan
+                // and answered: over Zenoh a subscriber declared at start
+                // is not reached at once, and agents that missed the
+                // first scan found the simulator a tick ahead and gave up
+                // ("started at step 0, not 0").
+                Mode::Realtime(_) if first && waiting.is_empty() => {
+                    self.next_tick = Instant::now();
+                    return Ok(late);
+                }
+                Mode::Realtime(_) if first => started + budget,
                 // Laggards are judged from the latest answer, not from the
                 // tick's start: a slow step of the whole swarm is waited for.
                 Mode::Lockstep => match last_answer {
