@@ -256,18 +256,17 @@ impl Waiter {
                 .filter(|i| !self.silent.contains(i))
                 .collect();
             let deadline = match self.mode {
-                Mode::Lockstep if waiting.is_empty() => return Ok(late),
-                Mode::Lockstep if first => started + budget,
-                // The clock starts once every agent has its first scan
-                // and answered: over Zenoh a subscriber declared at start
-                // is not reached at once, and agents that missed the
-                // first scan found the simulator a tick ahead and gave up
-                // ("started at step 0, not 0").
-                Mode::Realtime(_) if first && waiting.is_empty() => {
+                // The first tick waits for every agent in either mode; in
+                // real time the clock starts only then: over Zenoh a
+                // subscriber declared at start is not reached at once, and
+                // agents that missed the first scan found the simulator a
+                // tick ahead and gave up ("started at step 0, not 0").
+                _ if first && waiting.is_empty() => {
                     self.next_tick = Instant::now();
                     return Ok(late);
                 }
-                Mode::Realtime(_) if first => started + budget,
+                _ if first => started + budget,
+                Mode::Lockstep if waiting.is_empty() => return Ok(late),
                 // Laggards are judged from the latest answer, not from the
                 // tick's start: a slow step of the whole swarm is waited for.
                 Mode::Lockstep => match last_answer {

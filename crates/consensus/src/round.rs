@@ -143,8 +143,8 @@ impl<'a> RoundCtx<'a> {
     /// Waits up to `patience` more for silent neighbours that `probe`
     /// reports alive (asked after one `round_timeout`, then after twice as
     /// long each time, up to 16 round timeouts; on a link that may lose
-    /// envelopes the round's message, and the previous round's, are sent
-    /// again each time), so
+    /// envelopes the round's message, and every round of this step and the
+    /// step before, are sent again each time), so
     /// that a slow member does not fall out of a round while a dead one
     /// costs only `round_timeout`.
     pub fn with_patience(mut self, patience: Duration, probe: &'a LivenessProbe<'a>) -> Self {
@@ -183,8 +183,8 @@ pub struct ExchangeReport {
     pub bytes_sent: u64,
     /// Envelopes sent.
     pub envelopes_sent: u64,
-    /// Retransmissions: how many times a round's message (and the
-    /// previous round's) was sent again because a neighbour was still
+    /// Retransmissions: how many times a round's message (and the earlier
+    /// rounds of the step, [`Inbox`]) was sent again because a neighbour was still
     /// silent after a `round_timeout` (they are counted in
     /// `envelopes_sent` and `bytes_sent` too).
     pub resent: u64,
@@ -214,13 +214,10 @@ pub struct Inbox {
     done: BTreeSet<Phase>,
     held: BTreeMap<(u64, Phase, u32), Vec<Envelope>>,
     len: usize,
-    /// The envelopes of the round this agent sent before the current one
-    /// (possibly the last round of the previous exchange): a neighbour of
-    /// the own group is at most one round behind, so a retransmission
-    /// repeats it too.
-    previous: Vec<Envelope>,
     /// On a lossy link, every envelope this agent sent in the rounds of
-    /// step `history_step` so far. A member of the other group can be
+    /// step `history_step` so far (the last of them the round before the
+    /// current one, which a neighbour of the own group at most one round
+    /// behind still waits for). A member of the other group can be
     /// several exchanges behind after the swarm-wide `Groups` flood (the
     /// own group ran on without it), so a retransmission repeats the whole
     /// step: the previous round alone left one UAV waiting for a lost
@@ -242,7 +239,6 @@ impl Inbox {
             done: BTreeSet::new(),
             held: BTreeMap::new(),
             len: 0,
-            previous: Vec::new(),
             history: Vec::new(),
             history_step: None,
             older: Vec::new(),
@@ -312,7 +308,7 @@ impl Inbox {
 
     /// Adds the envelopes of a finished round of `step` to the step's
     /// history (a new step starts it afresh).
-    fn record(&mut self, step: u64, sent: &[Envelope]) {
+    fn record(&mut self, step: u64, sent: Vec<Envelope>) {
         if self.history_step != Some(step) {
             self.older = if self.history_step.is_some_and(|k| k + 1 == step) {
                 std::mem::take(&mut self.history)
@@ -322,20 +318,14 @@ impl Inbox {
             self.history.clear();
             self.history_step = Some(step);
         }
-        self.history.extend_from_slice(sent);
+        self.history.extend(sent);
     }
 
     /// What a retransmission repeats besides the current round: every
-    /// round of the latest two steps recorded, and the previous round when
-    /// it is not among them (on a link that loses nothing, only the
-    /// previous round is kept).
+    /// round of the latest two steps recorded (nothing is recorded on a
+    /// link that loses nothing).
     fn recent(&self) -> impl Iterator<Item = &Envelope> {
-        let last = self.history_step;
-        let previous_elsewhere = self.previous.first().map(|e| e.step) != last;
-        self.older
-            .iter()
-            .chain(&self.history)
-            .chain(self.previous.iter().filter(move |_| previous_elsewhere))
+        self.older.iter().chain(&self.history)
     }
 
     /// Keeps an envelope that arrived while the agent was not in an
@@ -466,8 +456,8 @@ pub fn run_exchange<L: Link, M: Protocol>(
             }
             // A live neighbour still silent after a round timeout may have
             // lost what this agent sent (on a lossy link):
-            // send this round's message again, and the previous round's,
-            // which a neighbour one round behind still waits for.
+            // send this round's message again, and the step's earlier
+            // rounds, which a neighbour behind still waits for.
             // Receivers drop what they already have (`Duplicate`, `Stale`).
             if lossy {
                 round_io.resend(&mine)?;
@@ -494,17 +484,17 @@ pub fn run_exchange<L: Link, M: Protocol>(
         report.missing.extend(silent);
         report.round_us.push(ctx.clock.now_us().saturating_sub(t0));
         if round_io_lossy {
-            inbox.record(h.step, &mine);
+            inbox.record(h.step, mine);
         }
-        inbox.previous = mine;
     }
     inbox.finish(h.step, h.phase, &mut report);
     Ok(report)
 }
 
-/// Sends the envelopes of the last round this agent ran again, for an
-/// agent that waits outside an exchange (for its simulator, say) while a
-/// neighbour may still wait for its last message: a lost envelope would
+/// Sends the envelopes of the rounds this agent ran in this step and the
+/// step before again ([`Inbox::recent`]), for an agent that waits outside
+/// an exchange (for its simulator, say) while a neighbour may still wait
+/// for one of them: a lost envelope would
 /// otherwise hold that neighbour, and in lockstep everyone, until its
 /// patience ends. Returns the envelopes sent.
 pub fn resend_previous<L: Link>(link: &mut L, inbox: &Inbox) -> Result<usize, ConsensusError> {
@@ -544,8 +534,8 @@ struct RoundIo<'r, L, M> {
 }
 
 impl<L: Link, M: Protocol> RoundIo<'_, L, M> {
-    /// Sends the step's earlier rounds (and the previous round) and
-    /// `current` again ([`Inbox::recent`]).
+    /// Sends the step's earlier rounds and `current` again
+    /// ([`Inbox::recent`]).
     fn resend(&mut self, current: &[Envelope]) -> Result<(), ConsensusError> {
         self.report.resent += 1;
         for env in self.inbox.recent().chain(current) {
