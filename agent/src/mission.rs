@@ -648,10 +648,8 @@ impl Agent<'_> {
         cx.rounds.wall_us.extend(&report.round_us);
         cx.rounds.latency_us.extend(&report.latency_us);
         cx.rounds.resent += report.resent;
-        let mut latency = report.latency_us.clone();
-        latency.sort_unstable();
-        if let Some(median) = latency.get(latency.len() / 2) {
-            self.rtt.record(Duration::from_micros(*median));
+        if let Some(median) = consensus::pace::upper_median(report.latency_us.iter().copied()) {
+            self.rtt.record(Duration::from_micros(median));
         }
         self.count(&report);
         self.peers.heard(heard);

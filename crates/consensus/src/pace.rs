@@ -63,11 +63,9 @@ impl Pace {
         self.recent.iter().copied().max().unwrap_or(Duration::ZERO)
     }
 
-    /// The median recent sample (zero before the first).
+    /// The median recent sample ([`upper_median`]; zero before the first).
     pub fn typical(&self) -> Duration {
-        let mut v: Vec<Duration> = self.recent.iter().copied().collect();
-        v.sort_unstable();
-        v.get(v.len() / 2).copied().unwrap_or(Duration::ZERO)
+        upper_median(self.recent.iter().copied()).unwrap_or(Duration::ZERO)
     }
 
     /// `clamp(factor · typical, floor, cap)`, or `cap` before the first
@@ -93,6 +91,16 @@ impl Pace {
         }
         configured.max(self.slowest().mul_f64(self.factor))
     }
+}
+
+/// The median of `values`, the upper one of an even count (`None` when
+/// empty): the samples of a [`Pace`], and what an agent records of an
+/// exchange's round latencies.
+pub fn upper_median<T: Ord>(values: impl IntoIterator<Item = T>) -> Option<T> {
+    let mut v: Vec<T> = values.into_iter().collect();
+    v.sort_unstable();
+    let mid = v.len() / 2;
+    v.into_iter().nth(mid)
 }
 
 #[cfg(test)]
