@@ -242,7 +242,17 @@ impl Verdict {
     ///
     /// [`StepEvent::DecisionHold`]: report::events::StepEvent::DecisionHold
     fn hold(&self) -> bool {
-        self.own_differs || !self.disagreeing.is_empty() || !self.missing.is_empty()
+        self.diverged() || !self.missing.is_empty()
+    }
+
+    /// Whether some digest that arrived differs from another: the members
+    /// do not all hold the same decision. The step's merge is then dropped
+    /// by every member that saw it, and with it in the digest a member
+    /// whose merge test differs is seen. A digest that merely did not
+    /// arrive does not drop it: the members that heard it all merge, and
+    /// the one that missed it must merge with them.
+    fn diverged(&self) -> bool {
+        self.own_differs || !self.disagreeing.is_empty()
     }
 }
 
@@ -736,7 +746,7 @@ impl Agent<'_> {
         let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
         cx.busy += t.elapsed();
         cx.stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
-        let mut verdict = self.decision(&mut cx, &fd, prev, &present, aim.digest())?;
+        let mut verdict = self.decision(&mut cx, &fd, prev, &present, (aim.digest(), merge))?;
         // A member whose process is dead commands nothing: its missing
         // digest cannot lead to divergent commands (a kill mid-step must
         // not hold the survivors).
@@ -763,6 +773,7 @@ impl Agent<'_> {
             command = None;
         }
         let target = command.unwrap_or(cx.pos);
+        let merge = merge && !verdict.diverged();
         let (mut next, reassign) =
             next_swarm(&mut cx, swarm, &members, &fd, &dir, merge, &others, &lost);
         let reassign = reassign || verdict.hold();
@@ -1175,7 +1186,7 @@ impl Agent<'_> {
         fd: &FormationDecision,
         prev: Option<&FormationState>,
         present: &Membership,
-        memory_digest: u64,
+        (memory_digest, merge): (u64, bool),
     ) -> Result<Verdict> {
         if fd.infeasible {
             cx.events.push(report::events::StepEvent::Hold);
@@ -1194,6 +1205,12 @@ impl Agent<'_> {
         // The group's memory (escape mode, aim, guide path) is checked
         // with the decision it led to.
         h = h.u64(memory_digest);
+        // And the merge test's answer: it changes the swarm's groups from
+        // the next step on, and a member that saw a different set of group
+        // summaries (it missed a flood under load) must not merge alone
+        // (forest, 2 % loss, a loaded host: one member merged, its group
+        // did not, and each side later dropped the other).
+        h = h.u64(u64::from(merge));
         for (id, t) in &fd.targets {
             h = h.u64(u64::from(*id)).f64s(t.as_slice());
         }
@@ -1467,5 +1484,9 @@ mod tests {
         assert!(v(true, &[1], &[]).hold());
         // A digest that never arrived: agreement unknown.
         assert!(v(false, &[], &[2]).hold());
+        // Only digests that differ drop the step's merge.
+        assert!(!v(false, &[], &[2]).diverged());
+        assert!(v(false, &[3], &[]).diverged() && v(true, &[], &[]).diverged());
+        assert!(!v(false, &[], &[]).diverged());
     }
 }

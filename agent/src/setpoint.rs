@@ -76,7 +76,7 @@ pub struct Period<'a> {
     pub target: Option<[f64; 3]>,
     /// Agents expected to beacon (live, not this one).
     pub live: &'a BTreeSet<u32>,
-    /// Dropped agents (their UAVs hover: passive once their beacons stop).
+    /// Dropped agents (their UAVs brake once their agents stop commanding).
     pub fallen: &'a BTreeSet<u32>,
     /// The own group (its smallest member), for the telemetry.
     pub group: u32,
@@ -177,6 +177,17 @@ impl SetpointLoop {
         };
         let hold = p.first.position;
         let target = Vector3::from(p.target.unwrap_or(hold));
+        // A dropped UAV brakes under worldsim's failsafe once its agent
+        // stops commanding it: its process is dead, or it stopped beaconing.
+        let dead: BTreeSet<u32> = p
+            .fallen
+            .difference(&crate::peers::alive_agents(&self.mission, p.fallen))
+            .copied()
+            .collect();
+        let stopped_age = STOPPED_PERIODS * self.tick_s;
+        let braking = |id: u32, age: f64| {
+            p.fallen.contains(&id) && (dead.contains(&id) || age >= stopped_age)
+        };
         for tick in 0..self.ticks {
             let msg;
             let state = if tick == 0 {
@@ -210,7 +221,7 @@ impl SetpointLoop {
             if tick == 0 {
                 self.scan_points(state, p.live);
             }
-            let neighbours = self.neighbours(state.t, &pos, p.fallen, &mut rec);
+            let neighbours = self.neighbours(state.t, &pos, &braking, &mut rec);
             let nominal = position_loop(&self.controller, &pos, &Setpoint::position(target));
             rec.ticks += 1;
             let motion = if self.enabled {
@@ -337,51 +348,90 @@ impl SetpointLoop {
         self.points = obstacle_points(&first.scan, &bodies, self.radius + BODY_SLACK);
     }
 
-    /// The filter's view of the other UAVs at simulated time `t`.
+    /// The filter's view of the other UAVs at simulated time `t`
+    /// ([`beacon_neighbour`] of each latest beacon in range).
     fn neighbours(
         &self,
         t: f64,
         pos: &Vector3<f64>,
-        fallen: &BTreeSet<u32>,
+        braking: &dyn Fn(u32, f64) -> bool,
         rec: &mut SafetyStep,
     ) -> Vec<Neighbour> {
-        let v_max = self.filter.settings.v_max;
-        let fresh_age = 0.5 * self.tick_s;
+        let model = NeighbourModel {
+            fresh_age: 0.5 * self.tick_s,
+            v_max: self.filter.settings.v_max,
+            kp_pos: self.controller.kp_pos_xy,
+        };
         self.latest
             .values()
             .filter(|b| (Vector3::from(b.position) - pos).norm() <= FILTER_RANGE)
             .map(|b| {
                 let age = (t - b.t).max(0.0);
-                let velocity = Vector3::from(b.velocity);
-                if age <= fresh_age {
-                    return Neighbour {
-                        position: b.position.into(),
-                        velocity,
-                        inflation: 0.0,
-                        kind: NeighbourKind::Reciprocal,
-                    };
+                let n = model.neighbour(b, age, braking(b.id, age));
+                if n.kind == NeighbourKind::Passive {
+                    rec.stale_beacons += 1;
                 }
-                rec.stale_beacons += 1;
-                if fallen.contains(&b.id) {
-                    // Dropped: its failsafe brakes it onto p + v / kp_pos;
-                    // it is an obstacle within that reach, at rest.
-                    return Neighbour {
-                        position: b.position.into(),
-                        velocity: Vector3::zeros(),
-                        inflation: (v_max * age).min(velocity.norm() / self.controller.kp_pos_xy),
-                        kind: NeighbourKind::Passive,
-                    };
-                }
-                // Late or silent: where it was, as fast as it was, and
-                // anywhere within v_max · age of there.
-                Neighbour {
-                    position: b.position.into(),
-                    velocity,
-                    inflation: v_max * age,
-                    kind: NeighbourKind::Passive,
-                }
+                n
             })
             .collect()
+    }
+}
+
+/// Beacons younger than this many setpoint periods do not show that a
+/// dropped UAV stopped commanding: it may still be flying, with the
+/// velocity it reported. A dropped agent whose process runs and beacons
+/// (two sides of the swarm that each dropped the other after their group
+/// views diverged under load: forest, 2 % loss, two UAVs closed at
+/// 1.8 m/s while each modelled the other as braking) is a late peer, not a
+/// braking one. 10 periods (0.5 s at 20 Hz): ten beacons in a row lost
+/// at 2 % loss is 1e-17; a SIGSTOPped agent is dropped only after the
+/// peer timeout, long after that.
+pub const STOPPED_PERIODS: f64 = 10.0;
+
+/// What the filter assumes of a peer from its latest beacon (issue 12,
+/// DESIGN §10), with `age = t − t_beacon ≥ 0`:
+///
+/// ```text
+/// age ≤ fresh_age         reciprocal, at p with v, no inflation
+/// braking                 passive, at p at rest, inflated min(v_max·age, |v| / kp_pos)
+/// otherwise               passive, at p with v, inflated v_max·age
+/// ```
+///
+/// `braking` holds for a dropped UAV whose agent no longer commands it
+/// (its process is dead, or its beacons stopped [`STOPPED_PERIODS`] ago):
+/// worldsim's failsafe brakes it onto `p + v / kp_pos` at most.
+#[derive(Clone, Copy, Debug)]
+pub struct NeighbourModel {
+    /// Half a setpoint period (s).
+    pub fresh_age: f64,
+    /// The filter's speed bound (m/s).
+    pub v_max: f64,
+    /// The position loop's gain (1/s).
+    pub kp_pos: f64,
+}
+
+impl NeighbourModel {
+    /// The neighbour of beacon `b`, `age` seconds old.
+    pub fn neighbour(&self, b: &BeaconMsg, age: f64, braking: bool) -> Neighbour {
+        let velocity = Vector3::from(b.velocity);
+        let (velocity, inflation, kind) = if age <= self.fresh_age {
+            (velocity, 0.0, NeighbourKind::Reciprocal)
+        } else if braking {
+            let reach = velocity.norm() / self.kp_pos;
+            (
+                Vector3::zeros(),
+                (self.v_max * age).min(reach),
+                NeighbourKind::Passive,
+            )
+        } else {
+            (velocity, self.v_max * age, NeighbourKind::Passive)
+        };
+        Neighbour {
+            position: b.position.into(),
+            velocity,
+            inflation,
+            kind,
+        }
     }
 }
 
@@ -397,4 +447,120 @@ fn min_opt(a: Option<f64>, b: f64) -> Option<f64> {
         return a;
     }
     Some(a.map_or(b, |a| a.min(b)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim::{LidarParams, Sim, VehicleParams, World};
+
+    const TICK: f64 = 0.05;
+
+    fn beacon(id: u32, t: f64, p: Vector3<f64>, v: Vector3<f64>) -> BeaconMsg {
+        BeaconMsg {
+            mission: 1,
+            id,
+            step: 0,
+            tick: 0,
+            t,
+            position: p.into(),
+            velocity: v.into(),
+            setpoint: [0.0; 3],
+        }
+    }
+
+    fn model(c: &ControllerParams) -> NeighbourModel {
+        NeighbourModel {
+            fresh_age: 0.5 * TICK,
+            v_max: SafetySettings::default().v_max,
+            kp_pos: c.kp_pos_xy,
+        }
+    }
+
+    /// Two UAVs on the simulator's quadrotors fly head-on to each other's
+    /// start at full speed, each taking the other for dropped (the split
+    /// swarm of a divergent group view), each filtering its setpoint on
+    /// the other's beacon of the previous setpoint period; `braking`: each
+    /// models the other as braking under the failsafe. Returns the
+    /// closest centre distance flown.
+    fn split_brain_approach(braking: bool) -> f64 {
+        let c = ControllerParams::default();
+        let world = World {
+            min: Vector3::new(-20.0, -20.0, 0.0),
+            max: Vector3::new(20.0, 20.0, 10.0),
+            ground: true,
+            obstacles: vec![],
+        };
+        let (a, b) = (Vector3::new(0.0, 0.0, 1.5), Vector3::new(8.0, 0.05, 1.5));
+        let mut sim = Sim::new(
+            world,
+            &[a, b],
+            VehicleParams::default(),
+            c.clone(),
+            LidarParams::default(),
+        )
+        .unwrap();
+        let targets = [b, a];
+        let mut filters = [0, 1].map(|_| SafetyFilter::new(SafetySettings::default()));
+        let m = model(&c);
+        let mut closest = f64::INFINITY;
+        let mut last: Vec<BeaconMsg> = (0..2)
+            .map(|i| beacon(i as u32, 0.0, sim.states()[i].position, Vector3::zeros()))
+            .collect();
+        for _ in 0..200 {
+            let t = sim.time();
+            let states: Vec<_> = sim.states().to_vec();
+            for i in 0..2 {
+                let other = &last[1 - i];
+                let n = m.neighbour(other, t - other.t, braking);
+                let (p, v) = (states[i].position, states[i].velocity);
+                let nominal = position_loop(&c, &p, &Setpoint::position(targets[i]));
+                let out = filters[i].filter(&p, &v, &nominal, &[n], &[]);
+                let sp = if out.safe_stop {
+                    Setpoint::velocity(Vector3::zeros())
+                } else {
+                    Setpoint::velocity(out.velocity)
+                };
+                sim.set_setpoint(i, sp).unwrap();
+            }
+            last = (0..2)
+                .map(|i| beacon(i as u32, t, states[i].position, states[i].velocity))
+                .collect();
+            sim.advance(TICK).unwrap();
+            closest = closest.min(sim.min_separation());
+        }
+        closest
+    }
+
+    #[test]
+    fn a_dropped_uav_that_still_beacons_is_not_taken_for_a_braking_one() {
+        let c = ControllerParams::default();
+        let m = model(&c);
+        let b = beacon(
+            3,
+            1.0,
+            Vector3::new(1.0, 2.0, 1.5),
+            Vector3::new(1.2, 0.0, 0.0),
+        );
+        let late = m.neighbour(&b, 0.1, false);
+        assert_eq!(late.kind, NeighbourKind::Passive);
+        assert_eq!(late.velocity, Vector3::new(1.2, 0.0, 0.0));
+        assert!((late.inflation - 0.16).abs() < 1e-12);
+        let braked = m.neighbour(&b, 2.0, true);
+        assert_eq!(braked.velocity, Vector3::zeros());
+        assert!((braked.inflation - 1.2 / c.kp_pos_xy).abs() < 1e-12);
+        let fresh = m.neighbour(&b, 0.01, true);
+        assert_eq!(fresh.kind, NeighbourKind::Reciprocal);
+        assert_eq!(fresh.inflation, 0.0);
+    }
+
+    #[test]
+    fn two_sides_of_a_split_swarm_keep_apart_at_full_speed() {
+        let contact = 2.0 * VehicleParams::default().radius;
+        let braking = split_brain_approach(true);
+        let late = split_brain_approach(false);
+        // Modelled as braking, each leaves the whole approach to the other.
+        assert!(braking < contact, "braking model: {braking:.3} m");
+        assert!(late >= contact + 0.05, "late model: {late:.3} m");
+    }
 }
