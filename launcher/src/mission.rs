@@ -665,6 +665,28 @@ fn absorb(role: Role, line: &str, flight: &mut Flight) {
     }
 }
 
+/// Resolves at the first SIGINT (Ctrl-C), SIGTERM or SIGHUP: each ends
+/// the mission the same way ("Interrupted"), children terminated and
+/// reaped, namespaces deleted. (With Ctrl-C alone, a `kill` of the
+/// launcher or a closed terminal left worldsim and every agent flying.)
+/// A handler that cannot be installed never resolves.
+async fn interrupted() {
+    use tokio::signal::unix::{SignalKind, signal};
+    let wait = |kind: SignalKind| async move {
+        match signal(kind) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    tokio::select! {
+        _ = wait(SignalKind::interrupt()) => {}
+        _ = wait(SignalKind::terminate()) => {}
+        _ = wait(SignalKind::hangup()) => {}
+    }
+}
+
 /// `--only A..B`: the agents started here fly until they all exited
 /// (their simulator, on another host, ends the mission; the goal test is
 /// its launcher's). How each left is in `flight.exits`.
@@ -674,7 +696,7 @@ async fn supervise_agents(
     flight: &mut Flight,
 ) -> Result<Outcome> {
     let mut tick = tokio::time::interval(Duration::from_millis(50));
-    let ctrl_c = tokio::signal::ctrl_c();
+    let ctrl_c = interrupted();
     tokio::pin!(ctrl_c);
     loop {
         let event = tokio::select! {
@@ -723,7 +745,7 @@ async fn supervise(
     let mut silence = FIRST_SILENCE;
     let mut pace = consensus::Pace::new(s.comms.pace_factor);
     let mut tick = tokio::time::interval(Duration::from_millis(50));
-    let ctrl_c = tokio::signal::ctrl_c();
+    let ctrl_c = interrupted();
     tokio::pin!(ctrl_c);
     loop {
         // Simulator lines first (step-timed faults must not wait behind a

@@ -478,3 +478,40 @@ fn duplicate_mission_id_is_refused_while_the_first_flies() {
     assert_eq!(summary(&out)["outcome"], "reached_goal");
     assert_no_leftovers(&id);
 }
+
+/// SIGTERM or SIGHUP to the launcher (a `kill`, a closed terminal) ends
+/// the mission as Ctrl-C does: "Interrupted", exit 1, the flown part
+/// written, and no process or iceoryx2 file of the mission left (before,
+/// only SIGINT was handled: the launcher died and worldsim and every agent
+/// flew on).
+#[test]
+fn sigterm_or_sighup_to_the_launcher_leaves_nothing_behind() {
+    let _t = turn();
+    for sig in ["TERM", "HUP"] {
+        let id = mission_id(&format!("sig{}", sig.to_lowercase()));
+        let (mut child, out) = spawn("sigterm", THREE, &id);
+        let mut err = BufReader::new(child.stderr.take().unwrap());
+        let mut seen = Vec::new();
+        while !String::from_utf8_lossy(&seen).contains("step ") {
+            let mut chunk = Vec::new();
+            assert!(
+                err.read_until(b'\r', &mut chunk).unwrap() > 0,
+                "mission ended early: {}",
+                String::from_utf8_lossy(&seen)
+            );
+            seen.extend_from_slice(&chunk);
+        }
+        let sent = Command::new("kill")
+            .args([&format!("-{sig}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let mut rest = String::new();
+        std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(1), "SIG{sig}: {rest}");
+        assert!(rest.contains("Interrupted"), "SIG{sig}: {rest}");
+        assert_eq!(summary(&out)["outcome"], "interrupted", "SIG{sig}");
+        assert_no_leftovers(&id);
+    }
+}
