@@ -664,6 +664,7 @@ impl Agent<'_> {
         self.count(&report);
         self.peers.heard(heard);
         self.peers.missed(report.missing.iter().copied());
+        self.peers.heard_late(report.late.iter().copied());
         self.step_wait_us = self.step_wait_us.max(report.slowest_us);
         Ok(report)
     }
@@ -776,10 +777,17 @@ impl Agent<'_> {
         let merge = merge && !verdict.diverged();
         let (mut next, reassign) =
             next_swarm(&mut cx, swarm, &members, &fd, &dir, merge, &others, &lost);
-        let reassign = reassign || verdict.hold();
+        // After digests that differ, every member that saw them assigns
+        // afresh and forgets the group's memory. A member that only missed
+        // a digest computed what the others did: it holds this step and
+        // keeps both, or it would differ from them next step (a slow member
+        // whose digest came late made three members reset, the next step
+        // split the group into two camps of three, and it fell apart:
+        // forest, 2 % loss, one agent at 1 % of a core).
+        let reassign = reassign || verdict.diverged();
         next.apart.extend(apart);
         self.memory.heading = dir.heading.or(self.memory.heading);
-        if (merge && dir.split.is_none()) || verdict.hold() {
+        if (merge && dir.split.is_none()) || verdict.diverged() {
             // The two groups' memories differ (a merge), or some member's
             // memory or decision differed from the others' (it missed a
             // row, say): start afresh, the same on every member that saw

@@ -30,6 +30,10 @@ pub fn alive_agents(mission: &Presence, ids: &BTreeSet<u32>) -> BTreeSet<u32> {
 /// r_com 2 m they were absent for 35 steps (1 s of wall time) and touched.
 pub const ABSENT_STEPS: u32 = 3;
 
+/// At most this many doublings of the peer timeout for a peer that is
+/// behind ([`PeerWatch::begin_step`]): 32 × the paced timeout.
+pub const MAX_BACKOFF: u32 = 5;
+
 /// Last time each peer completed a round with this agent, and which
 /// peers missed the last exchange they were expected in.
 #[derive(Debug)]
@@ -44,6 +48,15 @@ pub struct PeerWatch {
     /// the step's agreed view without a break (see [`PeerWatch::suspects`]).
     absent_since: BTreeMap<u32, (Instant, u32)>,
     timeout: Duration,
+    /// Doublings of the peer timeout now ([`PeerWatch::begin_step`]).
+    backoff: u32,
+    /// Peers that missed an exchange in this step, and in the last one.
+    step_missed: BTreeSet<u32>,
+    prev_missed: BTreeSet<u32>,
+    /// Peers heard late in this step ([`PeerWatch::heard_late`]), and
+    /// the last step each was.
+    step_late: BTreeSet<u32>,
+    late_step: BTreeMap<u32, u64>,
 }
 
 impl PeerWatch {
@@ -57,6 +70,11 @@ impl PeerWatch {
             missed: BTreeSet::new(),
             absent_since: BTreeMap::new(),
             timeout,
+            backoff: 0,
+            step_missed: BTreeSet::new(),
+            prev_missed: BTreeSet::new(),
+            step_late: BTreeSet::new(),
+            late_step: BTreeMap::new(),
         }
     }
 
@@ -70,12 +88,45 @@ impl PeerWatch {
         }
     }
 
+    /// Peers whose envelopes arrived for a step or exchange this agent had
+    /// left ([`consensus::ExchangeReport::late`]): alive and behind. They
+    /// count as heard (not silent) and are waited for again.
+    pub fn heard_late(&mut self, ids: impl IntoIterator<Item = u32>) {
+        let now = Instant::now();
+        for i in ids {
+            if let Some(t) = self.last_heard.get_mut(&i) {
+                *t = now;
+                self.heard_step.insert(i, self.step);
+                self.missed.remove(&i);
+                self.step_late.insert(i);
+                self.late_step.insert(i, self.step);
+            }
+        }
+    }
+
     /// Step `step` begins (the start barrier counts as heard at step 0),
-    /// with the peer timeout of this step (the configured one scaled by
-    /// the swarm's pace, [`consensus::Pace`]).
-    pub fn begin_step(&mut self, step: u64, timeout: Duration) {
+    /// with the peer timeout of this step: `base` (the configured one
+    /// scaled by the swarm's pace, [`consensus::Pace`]) times
+    /// `2^backoff`. The pace only learns from peers that answered in time,
+    /// so a peer slower than the timeout would never raise it: the backoff
+    /// grows by one after a step in which a peer that missed an exchange
+    /// (in it or the step before) was heard late, and falls by one after a
+    /// step in which nobody missed one ([`MAX_BACKOFF`]). A hung peer sends
+    /// nothing and raises nothing.
+    pub fn begin_step(&mut self, step: u64, base: Duration) {
+        let behind = self
+            .step_late
+            .iter()
+            .any(|i| self.step_missed.contains(i) || self.prev_missed.contains(i));
+        if behind {
+            self.backoff = (self.backoff + 1).min(MAX_BACKOFF);
+        } else if self.step_missed.is_empty() {
+            self.backoff = self.backoff.saturating_sub(1);
+        }
+        self.prev_missed = std::mem::take(&mut self.step_missed);
+        self.step_late.clear();
         self.step = step;
-        self.timeout = timeout;
+        self.timeout = base.saturating_mul(1 << self.backoff);
     }
 
     /// The peer timeout of the current step.
@@ -85,7 +136,10 @@ impl PeerWatch {
 
     /// `ids` were expected in an exchange and did not complete it.
     pub fn missed(&mut self, ids: impl IntoIterator<Item = u32>) {
-        self.missed.extend(ids);
+        for i in ids {
+            self.missed.insert(i);
+            self.step_missed.insert(i);
+        }
     }
 
     /// Of `silent`, the peers worth waiting for beyond the round timeout:
@@ -145,7 +199,10 @@ impl PeerWatch {
                     .last_heard
                     .get(i)
                     .is_none_or(|t| t.elapsed() >= self.timeout);
-                suspect(gone, steps, silent || since.elapsed() >= self.timeout)
+                // Behind, not hung: only silence for the timeout counts.
+                let behind = self.late_step.get(i).is_some_and(|k| k + 1 >= self.step);
+                let absent_long = since.elapsed() >= self.timeout && !behind;
+                suspect(gone, steps, silent || absent_long)
             })
             .collect()
     }
@@ -162,6 +219,40 @@ fn suspect(gone: bool, steps: u32, timed_out: bool) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_peer_heard_late_doubles_the_timeout_a_hung_one_does_not() {
+        let base = Duration::from_secs(1);
+        let mut w = PeerWatch::new(0..3, base);
+        w.begin_step(1, base);
+        // Peer 2 misses an exchange and sends nothing: hung, no backoff.
+        w.missed([2]);
+        w.begin_step(2, base);
+        assert_eq!(w.timeout(), base);
+        // Its envelopes of step 2 arrive in step 3: behind, alive.
+        w.missed([2]);
+        w.begin_step(3, base);
+        w.heard_late([2]);
+        assert!(!w.missed.contains(&2), "waited for again");
+        w.begin_step(4, base);
+        assert_eq!(w.timeout(), 2 * base);
+        // Late again after missing again: doubled again, up to the cap.
+        for k in 5..20 {
+            w.missed([2]);
+            w.heard_late([2]);
+            w.begin_step(k, base);
+        }
+        assert_eq!(w.timeout(), base * (1 << MAX_BACKOFF));
+        // Steps in which nobody misses an exchange bring it back down (the
+        // first settles step 19, in which it was late again).
+        for k in 20..=20 + u64::from(MAX_BACKOFF) {
+            w.begin_step(k, base);
+        }
+        assert_eq!(w.timeout(), base);
+        // Unknown ids are ignored.
+        w.heard_late([9]);
+        assert!(!w.step_late.contains(&9));
+    }
 
     #[test]
     fn one_step_missing_after_a_stall_is_not_a_loss() {

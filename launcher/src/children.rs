@@ -111,6 +111,14 @@ impl Children {
         gone
     }
 
+    /// The pid of the child `role` while it runs (not yet reaped).
+    pub fn pid(&self, role: Role) -> Option<u32> {
+        self.procs
+            .iter()
+            .find(|(r, _)| *r == role)
+            .and_then(|(_, child)| child.id())
+    }
+
     /// Sends `signal` to the child `role` if it is running; false when it
     /// is not (already exited or never started).
     pub fn signal(&self, role: Role, signal: i32) -> bool {

@@ -104,6 +104,13 @@ pub struct RunArgs {
     /// it after `:for=SECONDS` of wall time when given. Repeatable.
     #[arg(long = "stop", value_name = "ID@step:K[:for=SECONDS]")]
     pub stop: Vec<String>,
+    /// Slow an agent without stopping it: limit its process to P % of one
+    /// core at `ID@step:K` (or `ID@t:SECONDS`), lifted after
+    /// `:for=SECONDS` of wall time when given, e.g. `3@step:10:cpu=5%:for=6`
+    /// (a cgroup CPU quota; needs root). A slow agent must not be dropped.
+    /// Repeatable.
+    #[arg(long = "throttle", value_name = "ID@step:K:cpu=P%[:for=SECONDS]")]
+    pub throttle: Vec<String>,
     /// Fault injection: publish this many hostile messages per second on
     /// the swarm bus from a foreign node (garbage, truncated, oversized,
     /// wrong version / mission, forged senders, NaN positions, huge

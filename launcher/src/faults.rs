@@ -1,4 +1,4 @@
-//! Fault injection (issue 5): `--kill`, `--stop` and `--flood`.
+//! Fault injection (issue 5): `--kill`, `--stop`, `--throttle` and `--flood`.
 //!
 //! * `--kill ID@step:K` SIGKILLs agent `ID` (or `worldsim`) as soon as
 //!   worldsim reports that it has simulated step `K`; `ID@t:SECONDS` at the
@@ -6,6 +6,9 @@
 //! * `--stop ID@step:K[:for=SECONDS]` SIGSTOPs instead, and SIGCONTs after
 //!   SECONDS of wall time (never, without `for`; every stopped child is
 //!   continued before the mission's processes are terminated).
+//! * `--throttle ID@step:K:cpu=P%[:for=SECONDS]` limits agent `ID`'s
+//!   process to P % of one core ([`crate::throttle`]), lifted after
+//!   SECONDS of wall time (never, without `for`): a slow agent, alive.
 //! * `--flood R` publishes about R hostile samples per second on the swarm
 //!   bus from a foreign node ([`Flood`]).
 
@@ -44,9 +47,34 @@ pub enum Action {
     Kill,
     /// SIGSTOP, then SIGCONT after this much wall time (if given).
     Stop(Option<Duration>),
+    /// Limit the agent's process to this share of one core (in (0, 1]),
+    /// lifted after this much wall time (if given): slow, not dead
+    /// ([`crate::throttle`]).
+    Throttle(f64, Option<Duration>),
 }
 
-/// One `--kill` / `--stop` argument.
+/// Which flag a spec came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flag {
+    /// `--kill ID@WHEN`.
+    Kill,
+    /// `--stop ID@WHEN[:for=SECONDS]`.
+    Stop,
+    /// `--throttle ID@WHEN:cpu=P%[:for=SECONDS]` (agents only).
+    Throttle,
+}
+
+impl Flag {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Kill => "--kill",
+            Self::Stop => "--stop",
+            Self::Throttle => "--throttle",
+        }
+    }
+}
+
+/// One `--kill` / `--stop` / `--throttle` argument.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fault {
     /// The argument as given.
@@ -60,19 +88,23 @@ pub struct Fault {
 }
 
 impl Fault {
-    /// Parses `ID@step:K`, `ID@t:SECONDS` (and for `--stop` an optional
-    /// `:for=SECONDS`) for a mission of `uavs` agents.
-    pub fn parse(spec: &str, stop: bool, uavs: usize) -> Result<Self> {
-        let flag = if stop { "--stop" } else { "--kill" };
+    /// Parses `ID@step:K` or `ID@t:SECONDS`, then for `--stop` an optional
+    /// `:for=SECONDS`, for `--throttle` a `:cpu=P%` (0 < P ≤ 100) and an
+    /// optional `:for=SECONDS`, for a mission of `uavs` agents.
+    pub fn parse(spec: &str, flag: Flag, uavs: usize) -> Result<Self> {
+        let name = flag.name();
         let Some((id, when)) = spec.split_once('@') else {
-            bail!("{flag} {spec}: expected ID@step:K or ID@t:SECONDS");
+            bail!("{name} {spec}: expected ID@step:K or ID@t:SECONDS");
         };
         let target = match id {
+            "worldsim" if flag == Flag::Throttle => {
+                bail!("{name} {spec}: only agents are throttled")
+            }
             "worldsim" => Target::Worldsim,
             _ => match id.parse::<u32>() {
                 Ok(i) if (i as usize) < uavs => Target::Agent(i),
-                Ok(i) => bail!("{flag} {spec}: agent {i} does not exist ({uavs} UAVs)"),
-                Err(_) => bail!("{flag} {spec}: '{id}' is neither an agent id nor worldsim"),
+                Ok(i) => bail!("{name} {spec}: agent {i} does not exist ({uavs} UAVs)"),
+                Err(_) => bail!("{name} {spec}: '{id}' is neither an agent id nor worldsim"),
             },
         };
         let mut parts = when.split(':');
@@ -81,33 +113,47 @@ impl Fault {
         let at =
             match kind {
                 "step" => At::Step(value.parse().map_err(|_| {
-                    anyhow::anyhow!("{flag} {spec}: step '{value}' is not a number")
+                    anyhow::anyhow!("{name} {spec}: step '{value}' is not a number")
                 })?),
                 "t" => match value.parse::<f64>() {
                     Ok(t) if t.is_finite() && t >= 0.0 => At::Time(t),
-                    _ => bail!("{flag} {spec}: time '{value}' is not a non-negative number"),
+                    _ => bail!("{name} {spec}: time '{value}' is not a non-negative number"),
                 },
-                _ => bail!("{flag} {spec}: expected step:K or t:SECONDS after '@'"),
+                _ => bail!("{name} {spec}: expected step:K or t:SECONDS after '@'"),
             };
+        let share = match flag {
+            Flag::Throttle => {
+                let p = parts
+                    .next()
+                    .and_then(|f| f.strip_prefix("cpu="))
+                    .and_then(|f| f.strip_suffix('%'))
+                    .map(str::parse::<f64>);
+                match p {
+                    Some(Ok(p)) if p > 0.0 && p <= 100.0 => Some(p / 100.0),
+                    _ => bail!("{name} {spec}: expected :cpu=P% with 0 < P <= 100 after the time"),
+                }
+            }
+            _ => None,
+        };
         let resume = match parts.next() {
             None => None,
-            Some(f) if stop => match f.strip_prefix("for=").map(str::parse::<f64>) {
+            Some(f) if flag != Flag::Kill => match f.strip_prefix("for=").map(str::parse::<f64>) {
                 Some(Ok(s)) if s.is_finite() && s >= 0.0 => Some(Duration::from_secs_f64(s)),
-                _ => bail!("{flag} {spec}: expected :for=SECONDS, got ':{f}'"),
+                _ => bail!("{name} {spec}: expected :for=SECONDS, got ':{f}'"),
             },
-            Some(f) => bail!("{flag} {spec}: unexpected ':{f}'"),
+            Some(f) => bail!("{name} {spec}: unexpected ':{f}'"),
         };
         if parts.next().is_some() {
-            bail!("{flag} {spec}: too many ':' fields");
+            bail!("{name} {spec}: too many ':' fields");
         }
         Ok(Self {
             spec: spec.to_string(),
             target,
             at,
-            action: if stop {
-                Action::Stop(resume)
-            } else {
-                Action::Kill
+            action: match (flag, share) {
+                (Flag::Kill, _) => Action::Kill,
+                (Flag::Stop, _) => Action::Stop(resume),
+                (Flag::Throttle, share) => Action::Throttle(share.unwrap_or(1.0), resume),
             },
         })
     }
@@ -122,13 +168,21 @@ impl Fault {
 }
 
 /// Every fault of a mission, in order of the command line.
-pub fn parse_all(kill: &[String], stop: &[String], uavs: usize) -> Result<Vec<Fault>> {
+pub fn parse_all(
+    kill: &[String],
+    stop: &[String],
+    throttle: &[String],
+    uavs: usize,
+) -> Result<Vec<Fault>> {
     let mut out = Vec::new();
-    for k in kill {
-        out.push(Fault::parse(k, false, uavs)?);
-    }
-    for s in stop {
-        out.push(Fault::parse(s, true, uavs)?);
+    for (specs, flag) in [
+        (kill, Flag::Kill),
+        (stop, Flag::Stop),
+        (throttle, Flag::Throttle),
+    ] {
+        for s in specs {
+            out.push(Fault::parse(s, flag, uavs)?);
+        }
     }
     Ok(out)
 }
@@ -305,17 +359,17 @@ mod tests {
 
     #[test]
     fn specs_parse_and_bad_ones_are_refused() {
-        let f = Fault::parse("2@step:5", false, 6).unwrap();
+        let f = Fault::parse("2@step:5", Flag::Kill, 6).unwrap();
         assert_eq!(
             (f.target, f.at, f.action),
             (Target::Agent(2), At::Step(5), Action::Kill)
         );
-        let f = Fault::parse("worldsim@t:3.5", false, 6).unwrap();
+        let f = Fault::parse("worldsim@t:3.5", Flag::Kill, 6).unwrap();
         assert_eq!((f.target, f.at), (Target::Worldsim, At::Time(3.5)));
-        let f = Fault::parse("1@step:4:for=2", true, 6).unwrap();
+        let f = Fault::parse("1@step:4:for=2", Flag::Stop, 6).unwrap();
         assert_eq!(f.action, Action::Stop(Some(Duration::from_secs(2))));
         assert_eq!(
-            Fault::parse("1@step:4", true, 6).unwrap().action,
+            Fault::parse("1@step:4", Flag::Stop, 6).unwrap().action,
             Action::Stop(None)
         );
         for bad in [
@@ -327,12 +381,34 @@ mod tests {
             "1step:3",
             "1@step:3:for=2",
         ] {
-            assert!(Fault::parse(bad, false, 6).is_err(), "{bad}");
+            assert!(Fault::parse(bad, Flag::Kill, 6).is_err(), "{bad}");
         }
-        assert!(Fault::parse("1@step:3:for=x", true, 6).is_err());
-        assert!(Fault::parse("1@step:3:for=1:x", true, 6).is_err());
+        assert!(Fault::parse("1@step:3:for=x", Flag::Stop, 6).is_err());
+        assert!(Fault::parse("1@step:3:for=1:x", Flag::Stop, 6).is_err());
         assert!(f.due(4, 0.0) && !f.due(3, 100.0));
-        assert!(Fault::parse("0@t:2", false, 1).unwrap().due(0, 2.0));
+        assert!(Fault::parse("0@t:2", Flag::Kill, 1).unwrap().due(0, 2.0));
+        let f = Fault::parse("3@step:10:cpu=5%:for=4", Flag::Throttle, 6).unwrap();
+        assert_eq!(
+            f.action,
+            Action::Throttle(0.05, Some(Duration::from_secs(4)))
+        );
+        assert_eq!(
+            Fault::parse("3@t:2:cpu=100%", Flag::Throttle, 6)
+                .unwrap()
+                .action,
+            Action::Throttle(1.0, None)
+        );
+        for bad in [
+            "3@step:10",
+            "3@step:10:cpu=0%",
+            "3@step:10:cpu=101%",
+            "3@step:10:cpu=5",
+            "3@step:10:for=2",
+            "worldsim@step:1:cpu=5%",
+            "3@step:10:cpu=5%:for=2:x",
+        ] {
+            assert!(Fault::parse(bad, Flag::Throttle, 6).is_err(), "{bad}");
+        }
     }
 
     #[test]

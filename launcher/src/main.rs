@@ -15,6 +15,7 @@ mod output;
 mod plan;
 mod plots;
 mod sweep;
+mod throttle;
 mod worlds;
 
 use clap::Parser;

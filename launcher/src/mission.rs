@@ -164,7 +164,17 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         .clone()
         .unwrap_or_else(|| scenario.mission.name.clone());
     bus::mission::MissionId::new(&mission_id).map_err(|e| anyhow::anyhow!("--mission-id: {e}"))?;
-    let faults = crate::faults::parse_all(&args.kill, &args.stop, scenario.mission.uavs)?;
+    let faults = crate::faults::parse_all(
+        &args.kill,
+        &args.stop,
+        &args.throttle,
+        scenario.mission.uavs,
+    )?;
+    let cpu_controller = if args.throttle.is_empty() {
+        None
+    } else {
+        Some(crate::throttle::CpuController::find()?)
+    };
     let out = match &args.out {
         Some(o) => o.clone(),
         None => PathBuf::from("runs").join(format!("{mission_id}-{}", timestamp())),
@@ -263,6 +273,7 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         bin_dir,
         progress,
         faults,
+        cpu_controller,
         flood: args.flood,
         mcap: !args.no_mcap,
         netns: args.netns,
@@ -601,8 +612,44 @@ fn own_node(plan: &Plan) -> Result<Option<bus::port::MissionNode>> {
     Ok(Some(own))
 }
 
+/// What the applied faults leave to undo: stopped children to continue
+/// and CPU limits to lift, each at its wall deadline (or never); the
+/// limits left are lifted when this is dropped, on every exit path.
+#[derive(Default)]
+struct Undo {
+    resume: Vec<(Role, Instant)>,
+    limits: Vec<(crate::throttle::CpuLimit, Role, Option<Instant>)>,
+}
+
+impl Undo {
+    /// Continues and lifts what is due.
+    fn due(&mut self, children: &Children) {
+        let now = Instant::now();
+        self.resume.retain(|(role, at)| {
+            if now < *at {
+                return true;
+            }
+            if children.signal(*role, libc::SIGCONT) {
+                eprintln!("\nlauncher: fault: continue {role}");
+            }
+            false
+        });
+        let (due, keep): (Vec<_>, Vec<_>) = std::mem::take(&mut self.limits)
+            .into_iter()
+            .partition(|(_, _, at)| at.is_some_and(|at| now >= at));
+        self.limits = keep;
+        for (limit, role, _) in due {
+            match limit.lift() {
+                Ok(()) => eprintln!("\nlauncher: fault: full speed for {role}"),
+                Err(e) => eprintln!("\nlauncher: fault: lifting the limit of {role}: {e:#}"),
+            }
+        }
+    }
+}
+
 /// Applies the faults due after world step `step` (simulated time `t`);
-/// returns the stopped children to continue, with their wall deadline.
+/// what is to be undone later goes to `undo`.
+#[allow(clippy::too_many_arguments)]
 fn inject(
     plan: &Plan,
     applied: &mut [bool],
@@ -610,7 +657,7 @@ fn inject(
     t: f64,
     children: &Children,
     flight: &mut Flight,
-    resume: &mut Vec<(Role, Instant)>,
+    undo: &mut Undo,
 ) {
     for (fault, done) in plan.faults.iter().zip(applied.iter_mut()) {
         if *done || !fault.due(step, t) {
@@ -621,21 +668,44 @@ fn inject(
             Target::Agent(i) => Role::Agent(i),
             Target::Worldsim => Role::World,
         };
-        let (sig, action) = match fault.action {
-            Action::Kill => (libc::SIGKILL, "kill"),
-            Action::Stop(_) => (libc::SIGSTOP, "stop"),
+        let action = match fault.action {
+            Action::Kill | Action::Stop(_) => {
+                let (sig, action) = match fault.action {
+                    Action::Kill => (libc::SIGKILL, "kill"),
+                    _ => (libc::SIGSTOP, "stop"),
+                };
+                if !children.signal(role, sig) {
+                    eprintln!("\nlauncher: fault {}: {role} is not running", fault.spec);
+                    continue;
+                }
+                if let Action::Stop(Some(d)) = fault.action {
+                    undo.resume.push((role, Instant::now() + d));
+                }
+                action
+            }
+            Action::Throttle(share, lift) => {
+                let (Some(pid), Some(ctl)) = (children.pid(role), plan.cpu_controller.as_ref())
+                else {
+                    eprintln!("\nlauncher: fault {}: {role} is not running", fault.spec);
+                    continue;
+                };
+                let name = format!("fc-{}-{}", plan.mission_id, role);
+                match crate::throttle::CpuLimit::apply(ctl, &name, pid, share) {
+                    Ok(limit) => undo
+                        .limits
+                        .push((limit, role, lift.map(|d| Instant::now() + d))),
+                    Err(e) => {
+                        eprintln!("\nlauncher: fault {}: {e:#}", fault.spec);
+                        continue;
+                    }
+                }
+                "throttle"
+            }
         };
-        if !children.signal(role, sig) {
-            eprintln!("\nlauncher: fault {}: {role} is not running", fault.spec);
-            continue;
-        }
         eprintln!(
             "\nlauncher: fault {}: {action} {role} after step {step} (t = {t:.2} s)",
             fault.spec
         );
-        if let Action::Stop(Some(d)) = fault.action {
-            resume.push((role, Instant::now() + d));
-        }
         let agent = match fault.target {
             Target::Agent(i) => Some(i),
             Target::Worldsim => None,
@@ -734,7 +804,7 @@ async fn supervise(
 ) -> Result<Outcome> {
     let s = &plan.scenario;
     let mut applied = vec![false; plan.faults.len()];
-    let mut resume: Vec<(Role, Instant)> = Vec::new();
+    let mut undo = Undo::default();
     let goal = s.mission.goal;
     let started = Instant::now();
     let timeout = Duration::from_secs_f64(s.run.timeout_s);
@@ -759,15 +829,7 @@ async fn supervise(
         };
         match event {
             None => {
-                resume.retain(|(role, at)| {
-                    if Instant::now() < *at {
-                        return true;
-                    }
-                    if children.signal(*role, libc::SIGCONT) {
-                        eprintln!("\nlauncher: fault: continue {role}");
-                    }
-                    false
-                });
+                undo.due(children);
                 for (role, status) in children.reap_exited() {
                     match role {
                         Role::World => {
@@ -809,7 +871,7 @@ async fn supervise(
                     continue;
                 };
                 world_step.store(step, Ordering::Relaxed);
-                inject(plan, &mut applied, step, t, children, flight, &mut resume);
+                inject(plan, &mut applied, step, t, children, flight, &mut undo);
                 let Some((step, _t, positions)) = flight.last_world_step() else {
                     continue;
                 };

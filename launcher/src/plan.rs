@@ -13,8 +13,10 @@ pub struct Plan {
     pub config_path: PathBuf,
     pub bin_dir: PathBuf,
     pub progress: bool,
-    /// `--kill` / `--stop`, in command-line order.
+    /// `--kill` / `--stop` / `--throttle`, in command-line order.
     pub faults: Vec<Fault>,
+    /// The host's CPU controller (found when a `--throttle` is given).
+    pub cpu_controller: Option<crate::throttle::CpuController>,
     /// `--flood` rate (samples per second).
     pub flood: Option<u32>,
     /// Write `flight.mcap` (not `--no-mcap`).

@@ -222,7 +222,8 @@ pub fn mission_processes(mission: &str) -> Vec<String> {
     found
 }
 
-/// No process of this mission is running and no iceoryx2 file names it.
+/// No process of this mission is running, no iceoryx2 file names it and
+/// no cgroup of its `--throttle` is left.
 pub fn assert_no_leftovers(mission: &str) {
     let left = mission_files(mission);
     assert!(
@@ -232,6 +233,27 @@ pub fn assert_no_leftovers(mission: &str) {
     if let Some(cmd) = mission_processes(mission).first() {
         panic!("leftover process of {mission}: {cmd}");
     }
+    let groups = mission_cgroups(mission);
+    assert!(
+        groups.is_empty(),
+        "leftover cgroups of {mission}: {groups:?}"
+    );
+}
+
+/// The CPU cgroups `launcher run --throttle` made for `mission`
+/// (`fc-<mission>-agent-<id>`, cgroup v1 or v2).
+pub fn mission_cgroups(mission: &str) -> Vec<PathBuf> {
+    let prefix = format!("fc-{mission}-");
+    ["cpu", "cpu,cpuacct", "", "unified"]
+        .iter()
+        .map(|d| Path::new("/sys/fs/cgroup").join(d))
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flat_map(|rd| rd.flatten().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with(&prefix))
+        })
+        .collect()
 }
 
 fn walk(dir: &Path, needle: &str, out: &mut Vec<PathBuf>) {

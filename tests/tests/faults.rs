@@ -306,6 +306,62 @@ fn forest_under_delay_jitter_and_loss() {
     );
 }
 
+/// Slow is not dead (issues 15 and 16): under the same link faults two
+/// agents in turn get 1 % of a core for 15 s of wall time (a cgroup CPU
+/// quota, `--throttle`): they keep running, only late. Nobody is dropped,
+/// no disagreement, the goal is reached without contact (recomputed from
+/// the files), and the slowness was real (steps of seconds).
+#[test]
+fn slow_agents_under_loss_are_waited_for_not_dropped() {
+    // SAFETY: geteuid(2) has no preconditions.
+    if unsafe { geteuid() } != 0 {
+        swarm_tests::tool_missing("--throttle needs root");
+        return;
+    }
+    let _t = turn();
+    let faults = "delay=20ms,jitter=5ms,loss=2%,seed=1";
+    let run = launch(
+        "slowlf",
+        FOREST,
+        &[
+            "--link-faults",
+            faults,
+            "--no-mcap",
+            "--throttle",
+            "3@step:8:cpu=1%:for=15",
+            "--throttle",
+            "5@step:30:cpu=1%:for=15",
+        ],
+    );
+    assert_impaired(&run, faults);
+    for id in [3, 5] {
+        assert!(
+            run.stderr.contains(&format!("throttle agent-{id}"))
+                && run.stderr.contains(&format!("full speed for agent-{id}")),
+            "{}",
+            run.stderr
+        );
+    }
+    let recorded: Vec<&str> = run.summary["faults"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["action"].as_str().unwrap())
+        .collect();
+    assert_eq!(recorded, ["throttle", "throttle"], "{}", run.summary);
+    // Unthrottled, a step of this flight takes 0.1–0.5 s of wall time.
+    let slowest = agent_steps(&run)
+        .iter()
+        .filter(|r| (9..=20).contains(&r["step"].as_u64().unwrap()))
+        .map(|r| r["step_wall_ms"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(slowest >= 1000.0, "slowest step {slowest} ms: not slowed");
+}
+
+unsafe extern "C" {
+    fn geteuid() -> u32;
+}
+
 #[test]
 fn garbage_flood_is_dropped_and_counted() {
     let _t = turn();

@@ -190,6 +190,12 @@ pub struct ExchangeReport {
     pub resent: u64,
     /// Dropped envelopes / payloads per reason.
     pub rejected: BTreeMap<Reject, u64>,
+    /// Senders of envelopes that arrived for a step (or a finished
+    /// exchange of this step) this agent has left: alive and behind, not
+    /// hung (a stopped or dead process sends nothing) — evidence that a
+    /// silent neighbour is slow (issue 16: slow is not dead). A neighbour
+    /// that sends its earlier rounds again after a loss shows up here too.
+    pub late: BTreeSet<u32>,
 }
 
 impl ExchangeReport {
@@ -656,6 +662,7 @@ fn handle<M: Protocol>(
     if env.step < h.step
         || (env.step == h.step && env.phase != h.phase && inbox.done.contains(&env.phase))
     {
+        report.late.insert(env.sender);
         return report.reject(Reject::Stale);
     }
     if env.step > h.step.saturating_add(1) {

@@ -645,6 +645,9 @@ fn hostile_payloads_are_dropped_and_counted_result_unchanged() {
     let expected: BTreeMap<u32, CostRow> = (0..3).map(|i| (i, row_at(i))).collect();
     assert_eq!(m.rows(), &expected);
     assert!(r.missing.is_empty());
+    // Only the envelope of a step already left shows its sender behind
+    // (a repeated round of this exchange does not).
+    assert_eq!(r.late, BTreeSet::from([0]));
     let want = BTreeMap::from([
         (Reject::WrongMission, 1),
         (Reject::OwnId, 1),
