@@ -50,6 +50,7 @@ pub fn assert_safe_arrival(run: &Run) {
         .count();
     assert_eq!(capped, 0);
     assert_eq!(run.summary["union_rows_dropped"], 0, "{}", run.summary);
+    assert_flown_decisions_agree(run);
 }
 
 /// Decision columns of steps.csv (everything but the timing).
@@ -205,6 +206,44 @@ pub fn assert_impaired(run: &Run, faults: &str) {
     assert_eq!(s["resent_rounds"], resent, "{s}");
     // Every round still completed: no live agent dropped, none missing.
     assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
+}
+
+/// Every decision that was flown was the same on every member that flew
+/// it: per step and group, the members without a `decision_hold` event
+/// report the same members, heading, size, rotation and shape; and a
+/// member whose own digest differed (a disagreement) held that step. So
+/// a disagreement, where one happens, is never flown (issue 15: "degrade
+/// safely: hold").
+pub fn assert_flown_decisions_agree(run: &Run) {
+    let mut flown: std::collections::BTreeMap<(u64, u64), (u64, String)> = Default::default();
+    for r in agent_steps(run) {
+        let held = r["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e["kind"] == "decision_hold");
+        if r["disagreements"].as_u64().unwrap() > 0 {
+            assert!(held, "a disagreement flown: {r}");
+        }
+        if held {
+            continue;
+        }
+        let key = (r["step"].as_u64().unwrap(), r["group"].as_u64().unwrap());
+        let decision = format!(
+            "{} {} {} {} {}",
+            r["members"], r["heading_deg"], r["size"], r["rotation"], r["shape"]
+        );
+        let id = r["id"].as_u64().unwrap();
+        if let Some((other, d)) = flown.get(&key) {
+            assert_eq!(
+                d, &decision,
+                "step {} group {}: agent {other} and agent {id} flew different decisions",
+                key.0, key.1
+            );
+        } else {
+            flown.insert(key, (id, decision));
+        }
+    }
 }
 
 /// Agent `id` was stopped (SIGSTOP) and continued 2 s later: the swarm

@@ -309,8 +309,10 @@ fn forest_under_delay_jitter_and_loss() {
 /// Slow is not dead (issues 15 and 16): under the same link faults two
 /// agents in turn get 1 % of a core for 15 s of wall time (a cgroup CPU
 /// quota, `--throttle`): they keep running, only late. Nobody is dropped,
-/// no disagreement, the goal is reached without contact (recomputed from
-/// the files), and the slowness was real (steps of seconds).
+/// the goal is reached without contact (recomputed from the files), every
+/// decision flown was the same on every member that flew it (a member
+/// whose digest differed held), and the slowness was real (steps of
+/// seconds).
 #[test]
 fn slow_agents_under_loss_are_waited_for_not_dropped() {
     // SAFETY: geteuid(2) has no preconditions.
@@ -333,7 +335,13 @@ fn slow_agents_under_loss_are_waited_for_not_dropped() {
             "5@step:30:cpu=1%:for=15",
         ],
     );
-    assert_impaired(&run, faults);
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal", "{s}");
+    assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
+    let m = swarm_tests::margins(&run.out);
+    assert!(m.separation >= 0.5 && m.clearance >= 0.05, "{m:?}");
+    swarm_tests::checks::assert_flown_decisions_agree(&run);
     for id in [3, 5] {
         assert!(
             run.stderr.contains(&format!("throttle agent-{id}"))
@@ -342,13 +350,13 @@ fn slow_agents_under_loss_are_waited_for_not_dropped() {
             run.stderr
         );
     }
-    let recorded: Vec<&str> = run.summary["faults"]
+    let recorded: Vec<&str> = s["faults"]
         .as_array()
         .unwrap()
         .iter()
         .map(|f| f["action"].as_str().unwrap())
         .collect();
-    assert_eq!(recorded, ["throttle", "throttle"], "{}", run.summary);
+    assert_eq!(recorded, ["throttle", "throttle"], "{s}");
     // Unthrottled, a step of this flight takes 0.1–0.5 s of wall time.
     let slowest = agent_steps(&run)
         .iter()
