@@ -195,6 +195,23 @@ pub fn launch(test: &str, config: &str, extra: &[&str]) -> Run {
     }
 }
 
+/// Reads a launcher's `--progress` stderr until its first step line:
+/// the mission flies. Fails the test when the stream ends first. Returns
+/// what was read.
+pub fn wait_until_flying(err: &mut impl std::io::BufRead) -> String {
+    let mut seen = Vec::new();
+    while !String::from_utf8_lossy(&seen).contains("step ") {
+        let mut chunk = Vec::new();
+        assert!(
+            err.read_until(b'\r', &mut chunk).expect("launcher stderr") > 0,
+            "mission ended early: {}",
+            String::from_utf8_lossy(&seen)
+        );
+        seen.extend_from_slice(&chunk);
+    }
+    String::from_utf8_lossy(&seen).into_owned()
+}
+
 /// The iceoryx2 files (shared memory, node and service files) that name
 /// `mission`.
 pub fn mission_files(mission: &str) -> Vec<PathBuf> {

@@ -18,7 +18,7 @@
 
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::{BufRead, BufReader};
+use std::io::BufReader;
 use std::process::{Command, Stdio};
 use swarm_tests::checks::{
     Fault, agent_steps, assert_impaired, assert_stopped_and_kept_out, assert_survived, event_ids,
@@ -445,16 +445,7 @@ fn a_dead_missions_stale_files_are_cleaned_by_the_next_run() {
         .spawn()
         .unwrap();
     let mut err = BufReader::new(first.stderr.take().unwrap());
-    let mut seen = Vec::new();
-    while !String::from_utf8_lossy(&seen).contains("step ") {
-        let mut chunk = Vec::new();
-        assert!(
-            err.read_until(b'\r', &mut chunk).unwrap() > 0,
-            "first mission ended early: {}",
-            String::from_utf8_lossy(&seen)
-        );
-        seen.extend_from_slice(&chunk);
-    }
+    swarm_tests::wait_until_flying(&mut err);
     let group = format!("-{}", first.id());
     let kill = Command::new("kill")
         .args(["-KILL", "--", &group])
@@ -510,20 +501,7 @@ fn duplicate_mission_id_is_refused_while_the_first_flies() {
     let (mut first, out) = spawn("dup", THREE, &id);
     // Wait until the first mission flies (its progress line).
     let mut err = BufReader::new(first.stderr.take().unwrap());
-    let mut seen = Vec::new();
-    loop {
-        let mut chunk = Vec::new();
-        if err.read_until(b'\r', &mut chunk).unwrap() == 0 {
-            panic!(
-                "first mission ended early: {}",
-                String::from_utf8_lossy(&seen)
-            );
-        }
-        seen.extend_from_slice(&chunk);
-        if String::from_utf8_lossy(&seen).contains("step ") {
-            break;
-        }
-    }
+    swarm_tests::wait_until_flying(&mut err);
     let second_out =
         swarm_tests::OutDir(std::env::temp_dir().join(format!("formation-e2e-{id}-second")));
     let second = Command::new(bin_dir().join("launcher"))
@@ -555,16 +533,7 @@ fn sigterm_or_sighup_to_the_launcher_leaves_nothing_behind() {
         let id = mission_id(&format!("sig{}", sig.to_lowercase()));
         let (mut child, out) = spawn("sigterm", THREE, &id);
         let mut err = BufReader::new(child.stderr.take().unwrap());
-        let mut seen = Vec::new();
-        while !String::from_utf8_lossy(&seen).contains("step ") {
-            let mut chunk = Vec::new();
-            assert!(
-                err.read_until(b'\r', &mut chunk).unwrap() > 0,
-                "mission ended early: {}",
-                String::from_utf8_lossy(&seen)
-            );
-            seen.extend_from_slice(&chunk);
-        }
+        swarm_tests::wait_until_flying(&mut err);
         let sent = Command::new("kill")
             .args([&format!("-{sig}"), &child.id().to_string()])
             .status()

@@ -560,7 +560,6 @@ fn three_hosts_fly_the_forest_as_one_host_does() {
 /// namespace; no process of the mission is left.
 #[test]
 fn ctrl_c_in_network_namespaces_leaves_nothing_behind() {
-    use std::io::BufRead;
     // SAFETY: geteuid(2) has no preconditions.
     if unsafe { libc_geteuid() } != 0 {
         swarm_tests::tool_missing("--netns needs root");
@@ -587,16 +586,7 @@ fn ctrl_c_in_network_namespaces_leaves_nothing_behind() {
         .spawn()
         .unwrap();
     let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
-    let mut seen = Vec::new();
-    while !String::from_utf8_lossy(&seen).contains("step ") {
-        let mut chunk = Vec::new();
-        assert!(
-            err.read_until(b'\r', &mut chunk).unwrap() > 0,
-            "mission ended early: {}",
-            String::from_utf8_lossy(&seen)
-        );
-        seen.extend_from_slice(&chunk);
-    }
+    swarm_tests::wait_until_flying(&mut err);
     assert!(!namespaces_of(&id).is_empty(), "no namespace while flying");
     let int = std::process::Command::new("kill")
         .args(["-INT", &child.id().to_string()])
