@@ -16,13 +16,6 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
-/// Steps without the distance to the goal shrinking by [`PROGRESS_M`]
-/// after which the mission is declared deadlocked. A group escaping a dead
-/// end (`formation::guide`) makes progress when its guide path to the goal
-/// shrinks by as much: backing out of a U lengthens the distance for a while.
-const DEADLOCK_STEPS: u64 = 60;
-/// Progress (m) that resets the deadlock counter.
-const PROGRESS_M: f64 = 0.25;
 /// Wall time the simulator may stay silent before the mission is stopped
 /// (at least; it follows the pace of the last steps, `comms.pace_factor`
 /// times the slowest recent gap between steps: 48 agents on 2 cores take
@@ -808,9 +801,7 @@ async fn supervise(
     let goal = s.mission.goal;
     let started = Instant::now();
     let timeout = Duration::from_secs_f64(s.run.timeout_s);
-    let mut best = f64::INFINITY;
-    let mut best_guide = f64::INFINITY;
-    let mut best_step = 0u64;
+    let mut progress = crate::progress::Progress::default();
     let mut last_heard = Instant::now();
     let mut silence = FIRST_SILENCE;
     let mut pace = consensus::Pace::new(s.comms.pace_factor);
@@ -898,20 +889,7 @@ async fn supervise(
                 if dist <= s.mission.goal_tolerance {
                     return Ok(Outcome::ReachedGoal);
                 }
-                let guide = flight.guide_remaining();
-                let closer = dist < best - PROGRESS_M;
-                let guided = guide.is_some_and(|g| g < best_guide - PROGRESS_M);
-                if closer {
-                    best = dist;
-                }
-                best_guide = match guide {
-                    Some(g) if guided => g,
-                    Some(_) => best_guide,
-                    None => f64::INFINITY,
-                };
-                if closer || guided {
-                    best_step = step;
-                } else if step > best_step + DEADLOCK_STEPS {
+                if progress.observe(step, dist, flight.guide_remaining()) {
                     return Ok(Outcome::Deadlock);
                 }
                 if step + 1 >= s.mission.max_steps as u64 {
