@@ -100,6 +100,35 @@ fn forest_over_zenoh_drops_a_killed_agent_within_one_step() {
     assert_eq!(run.summary["faults"][0]["step"], 5);
 }
 
+/// The same kill with every process in its own network namespace (issue
+/// 15: "kill an agent's process in its namespace"): dropped within one
+/// step, as on iceoryx2, and no namespace left.
+#[test]
+fn a_killed_agent_in_its_namespace_is_dropped_within_one_step() {
+    // SAFETY: geteuid(2) has no preconditions.
+    if unsafe { libc_geteuid() } != 0 {
+        swarm_tests::tool_missing("--netns needs root");
+        return;
+    }
+    let _t = turn();
+    let run = launch(
+        "znskill",
+        FOREST,
+        &[
+            "--transport",
+            "zenoh",
+            "--netns",
+            "--kill",
+            "1@step:5",
+            "--no-mcap",
+        ],
+    );
+    assert_survived(&run, &[1], Fault::Kill);
+    assert_eq!(run.summary["faults"][0]["step"], 5);
+    let mission = run.summary["mission"].as_str().unwrap().to_string();
+    assert_eq!(namespaces_of(&mission), Vec::<String>::new());
+}
+
 /// SIGSTOP for 2 s over Zenoh: the stopped agent's liveliness token stays
 /// (its session's threads are stopped too, but the TCP links stay open), so
 /// it is dropped by the heartbeat deadline, as on iceoryx2, and leaves
