@@ -63,6 +63,15 @@ fn missing_tool(ci: bool, what: &str) {
     eprintln!("SKIPPED: {what}");
 }
 
+/// Whether the tests run as root (`--netns` and `--throttle` need it).
+pub fn is_root() -> bool {
+    unsafe extern "C" {
+        fn geteuid() -> u32;
+    }
+    // SAFETY: geteuid(2) has no preconditions and cannot fail.
+    unsafe { geteuid() == 0 }
+}
+
 /// A Python interpreter that can `import module` (a PyPI package the
 /// tests read the run's output with, as an outside user would):
 /// `$TEST_PYTHON`, else `target/ci-venv/bin/python` (`.ci/run` makes that

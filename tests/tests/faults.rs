@@ -315,8 +315,7 @@ fn forest_under_delay_jitter_and_loss() {
 /// seconds).
 #[test]
 fn slow_agents_under_loss_are_waited_for_not_dropped() {
-    // SAFETY: geteuid(2) has no preconditions.
-    if unsafe { geteuid() } != 0 {
+    if !swarm_tests::is_root() {
         swarm_tests::tool_missing("--throttle needs root");
         return;
     }
@@ -364,10 +363,6 @@ fn slow_agents_under_loss_are_waited_for_not_dropped() {
         .map(|r| r["step_wall_ms"].as_f64().unwrap())
         .fold(0.0, f64::max);
     assert!(slowest >= 1000.0, "slowest step {slowest} ms: not slowed");
-}
-
-unsafe extern "C" {
-    fn geteuid() -> u32;
 }
 
 #[test]

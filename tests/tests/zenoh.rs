@@ -105,8 +105,7 @@ fn forest_over_zenoh_drops_a_killed_agent_within_one_step() {
 /// step, as on iceoryx2, and no namespace left.
 #[test]
 fn a_killed_agent_in_its_namespace_is_dropped_within_one_step() {
-    // SAFETY: geteuid(2) has no preconditions.
-    if unsafe { libc_geteuid() } != 0 {
+    if !swarm_tests::is_root() {
         swarm_tests::tool_missing("--netns needs root");
         return;
     }
@@ -214,8 +213,7 @@ fn host_links() -> Vec<String> {
 fn three_uavs_in_network_namespaces_leave_nothing_behind() {
     let mission = swarm_tests::mission_id("znetns");
     let _t = turn();
-    // SAFETY: geteuid(2) has no preconditions.
-    let root = unsafe { libc_geteuid() } == 0;
+    let root = swarm_tests::is_root();
     if !root {
         swarm_tests::tool_missing("--netns needs root");
     }
@@ -242,11 +240,6 @@ fn three_uavs_in_network_namespaces_leave_nothing_behind() {
     assert_eq!(host_links(), before);
 }
 
-unsafe extern "C" {
-    #[link_name = "geteuid"]
-    fn libc_geteuid() -> u32;
-}
-
 /// Link faults over Zenoh between network namespaces (issue 15): the
 /// urban scenario with 20 ± 5 ms of delay and 2 % loss on every receipt
 /// arrives with no contact and no disagreement, and leaves no namespace.
@@ -254,8 +247,7 @@ unsafe extern "C" {
 fn urban_in_network_namespaces_under_delay_jitter_and_loss() {
     let mission = swarm_tests::mission_id("zlfurban");
     let _t = turn();
-    // SAFETY: geteuid(2) has no preconditions.
-    if unsafe { libc_geteuid() } != 0 {
+    if !swarm_tests::is_root() {
         swarm_tests::tool_missing("--netns needs root");
         return;
     }
@@ -431,8 +423,7 @@ impl Drop for Hosts {
 fn three_hosts_fly_the_forest_as_one_host_does() {
     use std::process::{Command, Stdio};
     let _t = turn();
-    // SAFETY: geteuid(2) has no preconditions.
-    if unsafe { libc_geteuid() } != 0 {
+    if !swarm_tests::is_root() {
         swarm_tests::tool_missing("network namespaces need root");
         return;
     }
@@ -589,8 +580,7 @@ fn three_hosts_fly_the_forest_as_one_host_does() {
 /// namespace; no process of the mission is left.
 #[test]
 fn ctrl_c_in_network_namespaces_leaves_nothing_behind() {
-    // SAFETY: geteuid(2) has no preconditions.
-    if unsafe { libc_geteuid() } != 0 {
+    if !swarm_tests::is_root() {
         swarm_tests::tool_missing("--netns needs root");
         return;
     }
