@@ -818,6 +818,7 @@ mod plan {
                     id: ids[i],
                     position: pos[i],
                     obstacle,
+                    passage: None,
                     velocity: Vector3::zeros(),
                 });
             }

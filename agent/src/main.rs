@@ -9,6 +9,7 @@ mod bench;
 mod mission;
 mod params;
 mod peers;
+mod rows;
 mod scan;
 mod setpoint;
 mod vehicle;

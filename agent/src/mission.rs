@@ -729,7 +729,12 @@ impl Agent<'_> {
         self.aim_events(&mut cx, &aim);
         self.p.goal = aim.point;
         self.memory.aim = (aim.mode == Mode::Escape).then_some(aim.point);
-        let dir = step::direction_step(&members, !swarm.split(), self.memory.heading, &self.p);
+        let dir = step::direction_step(
+            &step::passage_rows(&members, aim.mode == Mode::Escape),
+            !swarm.split(),
+            self.memory.heading,
+            &self.p,
+        );
         cx.busy += t.elapsed();
         let (merge, others) = self.merge_test(&mut cx, swarm, &members, &dir, prev, &goal)?;
         let mut keep_out: Vec<[f64; 3]> = others.values().copied().collect();
@@ -896,15 +901,10 @@ impl Agent<'_> {
             .filter_map(|i| swarm.positions.get(i).map(|p| v3(*p)))
             .collect();
         mates.push(v3(pos));
-        let obstacle = step::direction_costs(&points, &v3(pos), &mates, &self.p);
+        let rows = step::direction_rows(&points, &v3(pos), &mates, &self.p);
         cx.busy += t.elapsed();
         cx.stage_ms[0] = t.elapsed().as_secs_f64() * 1e3;
-        obstacle
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| **c != 0.0)
-            .map(|(j, &c)| (j as u16, c))
-            .collect()
+        crate::rows::encode(&rows)
     }
 
     /// Step 3: cost consensus (Alg. 3.1) within the group. The members are
@@ -934,7 +934,7 @@ impl Agent<'_> {
         };
         let mut mm = MaxMerge::new(
             own,
-            self.p.headings.len(),
+            crate::rows::bins(self.p.headings.len()),
             cx.group.iter().copied(),
             Dissemination::Delta,
         )
@@ -947,12 +947,7 @@ impl Agent<'_> {
             .rows()
             .values()
             .map(|r| {
-                let mut row = vec![0.0; m];
-                for &(j, c) in &r.bins {
-                    if let Some(x) = row.get_mut(usize::from(j)) {
-                        *x = c;
-                    }
-                }
+                let rows = crate::rows::decode(&r.bins, m);
                 let position = v3(r.position);
                 let velocity = match (cx.before.get(&r.robot), cx.since_before) {
                     (Some(b), Some(dt)) => (position - v3(*b)) / dt,
@@ -961,7 +956,8 @@ impl Agent<'_> {
                 Member {
                     id: r.robot,
                     position,
-                    obstacle: row,
+                    obstacle: rows.own,
+                    passage: rows.passage,
                     velocity,
                 }
             })

@@ -141,32 +141,29 @@ fn open_field_48_uavs_in_the_lattice() {
 }
 
 /// A 2.0 m gap that the hexagon passes only rotated (configs/README.md:
-/// θ ≥ 0.80 rad at s = 1.0): |rotation| > 0.1 rad somewhere in steps.csv.
+/// θ ≥ 0.80 rad at s = 1.0): |rotation| ≥ 0.75 rad somewhere in steps.csv,
+/// on the thesis's pipeline and with the separation filter (the default).
+/// With the filter the group stalls at the gap first; stalled, it prices
+/// headings from where the narrowed formation can be
+/// (`formation::step::passage_rows`) and goes in. Before, it dithered
+/// between 0° and 180° in front of the gap until the deadlock verdict.
 #[test]
 fn corridor_forces_rotation() {
-    // The rotation through the 2.0 m gap is the planner's (§3.6), tested on
-    // the thesis's pipeline: with the separation filter the group dithers
-    // at the gap and deadlocks (docs/safety.md, known limits), unless the
-    // heading continuity term is on (`weights.w_h = 1`, tested here too).
-    let run = launch(
-        "rotate",
-        "configs/corridor-rotate.toml",
-        &["--set", "safety.enabled=false"],
-    );
-    assert_safe_arrival(&run);
-    let max_rot = run
-        .steps()
-        .iter()
-        .map(|r| r["rotation"].parse::<f64>().unwrap().abs())
-        .fold(0.0, f64::max);
-    assert!(max_rot > 0.1, "never rotated: max |rotation| {max_rot}");
-    assert!(max_rot >= 0.75, "a 2.0 m gap needs θ ≥ 0.80 rad: {max_rot}");
-    let run = launch(
-        "rotate-wh",
-        "configs/corridor-rotate.toml",
-        &["--set", "weights.w_h=1"],
-    );
-    assert_safe_arrival(&run);
+    let max_rot = |run: &Run| {
+        run.steps()
+            .iter()
+            .map(|r| r["rotation"].parse::<f64>().unwrap().abs())
+            .fold(0.0, f64::max)
+    };
+    for (name, args) in [
+        ("rotate", &["--set", "safety.enabled=false"][..]),
+        ("rotate-filter", &[][..]),
+    ] {
+        let run = launch(name, "configs/corridor-rotate.toml", args);
+        assert_safe_arrival(&run);
+        let r = max_rot(&run);
+        assert!(r >= 0.75, "{name}: a 2.0 m gap needs θ ≥ 0.80 rad: {r}");
+    }
 }
 
 /// The centre of the live UAVs per time stamp of trajectory.csv (x, y).

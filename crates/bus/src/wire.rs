@@ -544,6 +544,56 @@ mod tests {
         out
     }
 
+    /// The consensus frames rounds by `consensus::wire`'s bounds: they
+    /// must hold for the largest rows and headers, in both bincode layouts.
+    #[test]
+    fn the_size_bounds_hold_for_the_largest_rows() {
+        let worst = CostRow {
+            robot: u32::MAX,
+            position: [f64::MAX; 3],
+            bins: (0..720u16)
+                .map(|b| (b + 65_000 - 720, f64::INFINITY))
+                .collect(),
+        };
+        let small = CostRow {
+            robot: 3,
+            position: [0.0; 3],
+            bins: vec![(1, 0.5)],
+        };
+        for row in [worst, small] {
+            let mut env = envelopes().remove(2);
+            env.mission = u64::MAX;
+            env.step = u64::MAX;
+            env.sent_us = u64::MAX;
+            env.round = u32::MAX;
+            env.sender = u32::MAX;
+            env.group = u32::MAX;
+            let one = |row: &CostRow| Payload::Costs(vec![row.clone()]);
+            env.payload = Payload::Part {
+                index: u16::MAX,
+                count: u16::MAX,
+                body: Box::new(one(&row)),
+            };
+            let bound = consensus::wire::envelope_len_bound(&env);
+            let standard = encode(&env).unwrap().len();
+            let fixed = bincode::serde::encode_to_vec(&env, bincode::config::legacy())
+                .unwrap()
+                .len();
+            assert!(standard <= bound, "{standard} > {bound}");
+            assert!(fixed <= bound, "{fixed} > {bound}");
+            assert!(
+                consensus::wire::row_len_bound(&row) + consensus::wire::HEADER_BOUND >= fixed,
+                "row bound"
+            );
+        }
+        // Both of an agent's rows (2 × 360 bins) fit the swarm message.
+        let full = consensus::wire::HEADER_BOUND
+            + consensus::wire::ROW_BOUND
+            + 720 * consensus::wire::BIN_BOUND;
+        let link = crate::ServiceSettings::default().swarm_slice_len - crate::swarm::HEADER_SLACK;
+        assert!(full <= link, "{full} > {link}");
+    }
+
     #[test]
     fn envelope_codec_writes_the_serde_bytes() {
         for env in envelopes() {

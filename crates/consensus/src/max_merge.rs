@@ -280,10 +280,10 @@ mod tests {
         let mut m = MaxMerge::new(row(0, &[(0, 1.0)]), 8, members, Dissemination::Full).unwrap();
         let all: Vec<CostRow> = (1..10).map(|r| row(r, &[(0, 1.0), (1, 2.0)])).collect();
         m.absorb(1, &Payload::Costs(all)).unwrap();
-        // Row bound: 64 + 16·bins; budget for 3 rows of 2 bins (96 each).
-        let parts = m.outgoing(1, 3 * 96);
+        // Row bound: 40 + 11·bins; budget for 3 rows of 2 bins (62 each).
+        let parts = m.outgoing(1, 3 * 62);
         let sizes: Vec<usize> = parts.iter().map(crate::wire::payload_len_bound).collect();
-        assert!(sizes.iter().all(|&s| s <= 3 * 96), "{sizes:?}");
+        assert!(sizes.iter().all(|&s| s <= 3 * 62), "{sizes:?}");
         let rows: usize = parts
             .iter()
             .map(|p| {
@@ -295,7 +295,7 @@ mod tests {
             })
             .sum();
         assert_eq!(rows, 10);
-        // Row 0 has one bin (80) so the first part holds rows 0, 1, 2 (272).
+        // Row 0 has one bin (51) so the first part holds rows 0, 1, 2 (175).
         assert_eq!(parts.len(), 4);
     }
 }

@@ -158,16 +158,16 @@ fn alg_3_1_line_of_5_every_agent_holds_every_row_after_d_rounds() {
     for id in 0..5 {
         assert_eq!(full[&id].0, delta[&id].0);
     }
-    // Bytes by the bounds (128 header + 64 per row + 16 per bin; each row
-    // has 2 bins → 96), one envelope per round:
-    //   end agent 0, Full: rounds carry 1, 2, 3, 4 rows → 4·128 + 10·96 = 1472;
-    //                Delta: one new row per round → 4·128 + 4·96 = 896.
-    //   middle agent 2, Full: 1, 3, 5, 5 rows → 512 + 14·96 = 1856;
-    //                   Delta: 1, 2, 2, 0 rows → 512 + 5·96 = 992.
-    assert_eq!(full[&0].1.bytes_sent, 1472);
-    assert_eq!(delta[&0].1.bytes_sent, 896);
-    assert_eq!(full[&2].1.bytes_sent, 1856);
-    assert_eq!(delta[&2].1.bytes_sent, 992);
+    // Bytes by the bounds (128 header + 40 per row + 11 per bin; each row
+    // has 2 bins → 62), one envelope per round:
+    //   end agent 0, Full: rounds carry 1, 2, 3, 4 rows → 4·128 + 10·62 = 1132;
+    //                Delta: one new row per round → 4·128 + 4·62 = 760.
+    //   middle agent 2, Full: 1, 3, 5, 5 rows → 512 + 14·62 = 1380;
+    //                   Delta: 1, 2, 2, 0 rows → 512 + 5·62 = 822.
+    assert_eq!(full[&0].1.bytes_sent, 1132);
+    assert_eq!(delta[&0].1.bytes_sent, 760);
+    assert_eq!(full[&2].1.bytes_sent, 1380);
+    assert_eq!(delta[&2].1.bytes_sent, 822);
     for id in 0..5 {
         assert!(delta[&id].1.bytes_sent < full[&id].1.bytes_sent);
     }
@@ -222,8 +222,9 @@ fn small_messages_are_split_into_parts_with_the_same_result() {
     let members = line(5);
     let expected: BTreeMap<u32, CostRow> =
         members.iter().map(|&(i, p)| (i, own_row(i, p))).collect();
-    // Room for the header and two 96-byte rows.
-    let max = 128 + 2 * 96;
+    // Room for the header and a full row of M bins (the least a link must
+    // carry, 40 + 8·11 = 128 bytes): two 62-byte rows, not three.
+    let max = 128 + 40 + M * 11;
     let links: Vec<_> = Hub::endpoints(&ids(&members), max)
         .into_iter()
         .map(|l| Recording {
@@ -736,13 +737,13 @@ fn single_agent_runs_zero_rounds_and_tiny_links_are_refused() {
     let mut m = MaxMerge::new(row_at(4), M, [4], Dissemination::Delta).unwrap();
     let r = run_exchange(&mut link, &ctx, &mut m, &mut Inbox::default()).unwrap();
     assert_eq!((r.rounds, r.bytes_sent, link.sent.len()), (0, 0, 0));
-    // A full row of m = 8 bins needs 128 + 64 + 8·16 = 320 bytes.
-    link.max_message_len = 319;
+    // A full row of m = 8 bins needs 128 + 40 + 8·11 = 256 bytes.
+    link.max_message_len = 255;
     let e = run_exchange(&mut link, &ctx, &mut m, &mut Inbox::default()).unwrap_err();
     assert!(
         matches!(
             e,
-            crate::ConsensusError::MessageTooSmall { needed: 320, .. }
+            crate::ConsensusError::MessageTooSmall { needed: 256, .. }
         ),
         "{e}"
     );

@@ -105,10 +105,14 @@ pub enum Payload {
 /// (bytes). The bincode-2 encodings are ≤ 82 bytes (fixed-width integers)
 /// and ≤ 71 bytes (standard varint configuration).
 pub const HEADER_BOUND: usize = 128;
-/// Bound on one [`CostRow`] without its bins (bincode: ≤ 36 bytes).
-pub const ROW_BOUND: usize = 64;
-/// Bound on one `(bin, cost)` pair of a [`CostRow`] (bincode: ≤ 11 bytes).
-pub const BIN_BOUND: usize = 16;
+/// Bound on one [`CostRow`] without its bins: robot ≤ 5, position 24, the
+/// bins' length ≤ 9 bytes (bincode's varint; fixed-width: 36 bytes).
+pub const ROW_BOUND: usize = 40;
+/// Bound on one `(bin, cost)` pair of a [`CostRow`]: the bin ≤ 3 bytes
+/// (varint of a u16), the cost 8 (bincode's maxima; fixed-width: 10). Exact,
+/// so that a row of both of an agent's rows (`2 × 360` bins, the agent's
+/// row layout) fits the 8 KiB swarm message with its header.
+pub const BIN_BOUND: usize = 11;
 /// Bound on one hyperplane `[f64; 4]` (bincode: 32 bytes).
 pub const PLANE_BOUND: usize = 40;
 /// Bound on one `(agent, digest)` pair (bincode: ≤ 14 bytes).

@@ -76,6 +76,7 @@ fn bench(c: &mut Criterion) {
                 id: i as u32,
                 position: *q,
                 obstacle: direction::obstacle_costs(&r, &p.direction),
+                passage: None,
                 velocity: Vector3::zeros(),
             }
         })

@@ -116,8 +116,15 @@ pub struct Member {
     pub id: u32,
     /// Position (m) carried with its cost row.
     pub position: Vector3<f64>,
-    /// Obstacle part of its eq. 3-4 row (one value per heading).
+    /// Obstacle part of its eq. 3-4 row (one value per heading), from
+    /// where the member is: its own preference (eq. 3-6, the split
+    /// decision) and the group's map (`formation::guide`).
     pub obstacle: Vec<f64>,
+    /// The same row seen from where the member can be brought by
+    /// narrowing the formation (see [`direction_rows`]): its part of the
+    /// group's sum (eq. 3-5). `None`: the same as `obstacle`.
+    #[serde(default)]
+    pub passage: Option<Vec<f64>>,
     /// Velocity (m/s) as the group knows it (from the agreed positions of
     /// two steps); zero when unknown.
     pub velocity: Vector3<f64>,
@@ -159,39 +166,88 @@ pub fn min_half_width(n: usize, p: &PlannerParams) -> f64 {
     p.s_lower * p.theta_max.min(std::f64::consts::FRAC_PI_2).cos() * w
 }
 
-/// One agent's obstacle row of eq. (3-4), with the `∞` rule (`d_θ < d_s`)
-/// judged at the agent's *reachable* position instead of where it is.
-///
-/// Deviation from the thesis (docs/design-notes.md): the thesis blocks a heading
-/// for the whole group as soon as one member sees an obstacle within one
-/// step along it (max-consensus keeps the `∞`). A member on the edge of the
-/// formation then blocks every gap narrower than the current formation,
-/// before the optimization (eq. 3-14) gets the chance to shrink or rotate
-/// the formation into it, and the team turns away (Fig. 3.13's narrow
-/// passage becomes a deadlock). Here the `∞` is decided from
-/// `p' = p − (1 − k)·((p − c)·l)·l`, the agent's position with its lateral
-/// offset from the group centre `c` scaled by
-/// `k = min(1, min_half_width / current half-width)` (`l` the horizontal
-/// unit vector across the direction to the goal): the narrowest the
-/// formation can become. The finite part `(R_det − d_θ)·w_d` still uses
-/// the agent's own ranges, so the per-member preferences that drive the
-/// split decision (eq. 3-6 … 3-8) are unchanged. Safety does not rest on
-/// this rule: targets always lie in the obstacle-free region.
-///
-/// `group` holds the positions of the group's members (own included); with
-/// fewer than two the rule is the thesis's. The result has one value per
-/// heading of `p.headings`.
+/// One agent's two obstacle rows of eq. (3-4) (see [`direction_rows`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DirectionRows {
+    /// From where the agent is, with the `∞` rule at its reachable
+    /// position: its own preference (eq. 3-6 … 3-8) and the map.
+    pub own: Vec<f64>,
+    /// Finite part and `∞` rule both at the reachable position: the
+    /// agent's part of the group's sum (eq. 3-5). `None` when the agent
+    /// cannot be brought closer to the centre (the same row as `own`).
+    pub passage: Option<Vec<f64>>,
+}
+
+/// The own row of [`direction_rows`].
 pub fn direction_costs(
     points_world: &[Vector3<f64>],
     position: &Vector3<f64>,
     group: &[Vector3<f64>],
     p: &PlannerParams,
 ) -> Vec<f64> {
-    let thesis = || {
-        direction::obstacle_costs(
+    direction_rows(points_world, position, group, p).own
+}
+
+/// The members whose passage rows the group's sum takes (eq. 3-5): all of
+/// them when `stuck` (the group follows a guide path out of a stall,
+/// [`crate::guide`]), none otherwise.
+///
+/// Away from a stall the group prices headings from where its members are,
+/// as the thesis does: a trunk ahead makes the members' preferences differ
+/// and the team splits around it (§3.6, the forest and urban scenarios).
+/// In front of a gap that only the narrowed formation passes, those prices
+/// turn the group aside at every step (corridor-rotate dithered sideways
+/// between 0° and 180° until the deadlock verdict); once the group is
+/// stalled, it prices the gap by what the narrowed formation meets.
+pub fn passage_rows(members: &[Member], stuck: bool) -> Vec<Member> {
+    members
+        .iter()
+        .map(|m| Member {
+            passage: if stuck { m.passage.clone() } else { None },
+            ..m.clone()
+        })
+        .collect()
+}
+
+/// One agent's obstacle rows of eq. (3-4), judged at its *reachable*
+/// position instead of where it is.
+///
+/// Deviation from the thesis (docs/design-notes.md): the thesis blocks a heading
+/// for the whole group as soon as one member sees an obstacle within one
+/// step along it (max-consensus keeps the `∞`), and prices every heading by
+/// what each member sees from where it is. A member on the edge of the
+/// formation then blocks every gap narrower than the current formation, and
+/// prices the walls of a gap the formation would pass narrowed, before the
+/// optimization (eq. 3-14) gets the chance to shrink or rotate the
+/// formation into it: the team turns away (Fig. 3.13's narrow passage
+/// becomes a deadlock; corridor-rotate dithered sideways in front of its
+/// gap). Here both are decided from
+/// `p' = p − (1 − k)·((p − c)·l)·l`, the agent's position with its lateral
+/// offset from the group centre `c` scaled by
+/// `k = min(1, min_half_width / current half-width)` (`l` the horizontal
+/// unit vector across the direction to the goal): the narrowest the
+/// formation can become. The `own` row keeps the finite part
+/// `(R_det − d_θ)·w_d` of the agent's own ranges, so the per-member
+/// preferences that drive the split decision (eq. 3-6 … 3-8) are the
+/// thesis's; the `passage` row, summed by the group, takes it at `p'`.
+/// Safety does not rest on this rule: targets always lie in the
+/// obstacle-free region.
+///
+/// `group` holds the positions of the group's members (own included); with
+/// fewer than two the rule is the thesis's. Each row has one value per
+/// heading of `p.headings`.
+pub fn direction_rows(
+    points_world: &[Vector3<f64>],
+    position: &Vector3<f64>,
+    group: &[Vector3<f64>],
+    p: &PlannerParams,
+) -> DirectionRows {
+    let thesis = || DirectionRows {
+        own: direction::obstacle_costs(
             &direction::ranges(points_world, position, &p.headings, &p.direction),
             &p.direction,
-        )
+        ),
+        passage: None,
     };
     let finite: Vec<&Vector3<f64>> = group
         .iter()
@@ -219,16 +275,25 @@ pub fn direction_costs(
     let own = direction::ranges(points_world, &level, &p.headings, &p.direction);
     let blocked = direction::ranges(points_world, &reachable, &p.headings, &p.direction);
     let d = &p.direction;
-    own.iter()
-        .zip(&blocked)
-        .map(|(&r, &b)| {
-            if b.is_nan() || b < d.step_length || r.is_nan() {
-                f64::INFINITY
-            } else {
-                direction::obstacle_costs(&[r.max(d.step_length)], d)[0]
-            }
-        })
-        .collect()
+    let row = |finite_from: &[f64]| -> Vec<f64> {
+        finite_from
+            .iter()
+            .zip(&blocked)
+            .map(|(&r, &b)| {
+                if b.is_nan() || b < d.step_length || r.is_nan() {
+                    f64::INFINITY
+                } else {
+                    direction::obstacle_costs(&[r.max(d.step_length)], d)[0]
+                }
+            })
+            .collect()
+    };
+    let own_row = row(&own);
+    let passage = row(&blocked);
+    DirectionRows {
+        passage: (passage != own_row).then_some(passage),
+        own: own_row,
+    }
 }
 
 /// Result of the direction half (eq. 3-4 … 3-8).
@@ -287,9 +352,19 @@ pub fn direction_step(
         .iter()
         .map(|m| direction::angle_costs(&m.obstacle, &p.headings, alpha, p.direction.w_a))
         .collect();
-    let turned: Vec<Vec<f64>> = rows
+    // The group's sum takes each member's passage row (`direction_rows`).
+    let turned: Vec<Vec<f64>> = ms
         .iter()
-        .map(|row| direction::turning_costs(row, &p.headings, prev_heading, alpha, p.direction.w_h))
+        .zip(&rows)
+        .map(|(m, own)| {
+            let row = match &m.passage {
+                Some(passage) => {
+                    &direction::angle_costs(passage, &p.headings, alpha, p.direction.w_a)
+                }
+                None => own,
+            };
+            direction::turning_costs(row, &p.headings, prev_heading, alpha, p.direction.w_h)
+        })
         .collect();
     let sum = direction::cost_sum(&turned);
     let heading = direction::best_heading(&sum, &p.headings, alpha).map(|j| p.headings[j]);
@@ -729,6 +804,7 @@ mod tests {
             id: 0,
             position: Vector3::new(1.0, 2.0, 3.0),
             obstacle: Vec::new(),
+            passage: None,
             velocity: v,
         };
         // 1.6 m/s along +x braking at 4 m/s²: 1.6² / 8 = 0.32 m further.
@@ -769,6 +845,7 @@ mod tests {
                     id: i as u32 * 3 + 1,
                     position: *q,
                     obstacle: direction::obstacle_costs(&r, &p.direction),
+                    passage: None,
                     velocity: Vector3::zeros(),
                 }
             })
@@ -808,6 +885,7 @@ mod tests {
                 id,
                 position: Vector3::new(f64::from(id) - 1.5, 0.0, 1.5),
                 obstacle: row.clone(),
+                passage: None,
                 velocity: Vector3::zeros(),
             })
             .collect();

@@ -249,11 +249,15 @@ mod tests {
             .collect();
         pos.iter()
             .enumerate()
-            .map(|(id, q)| Member {
-                id: id as u32,
-                position: *q,
-                obstacle: step::direction_costs(&pts, q, &pos, p),
-                velocity: Vector3::zeros(),
+            .map(|(id, q)| {
+                let rows = step::direction_rows(&pts, q, &pos, p);
+                Member {
+                    id: id as u32,
+                    position: *q,
+                    obstacle: rows.own,
+                    passage: rows.passage,
+                    velocity: Vector3::zeros(),
+                }
             })
             .collect()
     }

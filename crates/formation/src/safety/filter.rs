@@ -49,6 +49,9 @@ use super::projection::{HalfSpace, closest_feasible};
 
 /// Fastest way out of a violated gap, as a fraction of the speed bound.
 const ESCAPE: f64 = 0.5;
+/// Sine of the elevation of a pair's centre line above which its 3-D plane
+/// joins the horizontal one (see [`SafetyFilter::filter`]).
+const STACKED: f64 = 0.1;
 /// Azimuth bins of the point screening.
 const AZIMUTH_BINS: usize = 36;
 /// Elevation bins of the point screening.
@@ -197,42 +200,56 @@ impl SafetyFilter {
             min_pair = min_pair.min((now - nb.position).norm());
             let r = position - ahead(&nb.position, &nb.velocity);
             let dist = r.norm();
-            // The formation is flat (§3.2): UAVs make room for each other
-            // in the horizontal plane, so pairs do not drift apart in
-            // altitude (in the lattice tunnel they did, 0.26 m, and the
-            // group held at its entrance). Stacked pairs push apart in 3-D.
+            // The gap is a centre distance in 3-D, and so is the barrier
+            // that keeps it: the plane along `r/|r|` bounds the rate at
+            // which the distance shrinks, vertical closing included (a
+            // rotated hexagon flipping its rotation sign swaps UAVs
+            // vertically: with a horizontal normal alone two of them met
+            // at 0.396 m in corridor-rotate). The formation is flat (§3.2),
+            // so UAVs also make room for each other in the horizontal plane:
+            // a plane along the horizontal part of `r` takes the same
+            // bound, alone for pairs at nearly the same altitude, so that
+            // they do not drift apart in it (in the lattice tunnel they did, 0.26 m,
+            // and the group held at its entrance).
             let flat = Vector3::new(r.x, r.y, 0.0);
-            let n = if flat.norm() > 0.05 * dist && flat.norm() > 1e-9 {
-                flat / flat.norm()
-            } else if dist > 1e-9 {
+            let spatial = if dist > 1e-9 {
                 r / dist
             } else {
                 // Coincident: push apart along a fixed direction.
                 Vector3::x()
             };
-            let away = (-n.dot(&nb.velocity)).max(0.0);
-            let stop_other = away * away / (2.0 * s.other_brake_accel);
-            let plane = match nb.kind {
-                NeighbourKind::Reciprocal => {
-                    let share = 0.5 * (dist - s.d_sep - nb.inflation) + stop_other;
-                    HalfSpace {
-                        normal: n,
-                        offset: -allowed(share),
+            // Below `STACKED` the vertical part of `r` changes the distance
+            // by at most 0.5 % of it: the horizontal plane alone keeps it.
+            let horizontal = flat.norm() > 0.05 * dist && flat.norm() > 1e-9;
+            let normals = [
+                (!horizontal || r.z.abs() > STACKED * dist).then_some(spatial),
+                horizontal.then(|| flat / flat.norm()),
+            ];
+            for n in normals.into_iter().flatten() {
+                let away = (-n.dot(&nb.velocity)).max(0.0);
+                let stop_other = away * away / (2.0 * s.other_brake_accel);
+                let plane = match nb.kind {
+                    NeighbourKind::Reciprocal => {
+                        let share = 0.5 * (dist - s.d_sep - nb.inflation) + stop_other;
+                        HalfSpace {
+                            normal: n,
+                            offset: -allowed(share),
+                        }
                     }
-                }
-                NeighbourKind::Passive => {
-                    // It will not yield: its approach is this UAV's to undo.
-                    let towards = n.dot(&nb.velocity).max(0.0);
-                    let share = dist - s.passive_clearance - nb.inflation + stop_other;
-                    HalfSpace {
-                        normal: n,
-                        offset: towards - allowed(share),
+                    NeighbourKind::Passive => {
+                        // It will not yield: its approach is this UAV's to undo.
+                        let towards = n.dot(&nb.velocity).max(0.0);
+                        let share = dist - s.passive_clearance - nb.inflation + stop_other;
+                        HalfSpace {
+                            normal: n,
+                            offset: towards - allowed(share),
+                        }
                     }
+                };
+                // A constraint no velocity of norm ≤ v_max can violate.
+                if plane.offset > -s.v_max {
+                    self.planes.push(plane);
                 }
-            };
-            // A constraint no velocity of norm ≤ v_max can violate.
-            if plane.offset > -s.v_max {
-                self.planes.push(plane);
             }
         }
         let min_point = self.screen_points(&now, position, points);
@@ -431,6 +448,41 @@ mod tests {
         assert!((o.velocity.x - c).abs() < 1e-9, "{} vs {c}", o.velocity.x);
         // Its stopping distance fits in its half of the gap.
         assert!(c * s.reaction_s + c * c / (2.0 * s.brake_accel) <= 0.3 + 1e-9);
+    }
+
+    /// Two UAVs of a rotated formation swapping altitudes, 0.3 m apart
+    /// horizontally (their bodies overlap in plan), each commanded 0.8 m/s
+    /// at the other's altitude: the filters keep their centres ≥ 0.5 m
+    /// apart in 3-D. With a horizontal pair normal alone the vertical
+    /// closing was unbounded (0.466 m here; two met at 0.396 m in
+    /// corridor-rotate).
+    #[test]
+    fn a_vertical_swap_keeps_the_centres_apart() {
+        let s = SafetySettings::default();
+        let mut fa = SafetyFilter::new(s.clone());
+        let mut fb = SafetyFilter::new(s.clone());
+        let (mut pa, mut pb) = (Vector3::new(0.0, 0.0, 2.0), Vector3::new(0.3, 0.0, 2.8));
+        let (mut va, mut vb) = (Vector3::zeros(), Vector3::zeros());
+        let dt = 0.05;
+        let mut closest = f64::INFINITY;
+        for _ in 0..60 {
+            let nb = |p: Vector3<f64>, v: Vector3<f64>| Neighbour {
+                position: p,
+                velocity: v,
+                inflation: 0.0,
+                kind: NeighbourKind::Reciprocal,
+            };
+            let ua = fa.filter(&pa, &va, &Vector3::new(0.0, 0.0, 0.8), &[nb(pb, vb)], &[]);
+            let ub = fb.filter(&pb, &vb, &Vector3::new(0.0, 0.0, -0.8), &[nb(pa, va)], &[]);
+            // Velocities reached within one period, as a fast velocity loop.
+            va = ua.velocity;
+            vb = ub.velocity;
+            pa += va * dt;
+            pb += vb * dt;
+            closest = closest.min((pa - pb).norm());
+        }
+        // Issue 12: centres ≥ 0.5 m apart (0.4 m is contact).
+        assert!(closest >= 0.5, "centres {closest:.3} m apart");
     }
 
     #[test]
