@@ -96,12 +96,7 @@ fn run(args: &Args) -> Result<()> {
         );
     }
     let opts = bus::BusOptions {
-        transport: scenario
-            .comms
-            .transport
-            .as_str()
-            .parse()
-            .map_err(anyhow::Error::msg)?,
+        transport: scenario.comms.transport,
         settings: bus::ServiceSettings::for_agents(scenario.mission.uavs),
         zenoh: bus::ZenohOptions {
             config_file: scenario.comms.zenoh_config.clone(),

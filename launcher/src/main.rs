@@ -14,6 +14,7 @@ mod netns;
 mod output;
 mod plan;
 mod plots;
+mod privilege;
 mod progress;
 mod sweep;
 mod throttle;

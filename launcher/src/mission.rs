@@ -250,12 +250,7 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
                 "--netns and --flood: the flood runs in the launcher's namespace and cannot reach the mission's"
             );
         }
-        // SAFETY: geteuid(2) has no preconditions and cannot fail.
-        if unsafe { libc::geteuid() } != 0 {
-            bail!(
-                "--netns needs root: it creates network namespaces, veth pairs and a bridge (run the launcher as root, or fly without --netns)"
-            );
-        }
+        crate::privilege::require_root("--netns", crate::privilege::NETNS)?;
     }
     let progress = args.progress || std::io::stderr().is_terminal();
     Ok(Plan {
@@ -416,7 +411,7 @@ impl Links {
     fn flood_options(&self, plan: &Plan) -> bus::BusOptions {
         let c = &plan.scenario.comms;
         bus::BusOptions {
-            transport: c.transport.as_str().parse().unwrap_or_default(),
+            transport: c.transport,
             settings: bus::ServiceSettings::for_agents(plan.scenario.mission.uavs),
             zenoh: bus::ZenohOptions {
                 config_file: c.zenoh_config.clone(),

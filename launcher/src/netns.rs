@@ -94,12 +94,7 @@ impl Netns {
     /// (worldsim and `agents` agents), each with `eth0` on the bridge.
     /// Refuses without root, and for more processes than a /24 holds.
     pub fn create(mission: &str, agents: usize) -> Result<Self> {
-        // SAFETY: geteuid(2) has no preconditions and cannot fail.
-        if unsafe { libc::geteuid() } != 0 {
-            bail!(
-                "--netns needs root: it creates network namespaces, veth pairs and a bridge (run the launcher as root, or fly without --netns)"
-            );
-        }
+        crate::privilege::require_root("--netns", crate::privilege::NETNS)?;
         if agents + 1 > MAX_PROCESSES {
             bail!("--netns: at most {} agents", MAX_PROCESSES - 1);
         }

@@ -36,10 +36,7 @@ impl CpuController {
     /// (or `cpu,cpuacct`), else v2 with `cpu` enabled for children of
     /// the root. Errors say what is missing (root, the controller).
     pub fn find() -> Result<Self> {
-        // SAFETY: geteuid(2) has no preconditions and cannot fail.
-        if unsafe { libc::geteuid() } != 0 {
-            bail!("--throttle needs root (it limits the agent's CPU with a cgroup)");
-        }
+        crate::privilege::require_root("--throttle", crate::privilege::THROTTLE)?;
         let base = Path::new("/sys/fs/cgroup");
         for v1 in ["cpu", "cpu,cpuacct"] {
             let d = base.join(v1);

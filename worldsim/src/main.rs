@@ -76,12 +76,7 @@ fn run(args: Args) -> Result<()> {
     }
     let realtime = args.realtime || (!args.lockstep && scenario.run.mode == config::Mode::Realtime);
     let opts = bus::BusOptions {
-        transport: scenario
-            .comms
-            .transport
-            .as_str()
-            .parse()
-            .map_err(anyhow::Error::msg)?,
+        transport: scenario.comms.transport,
         settings: bus::ServiceSettings::for_agents(scenario.mission.uavs),
         zenoh: bus::ZenohOptions {
             config_file: scenario.comms.zenoh_config.clone(),

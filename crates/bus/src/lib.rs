@@ -39,7 +39,7 @@ pub use role::Role;
 pub use swarm::{RejectCounts, SwarmLink};
 pub use transport::{
     BeaconPort, Bus, BusOptions, CommandSink, CommandSource, Presence, SenseSink, SenseSource,
-    SwarmPort, Transport, ZenohOptions,
+    SwarmPort, Transport, ZenohOptions, is_built,
 };
 pub use world::{
     CommandMsg, CommandPublisher, CommandSubscriber, Motion, SenseMsg, SensePublisher,

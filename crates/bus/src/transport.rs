@@ -19,7 +19,6 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use consensus::{Envelope, Link, LinkError};
-use serde::{Deserialize, Serialize};
 
 use crate::beacon::{BeaconLink, BeaconMsg};
 use crate::error::{OpenError, RecvError, SendError};
@@ -33,51 +32,14 @@ use crate::world::{
     CommandMsg, CommandPublisher, CommandSubscriber, SenseMsg, SensePublisher, SenseSubscriber,
 };
 
-/// Which transport carries a mission.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Transport {
-    /// iceoryx2 shared memory on one host (the default).
-    #[default]
-    Iceoryx2,
-    /// Zenoh in peer mode (needs the `zenoh` cargo feature).
-    Zenoh,
-}
+pub use consensus::Transport;
 
-impl Transport {
-    /// Whether this build carries the transport.
-    pub fn is_built(self) -> bool {
-        match self {
-            Transport::Iceoryx2 => true,
-            Transport::Zenoh => cfg!(feature = "zenoh"),
-        }
-    }
-
-    /// `"iceoryx2"` or `"zenoh"`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Transport::Iceoryx2 => "iceoryx2",
-            Transport::Zenoh => "zenoh",
-        }
-    }
-}
-
-impl std::fmt::Display for Transport {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl std::str::FromStr for Transport {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "iceoryx2" => Ok(Transport::Iceoryx2),
-            "zenoh" => Ok(Transport::Zenoh),
-            _ => Err(format!(
-                "unknown transport {s:?} (\"iceoryx2\" or \"zenoh\")"
-            )),
-        }
+/// Whether this build carries the transport (Zenoh needs the `zenoh` cargo
+/// feature).
+pub fn is_built(t: Transport) -> bool {
+    match t {
+        Transport::Iceoryx2 => true,
+        Transport::Zenoh => cfg!(feature = "zenoh"),
     }
 }
 
@@ -447,7 +409,7 @@ mod tests {
             assert_eq!(t.as_str().parse::<Transport>().unwrap(), t);
         }
         assert!("dds".parse::<Transport>().is_err());
-        assert_eq!(Transport::Zenoh.is_built(), cfg!(feature = "zenoh"));
+        assert_eq!(is_built(Transport::Zenoh), cfg!(feature = "zenoh"));
     }
 
     #[cfg(not(feature = "zenoh"))]

@@ -297,35 +297,7 @@ impl Default for Comms {
 
 /// `comms.transport`: what carries the swarm bus, the world services
 /// (sense, command, beacons) and liveness.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Transport {
-    /// iceoryx2 shared memory, one host (the default).
-    #[default]
-    Iceoryx2,
-    /// Zenoh in peer mode over TCP (or UDP), one host or many.
-    Zenoh,
-}
-
-impl Transport {
-    /// Whether this build carries the transport (`zenoh` needs the cargo
-    /// feature `zenoh` of this crate, which the binaries' `zenoh` features
-    /// enable together with the bus crate's).
-    pub fn is_built(self) -> bool {
-        match self {
-            Transport::Iceoryx2 => true,
-            Transport::Zenoh => cfg!(feature = "zenoh"),
-        }
-    }
-
-    /// The name as written in the scenario file.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Transport::Iceoryx2 => "iceoryx2",
-            Transport::Zenoh => "zenoh",
-        }
-    }
-}
+pub use consensus::Transport;
 
 /// `[vehicle]`: the quadrotor.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

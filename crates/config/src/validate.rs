@@ -204,7 +204,13 @@ fn check_planner_sensing(s: &Scenario) -> Check {
 /// `comms.transport` must be built into this binary; the Zenoh keys only
 /// mean something with Zenoh.
 fn check_transport(c: &crate::schema::Comms) -> Check {
-    if !c.transport.is_built() {
+    // This crate's `zenoh` feature goes with the bus crate's
+    // (`bus::is_built`, which this crate does not depend on).
+    let built = match c.transport {
+        crate::schema::Transport::Iceoryx2 => true,
+        crate::schema::Transport::Zenoh => cfg!(feature = "zenoh"),
+    };
+    if !built {
         return fail(
             "comms.transport",
             format!(

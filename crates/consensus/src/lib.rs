@@ -29,6 +29,7 @@ pub mod round;
 pub mod testing;
 #[cfg(test)]
 mod tests;
+pub mod transport;
 pub mod union;
 pub mod wire;
 
@@ -43,6 +44,7 @@ pub use membership::Membership;
 pub use pace::Pace;
 pub use protocol::{Dissemination, Protocol, Reject};
 pub use round::{ConsensusError, ExchangeReport, Header, Inbox, RoundCtx, run_exchange};
+pub use transport::Transport;
 pub use union::{HyperplaneUnion, RowCap};
 pub use wire::{CostRow, Envelope, GroupSummary, PROTOCOL_VERSION, Payload, Phase};
 
