@@ -855,6 +855,7 @@ mod plan {
                 frame: formation::shape::Frame::from_heading(dir.alpha),
                 assigned: formation::shape::Frame::from_heading(dir.alpha),
                 warm: None,
+                rotation: 0.0,
             });
             let fd = step::formation_step(&members, &dir, &merged, Some(&held), false, &p);
             let t_sqp = t.elapsed();

@@ -53,6 +53,7 @@ fn bench(c: &mut Criterion) {
         theta_max: 1.2,
         switch_cost: 2.0,
         preferred: ShapeKind::Polygon,
+        prev_rotation: 0.0,
     };
     let settings = SqpSettings::default();
     for (k, r) in regions.iter().enumerate() {

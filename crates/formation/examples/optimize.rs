@@ -26,6 +26,7 @@ fn main() {
             theta_max: 1.2,
             switch_cost: 0.0,
             preferred: ShapeKind::Polygon,
+            prev_rotation: 0.0,
         };
         for form in [Formulation::Reduced, Formulation::Vertices] {
             match optimize_formation_in(&input, &SqpSettings::default(), form) {

@@ -578,6 +578,10 @@ pub struct FormationState {
     /// start (the same answer, sooner; [`optimize::WarmStart`]).
     #[serde(default)]
     pub warm: Option<optimize::WarmStart>,
+    /// The last rotation θ (rad), kept through holds: the side of `θ_pref`
+    /// the next optimization keeps ([`optimize::ROTATION_KEEP`]).
+    #[serde(default)]
+    pub rotation: f64,
 }
 
 /// The turn of the formation's frame (rad) since its last assignment
@@ -646,6 +650,7 @@ pub fn formation_step(
             frame,
             assigned: frame,
             warm: None,
+            rotation: 0.0,
         }),
     };
     if n == 0 || dir.heading.is_none() {
@@ -671,6 +676,7 @@ pub fn formation_step(
             theta_max: p.theta_max,
             switch_cost: p.switch_cost,
             preferred: p.preferred,
+            prev_rotation: prev.map_or(0.0, |s| s.rotation),
         })
         .collect();
     let warm = prev.and_then(|s| s.warm.as_ref());
@@ -732,6 +738,7 @@ pub fn formation_step(
                 prev.map_or(frame, |s| s.assigned)
             },
             warm: Some(sol.warm),
+            rotation: sol.rotation,
         },
     }
 }

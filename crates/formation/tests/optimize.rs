@@ -76,6 +76,7 @@ impl Case {
             theta_max: self.theta_max,
             switch_cost: 0.0,
             preferred: self.kind,
+            prev_rotation: 0.0,
         }
     }
 
@@ -510,6 +511,7 @@ fn switching_picks_lattice_only_when_cheap() {
         theta_max: 1.2,
         switch_cost,
         preferred: ShapeKind::Polygon,
+        prev_rotation: 0.0,
     };
     // Polygon: min 0.5 (s − 1.4)² + 0.45 θ² s.t. s cos θ ≤ 0.8, s ≥ 1, which
     // is ≥ 0.45 · acos(0.8)² ≈ 0.186 since θ ≥ acos(0.8 / s) ≥ acos(0.8).

@@ -85,6 +85,7 @@ impl Recorded {
             theta_max: s[7],
             switch_cost: s[8],
             preferred: self.preferred,
+            prev_rotation: 0.0,
         }
     }
 }

@@ -27,7 +27,7 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeCone
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::input::{FormationInput, OptimizeError};
+use super::input::{FormationInput, OptimizeError, ROTATION_KEEP};
 use super::problem::{Geometry, ReducedProblem, VertexProblem};
 use super::sqp::{Sqp, SqpError, SqpSettings, SqpStatus};
 use crate::shape::ShapeKind;
@@ -151,8 +151,20 @@ struct Candidate {
 }
 
 /// `a` strictly better than `b`: lower cost; on a tie (within `1e-9` relative)
-/// smaller `|θ|`, then positive `θ`.
-fn better(a: &Candidate, b: &Candidate) -> bool {
+/// smaller `|θ|`, then positive `θ`. When the two lie on either side of
+/// `θ_pref` and `side` (the previous rotation minus `θ_pref`) is not 0, the
+/// one on the previous side wins unless the other is cheaper by
+/// [`ROTATION_KEEP`] of its cost.
+fn better(a: &Candidate, b: &Candidate, theta_pref: f64, side: f64) -> bool {
+    let (sa, sb) = (a.theta - theta_pref, b.theta - theta_pref);
+    if side != 0.0 && sa.abs() > 1e-6 && sb.abs() > 1e-6 && (sa > 0.0) != (sb > 0.0) {
+        let keep = ROTATION_KEEP * a.j.abs().max(b.j.abs()) + 1e-9;
+        return if (sa > 0.0) == (side > 0.0) {
+            a.j <= b.j + keep
+        } else {
+            a.j < b.j - keep
+        };
+    }
     let tol = 1e-10 + 1e-9 * b.j.abs();
     if a.j < b.j - tol {
         return true;
@@ -345,9 +357,17 @@ fn optimize(
         _ => Vec::new(),
     };
     let mut best: Option<Candidate> = None;
+    let side =
+        if input.prev_rotation.is_finite() && (input.prev_rotation - geo.theta_pref).abs() > 1e-6 {
+            input.prev_rotation - geo.theta_pref
+        } else {
+            0.0
+        };
     let consider = |best: &mut Option<Candidate>, cand: Option<Candidate>| {
         if let Some(c) = cand
-            && best.as_ref().is_none_or(|b| better(&c, b))
+            && best
+                .as_ref()
+                .is_none_or(|b| better(&c, b, geo.theta_pref, side))
         {
             *best = Some(c);
         }
@@ -703,6 +723,7 @@ mod tests {
             theta_max: 1.2,
             switch_cost: 0.0,
             preferred: kind,
+            prev_rotation: 0.0,
         };
         Geometry::new(&input).unwrap()
     }
@@ -718,6 +739,46 @@ mod tests {
     /// A 4-UAV lattice (two rungs, forward extent s) in a box 1.2 m long
     /// along the heading: too long at s_lower 1.5, and the certificate
     /// agrees with phase 1; at 1.6 m it fits and certifies nothing.
+    /// A hexagon in a symmetric slot it passes only rotated: `+θ` and `−θ`
+    /// cost the same. Without a previous rotation the thesis's tie-break
+    /// (positive θ) holds; with one, its side is kept (no vertical swap).
+    #[test]
+    fn the_previous_rotation_keeps_its_side_of_a_mirror_tie() {
+        let region =
+            Polytope::from_box(&Vector3::new(9.3, 0.0, 0.0), &Vector3::new(10.7, 20.0, 6.0));
+        let solve = |prev_rotation: f64| {
+            let input = FormationInput {
+                kind: ShapeKind::Polygon,
+                n: 6,
+                frame: Frame::from_heading(std::f64::consts::FRAC_PI_2),
+                waypoint: Vector3::new(10.0, 10.0, 2.5),
+                region: &region,
+                shrink: 0.0,
+                weights: Weights {
+                    w_t: 1.0,
+                    w_s: 1.0,
+                    w_r: 0.45,
+                },
+                s_pref: 1.4,
+                s_lower: 1.0,
+                theta_pref: 0.0,
+                theta_max: 1.2,
+                switch_cost: 0.0,
+                preferred: ShapeKind::Polygon,
+                prev_rotation,
+            };
+            optimize_formation_in(&input, &SqpSettings::default(), Formulation::Reduced)
+                .unwrap()
+                .rotation
+        };
+        let free = solve(0.0);
+        assert!(free > 0.5, "needs a rotation, thesis's tie-break: {free}");
+        let kept = solve(-0.9);
+        assert!(kept < -0.5, "kept the negative side: {kept}");
+        assert!((kept + free).abs() < 1e-6, "the mirror: {kept} vs {free}");
+        assert!(solve(0.9) > 0.5);
+    }
+
     #[test]
     fn too_long_certifies_only_what_phase1_rejects() {
         let mk = |length: f64| {

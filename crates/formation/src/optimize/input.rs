@@ -52,7 +52,19 @@ pub struct FormationInput<'a> {
     pub switch_cost: f64,
     /// The preferred shape `F_pref` (eq. 3-18).
     pub preferred: ShapeKind,
+    /// The group's previous rotation θ, rad (0: none). Of two mirror
+    /// solutions `±θ` the one on its side is kept unless the other is
+    /// cheaper by [`ROTATION_KEEP`] of the cost (a departure from the
+    /// thesis, docs/design-notes.md).
+    pub prev_rotation: f64,
 }
+
+/// The relative cost margin by which a rotation on the other side of
+/// `θ_pref` than the previous one must be cheaper to be chosen (see
+/// [`FormationInput::prev_rotation`]). A rotated hexagon in a symmetric
+/// gap found `+θ` and `−θ` within a hair of each other and flipped
+/// between them every few steps: every flip swaps UAVs vertically.
+pub const ROTATION_KEEP: f64 = 0.5;
 
 /// Why no formation was returned.
 #[derive(Clone, Debug, Error, PartialEq)]

@@ -19,6 +19,6 @@ pub use formation::{
     FormationSolution, Formulation, WarmStart, optimize_candidates, optimize_candidates_warm,
     optimize_formation, optimize_formation_in,
 };
-pub use input::{FormationInput, OptimizeError, Weights};
+pub use input::{FormationInput, OptimizeError, ROTATION_KEEP, Weights};
 pub use problem::{ReducedProblem, VertexProblem};
 pub use sqp::{NlpProblem, Sqp, SqpError, SqpResult, SqpSettings, SqpStatus};
