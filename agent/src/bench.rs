@@ -826,7 +826,7 @@ mod plan {
             let mut dir = None;
             for tc in t_costs.iter_mut() {
                 let t = Instant::now();
-                dir = Some(step::direction_step(&members, false, None, &p));
+                dir = Some(step::direction_step(&members, false, None, false, &p));
                 *tc += t.elapsed();
             }
             let dir = dir.context("no agents")?;

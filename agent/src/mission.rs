@@ -730,9 +730,10 @@ impl Agent<'_> {
         self.p.goal = aim.point;
         self.memory.aim = (aim.mode == Mode::Escape).then_some(aim.point);
         let dir = step::direction_step(
-            &step::passage_rows(&members, aim.mode == Mode::Escape),
+            &members,
             !swarm.split(),
             self.memory.heading,
+            aim.mode == Mode::Escape,
             &self.p,
         );
         cx.busy += t.elapsed();

@@ -145,7 +145,7 @@ fn open_field_48_uavs_in_the_lattice() {
 /// on the thesis's pipeline and with the separation filter (the default).
 /// With the filter the group stalls at the gap first; stalled, it prices
 /// headings from where the narrowed formation can be
-/// (`formation::step::passage_rows`) and goes in. Before, it dithered
+/// (`formation::step::direction_step`'s `stalled`) and goes in. Before, it dithered
 /// between 0° and 180° in front of the gap until the deadlock verdict.
 #[test]
 fn corridor_forces_rotation() {

@@ -90,9 +90,9 @@ fn bench(c: &mut Criterion) {
             direction::obstacle_costs(&r, &p.direction)
         })
     });
-    let dir = step::direction_step(&members, true, None, &p);
+    let dir = step::direction_step(&members, true, None, false, &p);
     g.bench_function("direction_split", |b| {
-        b.iter(|| step::direction_step(black_box(&members), true, None, &p))
+        b.iter(|| step::direction_step(black_box(&members), true, None, false, &p))
     });
     g.bench_function("iris", |b| {
         b.iter(|| {
@@ -107,7 +107,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let r = direction::ranges(black_box(own), &positions[0], &p.headings, &p.direction);
             let _row = direction::obstacle_costs(&r, &p.direction);
-            let dir = step::direction_step(&members, true, None, &p);
+            let dir = step::direction_step(&members, true, None, false, &p);
             let region = step::own_region(own, &[], 0.7, &positions[0], &dir.waypoint, &p).unwrap();
             step::formation_step(&members, &dir, &region, None, true, &p)
         })

@@ -178,37 +178,6 @@ pub struct DirectionRows {
     pub passage: Option<Vec<f64>>,
 }
 
-/// The own row of [`direction_rows`].
-pub fn direction_costs(
-    points_world: &[Vector3<f64>],
-    position: &Vector3<f64>,
-    group: &[Vector3<f64>],
-    p: &PlannerParams,
-) -> Vec<f64> {
-    direction_rows(points_world, position, group, p).own
-}
-
-/// The members whose passage rows the group's sum takes (eq. 3-5): all of
-/// them when `stuck` (the group follows a guide path out of a stall,
-/// [`crate::guide`]), none otherwise.
-///
-/// Away from a stall the group prices headings from where its members are,
-/// as the thesis does: a trunk ahead makes the members' preferences differ
-/// and the team splits around it (§3.6, the forest and urban scenarios).
-/// In front of a gap that only the narrowed formation passes, those prices
-/// turn the group aside at every step (corridor-rotate dithered sideways
-/// between 0° and 180° until the deadlock verdict); once the group is
-/// stalled, it prices the gap by what the narrowed formation meets.
-pub fn passage_rows(members: &[Member], stuck: bool) -> Vec<Member> {
-    members
-        .iter()
-        .map(|m| Member {
-            passage: if stuck { m.passage.clone() } else { None },
-            ..m.clone()
-        })
-        .collect()
-}
-
 /// One agent's obstacle rows of eq. (3-4), judged at its *reachable*
 /// position instead of where it is.
 ///
@@ -335,10 +304,23 @@ pub fn center_of(members: &[Member]) -> Vector3<f64> {
 /// `split_allowed`: the group is not split already and splitting is on.
 /// `prev_heading`: the group's previous agreed heading, for the turning
 /// term of [`direction::turning_costs`] (`None`: the thesis's eq. 3-4).
+///
+/// `stalled`: the group follows a guide path out of a stall
+/// ([`crate::guide`]); its sum of eq. 3-5 then takes the members' passage
+/// rows ([`direction_rows`]), otherwise their own rows. Away from a stall
+/// the group prices headings from where its members are, as the thesis
+/// does: a trunk ahead makes the members' preferences differ and the team
+/// splits around it (§3.6, the forest and urban scenarios; with the
+/// passage rows always summed they never split). In front of a gap that
+/// only the narrowed formation passes, those prices turn the group aside
+/// at every step (corridor-rotate dithered sideways between 0° and 180°
+/// until the deadlock verdict); stalled, it prices the gap by what the
+/// narrowed formation meets.
 pub fn direction_step(
     members: &[Member],
     split_allowed: bool,
     prev_heading: Option<f64>,
+    stalled: bool,
     p: &PlannerParams,
 ) -> DirectionDecision {
     let ms = sorted(members);
@@ -352,12 +334,12 @@ pub fn direction_step(
         .iter()
         .map(|m| direction::angle_costs(&m.obstacle, &p.headings, alpha, p.direction.w_a))
         .collect();
-    // The group's sum takes each member's passage row (`direction_rows`).
+    // Stalled, the group's sum takes each member's passage row.
     let turned: Vec<Vec<f64>> = ms
         .iter()
         .zip(&rows)
         .map(|(m, own)| {
-            let row = match &m.passage {
+            let row = match m.passage.as_ref().filter(|_| stalled) {
                 Some(passage) => {
                     &direction::angle_costs(passage, &p.headings, alpha, p.direction.w_a)
                 }
@@ -772,7 +754,13 @@ pub struct Decision {
 
 /// Both halves of the step for a caller that holds the merged region.
 pub fn plan_step(input: &StepInput, p: &PlannerParams) -> Decision {
-    let direction = direction_step(&input.members, input.split_allowed, input.prev_heading, p);
+    let direction = direction_step(
+        &input.members,
+        input.split_allowed,
+        input.prev_heading,
+        false,
+        p,
+    );
     let formation = formation_step(
         &input.members,
         &direction,
@@ -900,13 +888,13 @@ mod tests {
         shuffled.swap(0, 3);
         shuffled.swap(1, 2);
         let heading = |m: &[Member], prev: Option<f64>, p: &PlannerParams| {
-            direction_step(m, false, prev, p)
+            direction_step(m, false, prev, false, p)
                 .heading
                 .map(|h| h.to_degrees().round())
         };
         for prev in [None, Some(130f64.to_radians()), Some(40f64.to_radians())] {
-            let a = direction_step(&members, false, prev, &p);
-            let b = direction_step(&shuffled, false, prev, &p);
+            let a = direction_step(&members, false, prev, false, &p);
+            let b = direction_step(&shuffled, false, prev, false, &p);
             assert_eq!(a, b, "prev {prev:?}");
         }
         // The previous heading 130° (left of the block) keeps the group

@@ -736,9 +736,6 @@ mod tests {
         geometry(ShapeKind::Polygon, &region, Vector3::new(2.0, 3.5, 2.0))
     }
 
-    /// A 4-UAV lattice (two rungs, forward extent s) in a box 1.2 m long
-    /// along the heading: too long at s_lower 1.5, and the certificate
-    /// agrees with phase 1; at 1.6 m it fits and certifies nothing.
     /// A hexagon in a symmetric slot it passes only rotated: `+θ` and `−θ`
     /// cost the same. Without a previous rotation the thesis's tie-break
     /// (positive θ) holds; with one, its side is kept (no vertical swap).
@@ -779,6 +776,9 @@ mod tests {
         assert!(solve(0.9) > 0.5);
     }
 
+    /// A 4-UAV lattice (two rungs, forward extent s) in a box 1.2 m long
+    /// along the heading: too long at s_lower 1.5, and the certificate
+    /// agrees with phase 1; at 1.6 m it fits and certifies nothing.
     #[test]
     fn too_long_certifies_only_what_phase1_rejects() {
         let mk = |length: f64| {

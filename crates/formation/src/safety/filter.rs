@@ -209,8 +209,8 @@ impl SafetyFilter {
             // so UAVs also make room for each other in the horizontal plane:
             // a plane along the horizontal part of `r` takes the same
             // bound, alone for pairs at nearly the same altitude, so that
-            // they do not drift apart in it (in the lattice tunnel they did, 0.26 m,
-            // and the group held at its entrance).
+            // they do not drift apart in it (in the lattice tunnel they
+            // did, 0.26 m, and the group held at its entrance).
             let flat = Vector3::new(r.x, r.y, 0.0);
             let spatial = if dist > 1e-9 {
                 r / dist
