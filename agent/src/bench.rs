@@ -838,7 +838,14 @@ mod plan {
             for i in 0..n {
                 let t = Instant::now();
                 let pts = obstacle_points(&scans[i], &bodies, clearance);
-                let own = step::own_region_within(&pts, &[], radius, &bounds, &dir.waypoint, &p);
+                let own = step::own_region_within(
+                    &pts,
+                    &[],
+                    radius,
+                    &bounds,
+                    &step::IrisSeed::at(dir.waypoint),
+                    &p,
+                );
                 t_iris[i] = t.elapsed();
                 if let Ok(poly) = own {
                     region::union_rows(&mut union, &region::to_rows(&poly), 1e-9);

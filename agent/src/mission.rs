@@ -1128,7 +1128,7 @@ impl Agent<'_> {
         // every step. (Alone only: a group's seed must be the same on
         // every member, and path-holds are each member's own.)
         let seed = if members.len() == 1 && self.path_held {
-            v3(cx.pos)
+            step::IrisSeed::at(v3(cx.pos))
         } else {
             step::iris_seed(dir, prev_center.as_ref(), &self.p)
         };
@@ -1137,7 +1137,7 @@ impl Agent<'_> {
         // its lidar points.
         let keep_out: Vec<Vector3<f64>> = keep_out
             .into_iter()
-            .filter(|k| (k - seed).amax() > keep_out_radius + 1e-6)
+            .filter(|k| (k - seed.point).amax() > keep_out_radius + 1e-6)
             .collect();
         let own_rows = match step::own_region_within(
             &iris_points,
@@ -1167,7 +1167,7 @@ impl Agent<'_> {
             1e-9,
             consensus::RowCap {
                 max_rows: MAX_ROWS_PER_AGENT * present.len().max(1),
-                reference: seed.into(),
+                reference: seed.point.into(),
             },
         )
         .map_err(|e| anyhow!("{e}"))?;
@@ -1493,5 +1493,89 @@ mod tests {
         assert!(!v(false, &[], &[2]).diverged());
         assert!(v(false, &[3], &[]).diverged() && v(true, &[], &[]).diverged());
         assert!(!v(false, &[], &[]).diverged());
+    }
+
+    /// lattice-switch held at the tunnel's mouth for good with the
+    /// separation filter on (2026-12-22): the six members at rest in a
+    /// lattice, the front row 0.7 m inside, the waypoint 0.7 m in. The
+    /// stalled seed 0.55 m further; every member's lidar from there, its
+    /// region by IRIS within the group's bounds, merged (Alg. 3.4). Grown
+    /// from a ball, the rear members' regions end at a stripe of the
+    /// tunnel's floor they see through the mouth and the lattice does not
+    /// fit at any size; grown from the needle along the heading, it does.
+    #[test]
+    fn the_lattice_fits_the_region_grown_from_a_needle_at_the_tunnel_mouth() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../configs/lattice-switch.toml"
+        );
+        let s = config::load(std::path::Path::new(path)).unwrap();
+        let p = crate::params::planner(&s);
+        let world = sim::World::from_spec(&s.world().unwrap());
+        let lidar = sim::Lidar::new(sim::LidarParams {
+            channels: s.sensing.lidar_channels as usize,
+            vfov_deg: s.sensing.lidar_vfov_deg,
+            points_per_channel: s.sensing.lidar_points_per_channel as usize,
+            range: s.sensing.r_det,
+        })
+        .unwrap();
+        let members = [
+            [10.4197, 14.7309, 1.6048],
+            [10.4238, 13.5065, 1.6005],
+            [10.3560, 12.5163, 1.5921],
+            [9.6674, 12.5087, 1.5038],
+            [9.6301, 13.5023, 1.4942],
+            [9.6485, 14.7181, 1.4970],
+        ]
+        .map(Vector3::from);
+        let heading = Vector3::y();
+        let point = Vector3::new(10.0242, 14.6804, 1.6) + heading * 0.55;
+        let bounds = step::group_bounds(&members, &p);
+        let r = s.vehicle.radius;
+        let now: Vec<(Vector3<f64>, Vector3<f64>)> = members.iter().map(|m| (*m, *m)).collect();
+        let merged = |seed: step::IrisSeed| {
+            let mut rows = Vec::new();
+            for (i, m) in members.iter().enumerate() {
+                let others: Vec<Vector3<f64>> = (0..members.len())
+                    .filter(|&j| j != i)
+                    .map(|j| members[j])
+                    .collect();
+                let scan: Vec<[f32; 3]> = lidar
+                    .scan_world(&world, m, &others, r)
+                    .iter()
+                    .map(|q| [q.x as f32, q.y as f32, q.z as f32])
+                    .collect();
+                let points = crate::scan::obstacle_points(&scan, &now, r + 0.25);
+                let own = step::own_region_within(&points, &[], 0.5, &bounds, &seed, &p).unwrap();
+                region::union_rows(&mut rows, &region::to_rows(&own), 1e-9);
+            }
+            region::remove_redundant(&region::from_rows(&rows), 1e-9)
+        };
+        let fits = |region: &Polytope<3>| {
+            let input = formation::optimize::FormationInput {
+                kind: ShapeKind::Lattice,
+                n: members.len(),
+                frame: formation::shape::Frame::from_heading(std::f64::consts::FRAC_PI_2),
+                waypoint: point,
+                region,
+                shrink: p.shrink,
+                weights: p.weights,
+                s_pref: p.s_pref,
+                s_lower: p.s_lower,
+                theta_pref: p.theta_pref,
+                theta_max: p.theta_max,
+                switch_cost: 0.0,
+                preferred: ShapeKind::Lattice,
+                prev_rotation: 0.0,
+            };
+            formation::optimize::optimize_candidates(&[input], &p.sqp).is_ok()
+        };
+        let ball = merged(step::IrisSeed::at(point));
+        let needle = merged(step::IrisSeed {
+            point,
+            along: Some(heading),
+        });
+        assert!(!fits(&ball), "a ball's region holds no lattice");
+        assert!(fits(&needle), "the needle's region holds the lattice");
     }
 }

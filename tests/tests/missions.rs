@@ -418,33 +418,34 @@ fn forest_multi_hop_takes_the_same_decisions_as_full_connectivity() {
 /// lattice before it and back to the polygon after it.
 #[test]
 fn lattice_switch_switches_and_switches_back() {
-    // The switch is the planner's (§3.6.4), tested on the thesis's
-    // pipeline: with the separation filter the lattice holds at the
-    // tunnel's mouth (docs/safety.md, known limits).
-    let run = launch(
-        "switch",
-        "configs/lattice-switch.toml",
-        &["--set", "safety.enabled=false"],
-    );
-    assert_safe_arrival(&run);
-    let shapes: Vec<(u64, String)> = run
-        .steps()
-        .iter()
-        .map(|r| (r["step"].parse().unwrap(), r["shape"].clone()))
-        .collect();
-    assert_eq!(shapes.first().map(|s| s.1.as_str()), Some("polygon"));
-    assert_eq!(shapes.last().map(|s| s.1.as_str()), Some("polygon"));
-    let lattice: Vec<u64> = shapes
-        .iter()
-        .filter(|s| s.1 == "lattice")
-        .map(|s| s.0)
-        .collect();
-    assert!(!lattice.is_empty(), "never switched to the lattice");
-    // The switch happens at the tunnel: the steps flown as a lattice are
-    // where the waypoint is near or inside it (Y 14 .. 24).
-    for r in run.steps().iter().filter(|r| r["shape"] == "lattice") {
-        let y: f64 = r["waypoint_y"].parse().unwrap();
-        assert!((12.0..=25.0).contains(&y), "lattice at y = {y}");
+    // The thesis's pipeline and the separation filter: with the filter
+    // the lattice held at the tunnel's mouth for good until IRIS was
+    // seeded with a needle along the heading when stalled (step::iris_seed).
+    for (name, args) in [
+        ("switch", &["--set", "safety.enabled=false"][..]),
+        ("switch-filter", &[][..]),
+    ] {
+        let run = launch(name, "configs/lattice-switch.toml", args);
+        assert_safe_arrival(&run);
+        let shapes: Vec<(u64, String)> = run
+            .steps()
+            .iter()
+            .map(|r| (r["step"].parse().unwrap(), r["shape"].clone()))
+            .collect();
+        assert_eq!(shapes.first().map(|s| s.1.as_str()), Some("polygon"));
+        assert_eq!(shapes.last().map(|s| s.1.as_str()), Some("polygon"));
+        let lattice: Vec<u64> = shapes
+            .iter()
+            .filter(|s| s.1 == "lattice")
+            .map(|s| s.0)
+            .collect();
+        assert!(!lattice.is_empty(), "{name}: never switched to the lattice");
+        // The switch happens at the tunnel: the steps flown as a lattice
+        // are where the waypoint is near or inside it (Y 14 .. 24).
+        for r in run.steps().iter().filter(|r| r["shape"] == "lattice") {
+            let y: f64 = r["waypoint_y"].parse().unwrap();
+            assert!((12.0..=25.0).contains(&y), "{name}: lattice at y = {y}");
+        }
     }
 }
 

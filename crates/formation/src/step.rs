@@ -396,11 +396,30 @@ pub const SEED_LOOKAHEAD: f64 = 0.5;
 /// length, below which the group counts as stalled (see [`iris_seed`]).
 pub const STALL: f64 = 0.1;
 
+/// Where every member's IRIS starts (Alg. 3.4 line 2): a point, and when
+/// the group is stalled the direction of a needle through it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IrisSeed {
+    /// The seed (m): inside the region IRIS returns.
+    pub point: Vector3<f64>,
+    /// When set, IRIS starts from a needle along this unit vector
+    /// (see [`start_ellipsoid`]) instead of a ball.
+    pub along: Option<Vector3<f64>>,
+}
+
+impl IrisSeed {
+    /// A ball at `point` (the thesis's seed).
+    pub fn at(point: Vector3<f64>) -> Self {
+        Self { point, along: None }
+    }
+}
+
 /// The seed of every member's IRIS (Alg. 3.4 line 2): the waypoint, as in
 /// the thesis, unless the group is stalled — its centre moved less than
 /// `STALL · step_length` since the previous step (`prev_center`, from the
 /// positions agreed then) — in which case the waypoint moved
-/// `SEED_LOOKAHEAD · step_length` further along the agreed heading.
+/// `SEED_LOOKAHEAD · step_length` further along the agreed heading, with a
+/// needle along the heading.
 ///
 /// Why: in front of a passage (a gap, a tunnel) a region grown from a
 /// waypoint just short of it fills the open space before the passage and
@@ -411,21 +430,79 @@ pub const STALL: f64 = 0.1;
 /// waypoint otherwise, because a region grown further ahead tends not to
 /// contain the members' current positions, and the straight flight from a
 /// position outside the region to a target inside it can cut a corner.
+/// The needle: grown from a ball at the mouth of a tunnel, the first
+/// planes pass through the mouth's edges facing back at the seed, and
+/// the region is a wedge too short for the formation (lattice-switch held
+/// at the mouth for good, the filter on); see [`region::iris_from`].
 /// Every member computes the same seed from the shared decision and the
 /// shared previous positions.
 pub fn iris_seed(
     dir: &DirectionDecision,
     prev_center: Option<&Vector3<f64>>,
     p: &PlannerParams,
-) -> Vector3<f64> {
+) -> IrisSeed {
     let step = p.direction.step_length;
     let stalled = prev_center.is_some_and(|c| (dir.center - c).norm() < STALL * step);
     match dir.heading {
         Some(h) if stalled && (dir.waypoint - p.goal).xy().norm() > 1e-9 => {
-            dir.waypoint + Vector3::new(h.cos(), h.sin(), 0.0) * (SEED_LOOKAHEAD * step)
+            let along = Vector3::new(h.cos(), h.sin(), 0.0);
+            IrisSeed {
+                point: dir.waypoint + along * (SEED_LOOKAHEAD * step),
+                along: Some(along),
+            }
         }
-        _ => dir.waypoint,
+        _ => IrisSeed::at(dir.waypoint),
     }
+}
+
+/// Radius of the needle IRIS starts from (m); obstacles keep twice this
+/// from its axis (see [`start_ellipsoid`]).
+pub const NEEDLE_RADIUS: f64 = 0.05;
+
+/// The ellipsoid IRIS starts from for `seed`: the ball of
+/// `iris.initial_radius`, or for a seed with a direction the needle
+/// centred at the seed along it, of half-length up to one step length,
+/// cut short where an obstacle point (or a keep-out body) comes within
+/// `2 · NEEDLE_RADIUS` of its axis or where it would leave `bounds`;
+/// the ball when that leaves less than `2 · NEEDLE_RADIUS`.
+pub fn start_ellipsoid(
+    seed: &IrisSeed,
+    obstacles: &Obstacles<3>,
+    keep_out_radius: f64,
+    bounds: &Polytope<3>,
+    p: &PlannerParams,
+) -> region::Ellipsoid<3> {
+    let c = seed.point;
+    let ball = region::Ellipsoid::ball(c, p.iris.initial_radius);
+    let Some(h) = seed.along.filter(|h| (h.norm() - 1.0).abs() < 1e-9) else {
+        return ball;
+    };
+    let r = NEEDLE_RADIUS.max(p.iris.initial_radius);
+    let mut a = p.direction.step_length;
+    let mut block = |q: &Vector3<f64>, body: f64| {
+        let d = q - c;
+        let t = d.dot(&h);
+        if (d - h * t).norm() < 2.0 * r + body {
+            a = a.min(t.abs() - 2.0 * r - body);
+        }
+    };
+    for q in &obstacles.points {
+        block(q, 0.0);
+    }
+    for cube in &obstacles.polytopes {
+        let centre = cube.iter().sum::<Vector3<f64>>() / cube.len().max(1) as f64;
+        block(&centre, keep_out_radius * 3f64.sqrt());
+    }
+    for (n, b) in bounds.a.iter().zip(&bounds.b) {
+        let rate = n.dot(&h).abs();
+        if rate > 1e-12 {
+            a = a.min((b - n.dot(&c)) / rate - r);
+        }
+    }
+    if a < 2.0 * r {
+        return ball;
+    }
+    region::Ellipsoid::needle(c, &h, a, r).unwrap_or(ball)
 }
 
 /// Whether the straight flight from `from` to `to` keeps at least
@@ -476,7 +553,14 @@ pub fn own_region(
         &(position - r).sup(&p.world_min),
         &(position + r).inf(&p.world_max),
     );
-    own_region_within(points_world, keep_out, keep_out_radius, &bounds, seed, p)
+    own_region_within(
+        points_world,
+        keep_out,
+        keep_out_radius,
+        &bounds,
+        &IrisSeed::at(*seed),
+        p,
+    )
 }
 
 /// The bounds every member of a group gives its IRIS (Alg. 3.4 line 2):
@@ -515,7 +599,7 @@ pub fn own_region_within(
     keep_out: &[Vector3<f64>],
     keep_out_radius: f64,
     bounds: &Polytope<3>,
-    seed: &Vector3<f64>,
+    seed: &IrisSeed,
     p: &PlannerParams,
 ) -> Result<Polytope<3>, region::RegionError> {
     let cube = |c: &Vector3<f64>| -> Vec<Vector3<f64>> {
@@ -533,13 +617,14 @@ pub fn own_region_within(
             .collect()
     };
     let reach = p.direction.r_det * 2.0 + keep_out_radius;
-    let near = |c: &&Vector3<f64>| (*c - seed).norm() <= reach;
+    let near = |c: &&Vector3<f64>| (*c - seed.point).norm() <= reach;
     let polytopes = keep_out.iter().filter(near).map(cube).collect();
     let obstacles = Obstacles {
         points: points_world.to_vec(),
         polytopes,
     };
-    region::iris(seed, &obstacles, bounds, &p.iris).map(|r| r.polytope)
+    let start = start_ellipsoid(seed, &obstacles, keep_out_radius, bounds, p);
+    region::iris_from(start, &seed.point, &obstacles, bounds, &p.iris).map(|r| r.polytope)
 }
 
 /// The formation an agent holds between steps.
@@ -791,6 +876,38 @@ mod tests {
                 Vector3::new(20.0, 40.0, 6.0),
             )
         }
+    }
+
+    #[test]
+    fn the_needle_stops_short_of_an_obstacle_on_its_axis() {
+        let p = params();
+        let bounds = Polytope::from_box(&Vector3::repeat(-10.0), &Vector3::repeat(10.0));
+        let obstacles = Obstacles {
+            points: vec![Vector3::new(0.0, 0.5, 0.0), Vector3::new(0.3, -0.2, 0.0)],
+            polytopes: Vec::new(),
+        };
+        let seed = IrisSeed {
+            point: Vector3::zeros(),
+            along: Some(Vector3::y()),
+        };
+        let e = start_ellipsoid(&seed, &obstacles, 0.0, &bounds, &p);
+        // Half-length 0.5 − 2 · 0.05 = 0.4 along y (the point off the axis
+        // does not count), radius 0.05 across.
+        assert!((e.metric(&Vector3::new(0.0, 0.4, 0.0)) - 1.0).abs() < 1e-9);
+        assert!((e.metric(&Vector3::new(0.05, 0.0, 0.0)) - 1.0).abs() < 1e-9);
+        for q in &obstacles.points {
+            assert!(e.metric(q) > 1.0);
+        }
+        // A point on the seed's axis closer than twice the radius: a ball.
+        let blocked = Obstacles {
+            points: vec![Vector3::new(0.0, 0.08, 0.0)],
+            polytopes: Vec::new(),
+        };
+        let e = start_ellipsoid(&seed, &blocked, 0.0, &bounds, &p);
+        assert_eq!(
+            e,
+            region::Ellipsoid::ball(seed.point, p.iris.initial_radius)
+        );
     }
 
     #[test]

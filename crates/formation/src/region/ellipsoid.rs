@@ -32,6 +32,22 @@ impl<const D: usize> Ellipsoid<D> {
         }
     }
 
+    /// The needle of half-length `a` along the unit vector `axis` and radius
+    /// `r ≤ a` around `center`: shape `L Lᵀ = r² I + (a² − r²) axis axisᵀ`
+    /// (its Cholesky factor). `None` when that is not positive definite
+    /// (`r ≤ 0`, `a < r`, or a non-finite input).
+    pub fn needle(center: SVector<f64, D>, axis: &SVector<f64, D>, a: f64, r: f64) -> Option<Self> {
+        if !(r > 0.0 && a >= r && a.is_finite()) {
+            return None;
+        }
+        let shape =
+            SMatrix::<f64, D, D>::identity() * (r * r) + axis * axis.transpose() * (a * a - r * r);
+        let l = shape.cholesky()?.l();
+        l.iter()
+            .all(|v| v.is_finite())
+            .then_some(Self { center, l })
+    }
+
     /// Volume `V_D · Πᵢ Lᵢᵢ` (m^D).
     pub fn volume(&self) -> f64 {
         unit_ball_volume(D) * (0..D).map(|i| self.l[(i, i)]).product::<f64>()
@@ -76,6 +92,20 @@ impl<const D: usize> Ellipsoid<D> {
 mod tests {
     use super::*;
     use nalgebra::{Matrix2, Vector2, Vector3};
+
+    #[test]
+    fn a_needle_reaches_its_half_length_along_its_axis_and_its_radius_across() {
+        let axis = Vector3::new(0.6, 0.8, 0.0);
+        let c = Vector3::new(1.0, 2.0, 3.0);
+        let e = Ellipsoid::needle(c, &axis, 2.0, 0.1).unwrap();
+        assert!((e.metric(&(c + axis * 2.0)) - 1.0).abs() < 1e-9);
+        assert!((e.metric(&(c - axis * 1.0)) - 0.5).abs() < 1e-9);
+        let across = Vector3::new(-0.8, 0.6, 0.0);
+        assert!((e.metric(&(c + across * 0.1)) - 1.0).abs() < 1e-9);
+        assert!((e.metric(&(c + Vector3::z() * 0.2)) - 2.0).abs() < 1e-9);
+        assert!(Ellipsoid::needle(c, &axis, 0.05, 0.1).is_none());
+        assert!(Ellipsoid::needle(c, &axis, 1.0, 0.0).is_none());
+    }
 
     #[test]
     fn ball_volumes() {

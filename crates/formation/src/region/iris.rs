@@ -118,6 +118,31 @@ pub fn iris<const D: usize>(
     bounds: &Polytope<D>,
     settings: &IrisSettings,
 ) -> Result<IrisRegion<D>, RegionError> {
+    iris_from(
+        Ellipsoid::ball(*seed, settings.initial_radius),
+        seed,
+        obstacles,
+        bounds,
+        settings,
+    )
+}
+
+/// [`iris`] from the starting ellipsoid `start` (containing `seed`, no
+/// obstacle inside) instead of the ball of `initial_radius` at the seed.
+///
+/// The first round's planes are tangent to `start`'s scaled copies, so
+/// its shape decides which way they face: a needle along a passage gives
+/// planes parallel to it (the passage's walls), where a ball at its mouth
+/// gives planes through the mouth's edges that face back at the seed and
+/// cut the passage off (Deits & Tedrake 2014 seed IRIS with any
+/// ellipsoid; the ball is their default).
+pub fn iris_from<const D: usize>(
+    start: Ellipsoid<D>,
+    seed: &SVector<f64, D>,
+    obstacles: &Obstacles<D>,
+    bounds: &Polytope<D>,
+    settings: &IrisSettings,
+) -> Result<IrisRegion<D>, RegionError> {
     settings.validate()?;
     let finite = |v: &SVector<f64, D>| v.iter().all(|x| x.is_finite());
     if !finite(seed) {
@@ -155,7 +180,12 @@ pub fn iris<const D: usize>(
         .collect();
     let mvie_settings = settings.mvie_settings();
 
-    let mut ellipsoid = Ellipsoid::ball(*seed, settings.initial_radius);
+    if !start.contains(seed) {
+        return Err(RegionError::InvalidSettings(
+            "the start ellipsoid must contain the seed",
+        ));
+    }
+    let mut ellipsoid = start;
     let mut best: Option<(Polytope<D>, Ellipsoid<D>)> = None;
     let mut volumes = Vec::new();
     for k in 0..settings.max_iterations {

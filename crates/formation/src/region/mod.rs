@@ -17,7 +17,7 @@ mod union;
 pub use ellipsoid::{Ellipsoid, unit_ball_volume};
 pub use error::RegionError;
 pub use faces::{Facet, facets, section};
-pub use iris::{IrisRegion, IrisSettings, Obstacles, iris};
+pub use iris::{IrisRegion, IrisSettings, Obstacles, iris, iris_from};
 pub use mvie::{MvieObjective, MvieSettings, mvie, mvie_from, mvie_warm};
 pub use polytope::Polytope;
 pub use rows::{canonical, from_rows, remove_redundant, shrink, to_rows};
