@@ -1529,7 +1529,8 @@ mod tests {
         ]
         .map(Vector3::from);
         let heading = Vector3::y();
-        let point = Vector3::new(10.0242, 14.6804, 1.6) + heading * 0.55;
+        let waypoint = Vector3::new(10.0242, 14.6804, 1.6);
+        let point = waypoint + heading * 0.55;
         let bounds = step::group_bounds(&members, &p);
         let r = s.vehicle.radius;
         let now: Vec<(Vector3<f64>, Vector3<f64>)> = members.iter().map(|m| (*m, *m)).collect();
@@ -1551,24 +1552,30 @@ mod tests {
             }
             region::remove_redundant(&region::from_rows(&rows), 1e-9)
         };
+        // The planner's formation half (both shapes, switching on).
+        let group: Vec<Member> = members
+            .iter()
+            .zip(0u32..)
+            .map(|(q, id)| Member {
+                id,
+                position: *q,
+                obstacle: Vec::new(),
+                passage: None,
+                velocity: Vector3::zeros(),
+            })
+            .collect();
+        let dir = DirectionDecision {
+            center: step::center_of(&group),
+            alpha: std::f64::consts::FRAC_PI_2,
+            heading: Some(std::f64::consts::FRAC_PI_2),
+            waypoint,
+            best: Vec::new(),
+            ids: (0..6).collect(),
+            split: None,
+        };
         let fits = |region: &Polytope<3>| {
-            let input = formation::optimize::FormationInput {
-                kind: ShapeKind::Lattice,
-                n: members.len(),
-                frame: formation::shape::Frame::from_heading(std::f64::consts::FRAC_PI_2),
-                waypoint: point,
-                region,
-                shrink: p.shrink,
-                weights: p.weights,
-                s_pref: p.s_pref,
-                s_lower: p.s_lower,
-                theta_pref: p.theta_pref,
-                theta_max: p.theta_max,
-                switch_cost: 0.0,
-                preferred: ShapeKind::Lattice,
-                prev_rotation: 0.0,
-            };
-            formation::optimize::optimize_candidates(&[input], &p.sqp).is_ok()
+            let fd = step::formation_step(&group, &dir, region, None, true, &p);
+            !fd.infeasible && fd.kind == ShapeKind::Lattice
         };
         let ball = merged(step::IrisSeed::at(point));
         let needle = merged(step::IrisSeed {
