@@ -443,6 +443,35 @@ fn clear_of_ends(s: &Scenario, o: &Obstacle, keep: f64) -> bool {
         .all(|p| o.footprint_distance(p[0], p[1]) >= keep)
 }
 
+/// `count` obstacles by rejection: for each, up to [`TRIES`] candidates
+/// from `draw` (the obstacle and its footprint `F`, or `None` for a
+/// candidate that cannot be placed at all); one is kept when `apart` holds
+/// between its footprint and every kept one and it keeps `keep` from the
+/// start and the goal. Errors with how many of the `what` fitted.
+fn place<F>(
+    s: &Scenario,
+    keep: f64,
+    rng: &mut ChaCha8Rng,
+    (count, what): (usize, &str),
+    mut draw: impl FnMut(&mut ChaCha8Rng) -> Option<(Obstacle, F)>,
+    apart: impl Fn(&F, &F) -> bool,
+) -> Result<Vec<Obstacle>, String> {
+    let mut placed: Vec<F> = Vec::new();
+    let mut obstacles = Vec::new();
+    for _ in 0..count {
+        let fits = (0..TRIES).find_map(|_| {
+            let (o, f) = draw(rng)?;
+            (placed.iter().all(|q| apart(&f, q)) && clear_of_ends(s, &o, keep)).then_some((o, f))
+        });
+        let Some((o, f)) = fits else {
+            return Err(format!("only {} of {count} {what} fit", placed.len()));
+        };
+        placed.push(f);
+        obstacles.push(o);
+    }
+    Ok(obstacles)
+}
+
 /// Thickets, then the trunks of `[world.random_forest]` (drawn by the
 /// config crate from `mission.seed`, which is drawn here).
 fn forest(
@@ -455,11 +484,12 @@ fn forest(
     let height = max[2] - min[2];
     let gap = RandomForest::MIN_GAP;
     let clutter = num("campaign.clutter")? as usize;
-    let mut placed: Vec<([f64; 3], f64)> = Vec::new();
-    let mut obstacles = Vec::new();
-    for _ in 0..clutter {
-        let mut ok = false;
-        for _ in 0..TRIES {
+    let obstacles = place(
+        s,
+        keep,
+        rng,
+        (clutter, "thickets"),
+        |rng| {
             let size = [uniform(rng, 0.5, 2.0), uniform(rng, 0.5, 2.0), height];
             let half_diag = size[0].hypot(size[1]) / 2.0;
             let c = [
@@ -472,20 +502,10 @@ fn forest(
                 size,
                 yaw_deg: uniform(rng, 0.0, 180.0),
             };
-            let apart = placed
-                .iter()
-                .all(|(q, r)| (c[0] - q[0]).hypot(c[1] - q[1]) >= half_diag + r + gap);
-            if apart && clear_of_ends(s, &o, keep) {
-                placed.push((c, half_diag));
-                obstacles.push(o);
-                ok = true;
-                break;
-            }
-        }
-        if !ok {
-            return Err(format!("only {} of {clutter} thickets fit", placed.len()));
-        }
-    }
+            Some((o, (c, half_diag)))
+        },
+        |(c, half_diag), (q, r)| (c[0] - q[0]).hypot(c[1] - q[1]) >= half_diag + r + gap,
+    )?;
     s.world.obstacles = obstacles;
     let (start, goal) = (s.mission.start, s.mission.goal);
     s.world.random_forest = Some(RandomForest {
@@ -518,14 +538,15 @@ fn urban(
             "campaign.building_min {lo} and campaign.building_max {hi}: need 0 < min ≤ max"
         ));
     }
-    let mut placed: Vec<([f64; 2], [f64; 2])> = Vec::new();
-    let mut obstacles = Vec::new();
-    for _ in 0..count {
-        let mut ok = false;
-        for _ in 0..TRIES {
+    let obstacles = place(
+        s,
+        keep,
+        rng,
+        (count, "buildings"),
+        |rng| {
             let size = [uniform(rng, lo, hi), uniform(rng, lo, hi)];
             if size[0] >= max[0] - min[0] || size[1] >= max[1] - min[1] {
-                continue;
+                return None;
             }
             let c = [
                 uniform(rng, min[0] + size[0] / 2.0, max[0] - size[0] / 2.0),
@@ -536,22 +557,14 @@ fn urban(
                 size: [size[0], size[1], height],
                 yaw_deg: 0.0,
             };
-            let apart = placed.iter().all(|(q, qs)| {
-                let gx = ((c[0] - q[0]).abs() - (size[0] + qs[0]) / 2.0).max(0.0);
-                let gy = ((c[1] - q[1]).abs() - (size[1] + qs[1]) / 2.0).max(0.0);
-                gx.hypot(gy) >= street
-            });
-            if apart && clear_of_ends(s, &o, keep) {
-                placed.push((c, size));
-                obstacles.push(o);
-                ok = true;
-                break;
-            }
-        }
-        if !ok {
-            return Err(format!("only {} of {count} buildings fit", placed.len()));
-        }
-    }
+            Some((o, (c, size)))
+        },
+        |(c, size), (q, qs)| {
+            let gx = ((c[0] - q[0]).abs() - (size[0] + qs[0]) / 2.0).max(0.0);
+            let gy = ((c[1] - q[1]).abs() - (size[1] + qs[1]) / 2.0).max(0.0);
+            gx.hypot(gy) >= street
+        },
+    )?;
     s.world.obstacles = obstacles;
     Ok(())
 }
