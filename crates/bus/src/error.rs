@@ -73,6 +73,21 @@ pub enum OpenError {
     },
 }
 
+impl OpenError {
+    /// `map_err` for an iceoryx2 port of kind `port` on `service`.
+    pub(crate) fn port<E: std::fmt::Display>(
+        port: &'static str,
+        service: &str,
+    ) -> impl FnOnce(E) -> Self {
+        let service = service.to_string();
+        move |e| Self::Port {
+            port,
+            service,
+            reason: e.to_string(),
+        }
+    }
+}
+
 /// Why a message could not be sent.
 #[derive(Debug, thiserror::Error)]
 pub enum SendError {

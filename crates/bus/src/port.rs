@@ -412,20 +412,12 @@ impl MissionNode {
             .allocation_strategy(AllocationStrategy::Static)
             .max_loaned_samples(PUBLISHER_LOANED)
             .create()
-            .map_err(|e| OpenError::Port {
-                port: "publisher",
-                service: service.clone(),
-                reason: e.to_string(),
-            })?;
+            .map_err(OpenError::port("publisher", &service))?;
         let (event_service, event) = self.event(event_tail, spec)?;
         let notifier = event
             .notifier_builder()
             .create()
-            .map_err(|e| OpenError::Port {
-                port: "notifier",
-                service: event_service,
-                reason: e.to_string(),
-            })?;
+            .map_err(OpenError::port("notifier", &event_service))?;
         Ok(Outbox {
             publisher,
             notifier,
@@ -444,23 +436,18 @@ impl MissionNode {
         let mut subscribers = Vec::with_capacity(tails.len());
         for tail in tails {
             let (service, factory) = self.pubsub(tail, spec)?;
-            subscribers.push(factory.subscriber_builder().create().map_err(|e| {
-                OpenError::Port {
-                    port: "subscriber",
-                    service,
-                    reason: e.to_string(),
-                }
-            })?);
+            subscribers.push(
+                factory
+                    .subscriber_builder()
+                    .create()
+                    .map_err(OpenError::port("subscriber", &service))?,
+            );
         }
         let (event_service, event) = self.event(event_tail, spec)?;
         let listener = event
             .listener_builder()
             .create()
-            .map_err(|e| OpenError::Port {
-                port: "listener",
-                service: event_service,
-                reason: e.to_string(),
-            })?;
+            .map_err(OpenError::port("listener", &event_service))?;
         // SAFETY: the descriptor stays valid while `listener` lives (the
         // Inbox owns both); it is only polled, never closed or read here.
         let fd = unsafe { listener.file_descriptor().native_handle() };

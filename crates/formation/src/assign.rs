@@ -119,6 +119,9 @@ pub fn bottleneck_assignment(cost: &[Vec<f64>]) -> Result<Assignment, AssignErro
     })
 }
 
+/// An unmatched row or column in the matchings below.
+const FREE: usize = usize::MAX;
+
 /// Step 1: the optimal bottleneck `b*`, or `None` when no perfect matching
 /// of finite entries exists.
 ///
@@ -130,7 +133,6 @@ pub fn bottleneck_assignment(cost: &[Vec<f64>]) -> Result<Assignment, AssignErro
 /// existed, `M ⊕ M*` would contain an augmenting path from that row with
 /// bottleneck `< λ` (the matched entries are `≤ t < λ`).
 fn bottleneck_value(c: &[f64], n: usize) -> Option<f64> {
-    const FREE: usize = usize::MAX;
     let mut t = f64::NEG_INFINITY;
     for i in 0..n {
         let row_min = c[i * n..(i + 1) * n]
@@ -197,16 +199,23 @@ fn bottleneck_value(c: &[f64], n: usize) -> Option<f64> {
             reach = best_label;
         };
         t = t.max(label[end]);
-        let mut j = end;
-        while j != FREE {
-            let i = pred[j];
-            let prev = col_of[i];
-            col_of[i] = j;
-            row_of[j] = i;
-            j = prev;
-        }
+        augment(end, &pred, &mut col_of, &mut row_of);
     }
     Some(t)
+}
+
+/// Flips the augmenting path that ends at column `end` (its columns'
+/// predecessor rows in `pred`, back to a free row): each row on it takes
+/// the column the path reached it by.
+fn augment(end: usize, pred: &[usize], col_of: &mut [usize], row_of: &mut [usize]) {
+    let mut j = end;
+    while j != FREE {
+        let i = pred[j];
+        let prev = col_of[i];
+        col_of[i] = j;
+        row_of[j] = i;
+        j = prev;
+    }
 }
 
 /// Step 2: min-sum perfect matching using only entries `≤ limit`, by
@@ -220,7 +229,6 @@ fn bottleneck_value(c: &[f64], n: usize) -> Option<f64> {
 /// root `u += d`: this keeps `r ≥ 0` everywhere and makes the path tight.
 /// `None` when no perfect matching exists on those entries.
 fn min_sum(c: &[f64], n: usize, limit: f64) -> Option<Vec<usize>> {
-    const FREE: usize = usize::MAX;
     let masked: Vec<f64> = c
         .iter()
         .map(|&x| if x <= limit { x } else { f64::INFINITY })
@@ -299,14 +307,7 @@ fn min_sum(c: &[f64], n: usize, limit: f64) -> Option<Vec<usize>> {
             v[j] -= shift;
             u[row_of[j]] += shift;
         }
-        let mut j = sink;
-        while j != FREE {
-            let i = pred[j];
-            let prev = col_of[i];
-            col_of[i] = j;
-            row_of[j] = i;
-            j = prev;
-        }
+        augment(sink, &pred, &mut col_of, &mut row_of);
     }
     Some(col_of)
 }
