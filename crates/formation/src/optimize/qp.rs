@@ -31,7 +31,6 @@
 //! `c_E + J_E d = p − q`, `c_I + J_I d ≤ t`, `min … + ρ (Σp + Σq + Σt)`,
 //! which is always feasible (the bounds on `d` contain 0).
 
-use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
     ZeroConeT,
@@ -39,6 +38,7 @@ use clarabel::solver::{
 use nalgebra::DMatrix;
 
 use super::dense_qp::{DenseStatus, MAX_DENSE_VARS, Pricing, solve_dense};
+use crate::region::conic::Triplets;
 use super::qp_data::{QpData, QpSolution};
 
 /// Outcome of a QP solve.
@@ -132,20 +132,13 @@ fn solve_once(
     let nv = n + extra;
 
     // P: upper triangle of B (slack columns are empty).
-    let mut pi = Vec::new();
-    let mut pj = Vec::new();
-    let mut pv = Vec::new();
+    let mut pt = Triplets::default();
     for col in 0..n {
         for row in 0..=col {
-            let v = 0.5 * (qp.hess[(row, col)] + qp.hess[(col, row)]);
-            if v != 0.0 {
-                pi.push(row);
-                pj.push(col);
-                pv.push(v);
-            }
+            pt.push(row, col, 0.5 * (qp.hess[(row, col)] + qp.hess[(col, row)]));
         }
     }
-    let p = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
+    let p = pt.into_csc(nv, nv);
     let mut q = Vec::with_capacity(nv);
     q.extend_from_slice(qp.grad);
     if let Some(rho) = elastic {
@@ -153,70 +146,49 @@ fn solve_once(
     }
 
     // A rows: equalities, working inequalities, slack signs, bounds.
-    let mut ai = Vec::new();
-    let mut aj = Vec::new();
-    let mut av = Vec::new();
+    let mut at = Triplets::default();
     let mut b = Vec::new();
     let mut row = 0;
     for r in 0..meq {
         for col in 0..n {
-            let v = qp.jeq[(r, col)];
-            if v != 0.0 {
-                ai.push(row);
-                aj.push(col);
-                av.push(v);
-            }
+            at.push(row, col, qp.jeq[(r, col)]);
         }
         if elastic.is_some() {
             // J d − p + q = −c
-            ai.extend([row, row]);
-            aj.extend([n + r, n + meq + r]);
-            av.extend([-1.0, 1.0]);
+            at.push(row, n + r, -1.0);
+            at.push(row, n + meq + r, 1.0);
         }
         b.push(-qp.ceq[r]);
         row += 1;
     }
     for (w, &k) in rows_in.iter().enumerate() {
         for col in 0..n {
-            let v = qp.jin[(k, col)];
-            if v != 0.0 {
-                ai.push(row);
-                aj.push(col);
-                av.push(v);
-            }
+            at.push(row, col, qp.jin[(k, col)]);
         }
         if elastic.is_some() {
-            ai.push(row);
-            aj.push(n + 2 * meq + w);
-            av.push(-1.0);
+            at.push(row, n + 2 * meq + w, -1.0);
         }
         b.push(-qp.cin[k]);
         row += 1;
     }
     for col in n..nv {
-        ai.push(row);
-        aj.push(col);
-        av.push(-1.0);
+        at.push(row, col, -1.0);
         b.push(0.0);
         row += 1;
     }
     for col in 0..n {
         if qp.hi[col].is_finite() {
-            ai.push(row);
-            aj.push(col);
-            av.push(1.0);
+            at.push(row, col, 1.0);
             b.push(qp.hi[col]);
             row += 1;
         }
         if qp.lo[col].is_finite() {
-            ai.push(row);
-            aj.push(col);
-            av.push(-1.0);
+            at.push(row, col, -1.0);
             b.push(-qp.lo[col]);
             row += 1;
         }
     }
-    let a = CscMatrix::new_from_triplets(row, nv, ai, aj, av);
+    let a = at.into_csc(row, nv);
     let mut cones: Vec<SupportedConeT<f64>> = Vec::with_capacity(2);
     if meq > 0 {
         cones.push(ZeroConeT(meq));

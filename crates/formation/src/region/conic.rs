@@ -24,7 +24,7 @@ impl Triplets {
         }
     }
 
-    fn into_csc(self, m: usize, n: usize) -> CscMatrix<f64> {
+    pub(crate) fn into_csc(self, m: usize, n: usize) -> CscMatrix<f64> {
         CscMatrix::new_from_triplets(m, n, self.rows, self.cols, self.vals)
     }
 }

@@ -1,7 +1,7 @@
 //! Obstacle-free convex region generation (§3.5): IRIS and the hyperplane
 //! union of Alg. 3.4.
 
-mod conic;
+pub(crate) mod conic;
 mod ellipsoid;
 mod error;
 mod faces;
