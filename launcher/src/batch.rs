@@ -93,6 +93,33 @@ fn run_one(exe: &Path, job: &Job, bin_dir: Option<&Path>, extra: &[&str]) -> std
     Ok(cmd.status()?.code().unwrap_or(-1))
 }
 
+/// The options of every batch command (`launcher sweep`, `launcher
+/// campaign`).
+#[derive(clap::Args, Clone, Debug)]
+pub struct BatchArgs {
+    /// Missions flown at the same time.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Prefix of the missions' ids (`<prefix>-<n>`, n the run's index or
+    /// seed; default `<command>-<pid>`).
+    #[arg(long)]
+    pub mission_prefix: Option<String>,
+    /// Directory holding the `agent` and `worldsim` binaries (passed on).
+    #[arg(long, env = "FORMATION_BIN_DIR")]
+    pub bin_dir: Option<PathBuf>,
+}
+
+impl BatchArgs {
+    /// Checks `--jobs` and gives the mission-id prefix of the batch
+    /// `kind` ([`mission_prefix`]).
+    pub fn prefix(&self, kind: &str) -> Result<String> {
+        if self.jobs == 0 {
+            anyhow::bail!("--jobs must be at least 1");
+        }
+        mission_prefix(self.mission_prefix.as_deref(), kind)
+    }
+}
+
 /// The prefix of a batch's mission ids (`<prefix>-<n>`): `given`, or
 /// `<kind>-<pid>`; checked as a mission id.
 pub fn mission_prefix(given: Option<&str>, kind: &str) -> Result<String> {

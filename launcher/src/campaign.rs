@@ -39,9 +39,6 @@ pub struct CampaignArgs {
     /// Seeds, one world each: `A..B` (both included) or `N`.
     #[arg(long, default_value = "1..100", value_name = "A..B")]
     pub seeds: String,
-    /// Flights flown at the same time.
-    #[arg(long, default_value_t = 1)]
-    pub jobs: usize,
     /// `KEY=LO..HI`: drawn per seed; `KEY=VALUE`: fixed; KEY a scenario
     /// key or one of the generator's (see --help). Repeatable.
     #[arg(
@@ -53,13 +50,9 @@ pub struct CampaignArgs {
     /// Output directory (default: runs/campaign-<template>-<timestamp>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Prefix of the flights' mission ids (`<prefix>-<seed>`; default
-    /// `campaign-<pid>`).
-    #[arg(long)]
-    pub mission_prefix: Option<String>,
-    /// Directory holding the `agent` and `worldsim` binaries (passed on).
-    #[arg(long, env = "FORMATION_BIN_DIR")]
-    pub bin_dir: Option<PathBuf>,
+    /// `--jobs`, `--mission-prefix` (`<prefix>-<seed>`), `--bin-dir`.
+    #[command(flatten)]
+    pub batch: batch::BatchArgs,
 }
 
 /// Splits `A..B` (inclusive) or `N`.
@@ -276,7 +269,7 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
         } else {
             String::new()
         },
-        args.jobs,
+        args.batch.jobs,
         out.display()
     );
     let tty = std::io::stderr().is_terminal();
@@ -284,8 +277,8 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
     let mut arrived = 0;
     batch::fly(
         &jobs,
-        args.jobs,
-        args.bin_dir.as_deref(),
+        args.batch.jobs,
+        args.batch.bin_dir.as_deref(),
         &["--no-mcap"],
         |done, d| {
             let seed = flown[d.index];
@@ -389,9 +382,6 @@ fn row(out: &Path, s: &Seed) -> CampaignRow {
 /// Validates everything and creates the output directories.
 fn prepare(args: &CampaignArgs) -> Result<(Plan, Vec<u64>, PathBuf, String)> {
     let seeds = parse_seeds(&args.seeds)?;
-    if args.jobs == 0 {
-        bail!("--jobs must be at least 1");
-    }
     let sets = args
         .set
         .iter()
@@ -405,7 +395,7 @@ fn prepare(args: &CampaignArgs) -> Result<(Plan, Vec<u64>, PathBuf, String)> {
         sets,
     };
     check_sets(&plan)?;
-    let prefix = batch::mission_prefix(args.mission_prefix.as_deref(), "campaign")?;
+    let prefix = args.batch.prefix("campaign")?;
     let out = batch::out_dir(args.out.as_deref(), &format!("campaign-{}", plan.stem));
     for d in ["worlds", "runs", "logs"] {
         std::fs::create_dir_all(out.join(d))
@@ -498,11 +488,13 @@ mod tests {
             template: "forest".into(),
             world: None,
             seeds: "1..2".into(),
-            jobs: 1,
             set: sets.iter().map(|s| s.to_string()).collect(),
             out: None,
-            mission_prefix: None,
-            bin_dir: None,
+            batch: batch::BatchArgs {
+                jobs: 1,
+                mission_prefix: None,
+                bin_dir: None,
+            },
         };
         let (template, style, stem) = template(&args)?;
         let sets = args
@@ -542,11 +534,13 @@ mod tests {
             template: "jungle".into(),
             world: None,
             seeds: "1".into(),
-            jobs: 1,
             set: vec![],
             out: None,
-            mission_prefix: None,
-            bin_dir: None,
+            batch: batch::BatchArgs {
+                jobs: 1,
+                mission_prefix: None,
+                bin_dir: None,
+            },
         };
         assert!(format!("{:#}", template(&bad_template).unwrap_err()).contains("unknown template"));
     }

@@ -26,19 +26,12 @@ pub struct SweepArgs {
     /// KEY=V1,V2,... (one key; `beta` means w_a / w_d with w_d fixed).
     #[arg(long = "set", value_name = "KEY=V1,V2,...")]
     pub set: String,
-    /// Missions flown at the same time.
-    #[arg(long, default_value_t = 1)]
-    pub jobs: usize,
     /// Output directory (default: runs/sweep-<mission>-<key>-<timestamp>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Prefix of the runs' mission ids (`<prefix>-<index>`; default
-    /// `sweep-<pid>`).
-    #[arg(long)]
-    pub mission_prefix: Option<String>,
-    /// Directory holding the `agent` and `worldsim` binaries (passed on).
-    #[arg(long, env = "FORMATION_BIN_DIR")]
-    pub bin_dir: Option<PathBuf>,
+    /// `--jobs`, `--mission-prefix` (`<prefix>-<index>`), `--bin-dir`.
+    #[command(flatten)]
+    pub batch: batch::BatchArgs,
 }
 
 /// One planned run: the value and the mission flown with it.
@@ -128,15 +121,12 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode> {
 /// Validates everything and writes one scenario file per value.
 fn prepare(args: &SweepArgs) -> Result<(String, PathBuf, Vec<Job>)> {
     let (key, values) = parse_set(&args.set)?;
-    if args.jobs == 0 {
-        bail!("--jobs must be at least 1");
-    }
     let base = config::load(&args.config).map_err(|e| anyhow!("{e}"))?;
     let scenarios: Vec<config::Scenario> = values
         .iter()
         .map(|v| apply(&base, &key, v))
         .collect::<Result<_>>()?;
-    let prefix = batch::mission_prefix(args.mission_prefix.as_deref(), "sweep")?;
+    let prefix = args.batch.prefix("sweep")?;
     let out = batch::out_dir(
         args.out.as_deref(),
         &format!("sweep-{}-{}", base.mission.name, slug(&key)),
@@ -164,28 +154,34 @@ fn prepare(args: &SweepArgs) -> Result<(String, PathBuf, Vec<Job>)> {
     Ok((key, out, jobs))
 }
 
-/// Flies the jobs, `args.jobs` at a time, printing one progress line per
+/// Flies the jobs, `--jobs` at a time, printing one progress line per
 /// finished run; returns the rows in value order.
 fn fly(args: &SweepArgs, jobs: &[Job]) -> Result<Vec<SweepRow>> {
     let total = jobs.len();
     let started = Instant::now();
     eprintln!("{} 0/{total} sweep of {}", bar(0, total), args.set);
     let runs: Vec<batch::Job> = jobs.iter().map(|j| j.run.clone()).collect();
-    batch::fly(&runs, args.jobs, args.bin_dir.as_deref(), &[], |done, d| {
-        let job = &jobs[d.index];
-        let status = match &d.code {
-            Ok(c) => summary_line(&job.run.out, *c),
-            Err(e) => format!("could not start: {e}"),
-        };
-        eprintln!(
-            "{} {done}/{total} {}={}: {status} ({:.1} s wall, {:.0} s elapsed)",
-            bar(done, total),
-            args.set.split('=').next().unwrap_or(""),
-            job.value,
-            d.wall_s,
-            started.elapsed().as_secs_f64()
-        );
-    })?;
+    batch::fly(
+        &runs,
+        args.batch.jobs,
+        args.batch.bin_dir.as_deref(),
+        &[],
+        |done, d| {
+            let job = &jobs[d.index];
+            let status = match &d.code {
+                Ok(c) => summary_line(&job.run.out, *c),
+                Err(e) => format!("could not start: {e}"),
+            };
+            eprintln!(
+                "{} {done}/{total} {}={}: {status} ({:.1} s wall, {:.0} s elapsed)",
+                bar(done, total),
+                args.set.split('=').next().unwrap_or(""),
+                job.value,
+                d.wall_s,
+                started.elapsed().as_secs_f64()
+            );
+        },
+    )?;
     Ok(jobs
         .iter()
         .map(|j| {

@@ -38,8 +38,8 @@ use clarabel::solver::{
 use nalgebra::DMatrix;
 
 use super::dense_qp::{DenseStatus, MAX_DENSE_VARS, Pricing, solve_dense};
-use crate::region::conic::Triplets;
 use super::qp_data::{QpData, QpSolution};
+use crate::region::conic::Triplets;
 
 /// Outcome of a QP solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
