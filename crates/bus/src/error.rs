@@ -74,6 +74,15 @@ pub enum OpenError {
 }
 
 impl OpenError {
+    /// `map_err` for an iceoryx2 service named `service`.
+    pub(crate) fn service<E: std::fmt::Display>(service: &str) -> impl FnOnce(E) -> Self {
+        let service = service.to_string();
+        move |e| Self::Service {
+            service,
+            reason: e.to_string(),
+        }
+    }
+
     /// `map_err` for an iceoryx2 port of kind `port` on `service`.
     pub(crate) fn port<E: std::fmt::Display>(
         port: &'static str,

@@ -363,10 +363,7 @@ impl MissionNode {
             .max_nodes(spec.max_nodes)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| OpenError::Service {
-                service: full.clone(),
-                reason: e.to_string(),
-            })?;
+            .map_err(OpenError::service(&full))?;
         Ok((full, factory))
     }
 
@@ -391,10 +388,7 @@ impl MissionNode {
             .max_nodes(spec.max_nodes)
             .event_id_max_value(self.settings.participants())
             .open_or_create()
-            .map_err(|e| OpenError::Service {
-                service: full.clone(),
-                reason: e.to_string(),
-            })?;
+            .map_err(OpenError::service(&full))?;
         Ok((full, factory))
     }
 
