@@ -745,13 +745,26 @@ impl Agent<'_> {
                 keep_out.extend([*p, *t]);
             }
         }
-        let merged = self.region(&mut cx, msg, swarm, &members, &keep_out, &dir, &present)?;
+        let view = (msg, swarm, &members[..], &keep_out[..], &dir, &present);
+        let (mut merged, seed) = self.region(&mut cx, view, None)?;
+        let t = Instant::now();
+        let mut fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
+        cx.busy += t.elapsed();
+        // No formation fits the region grown from the ball: once more from
+        // the needle (every member sees the same infeasible step).
+        if let Some(retry) = fd
+            .infeasible
+            .then(|| step::retry_seed(&dir, &seed, &self.p))
+            .flatten()
+        {
+            (merged, _) = self.region(&mut cx, view, Some(retry))?;
+            let t = Instant::now();
+            fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
+            cx.busy += t.elapsed();
+        }
         self.memory
             .escape
             .visited(step, &merged, &dir.center, &self.p);
-        let t = Instant::now();
-        let fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
-        cx.busy += t.elapsed();
         cx.stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
         let mut verdict = self.decision(&mut cx, &fd, prev, &present, (aim.digest(), merge))?;
         // A member whose process is dead commands nothing: its missing
@@ -1088,13 +1101,9 @@ impl Agent<'_> {
     fn region(
         &mut self,
         cx: &mut StepCtx,
-        msg: &SenseMsg,
-        swarm: &Swarm,
-        members: &[Member],
-        keep_out: &[[f64; 3]],
-        dir: &DirectionDecision,
-        present: &Membership,
-    ) -> Result<Polytope<3>> {
+        (msg, swarm, members, keep_out, dir, present): RegionView<'_>,
+        retry: Option<step::IrisSeed>,
+    ) -> Result<(Polytope<3>, step::IrisSeed)> {
         let t = Instant::now();
         let pos = cx.pos;
         let clearance = self.s.vehicle.radius + 0.25;
@@ -1127,7 +1136,9 @@ impl Agent<'_> {
         // them is clear. Seeded at the waypoint it held behind a trunk at
         // every step. (Alone only: a group's seed must be the same on
         // every member, and path-holds are each member's own.)
-        let seed = if members.len() == 1 && self.path_held {
+        let seed = if let Some(retry) = retry {
+            retry
+        } else if members.len() == 1 && self.path_held {
             step::IrisSeed::at(v3(cx.pos))
         } else {
             step::iris_seed(dir, prev_center.as_ref(), &self.p)
@@ -1171,7 +1182,12 @@ impl Agent<'_> {
             },
         )
         .map_err(|e| anyhow!("{e}"))?;
-        let header = cx.header(self.mission_hash, Phase::Region, cx.gid);
+        let phase = if retry.is_some() {
+            Phase::RegionRetry
+        } else {
+            Phase::Region
+        };
+        let header = cx.header(self.mission_hash, phase, cx.gid);
         self.exchange(header, present, &mut hu, cx)?;
         if hu.dropped() > 0 {
             cx.events
@@ -1180,7 +1196,7 @@ impl Agent<'_> {
         let t = Instant::now();
         let merged = region::remove_redundant(&region::from_rows(&hu.region_rows()), 1e-9);
         cx.busy += t.elapsed();
-        Ok(merged)
+        Ok((merged, seed))
     }
 
     /// Decision digest of steps 6-7 (with the group memory's digest),
@@ -1454,6 +1470,18 @@ fn next_swarm(
     }
     (next, reassign)
 }
+
+/// What a step's region exchange reads (`Agent::region`): the sense
+/// message, the swarm, the group, the keep-out bodies, the direction
+/// decision and the members present.
+type RegionView<'a> = (
+    &'a SenseMsg,
+    &'a Swarm,
+    &'a [Member],
+    &'a [[f64; 3]],
+    &'a DirectionDecision,
+    &'a Membership,
+);
 
 #[cfg(test)]
 mod tests {

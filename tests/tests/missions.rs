@@ -420,13 +420,19 @@ fn forest_multi_hop_takes_the_same_decisions_as_full_connectivity() {
 fn lattice_switch_switches_and_switches_back() {
     // The thesis's pipeline and the separation filter: with the filter
     // the lattice held at the tunnel's mouth for good until IRIS was
-    // seeded with a needle along the heading when stalled (step::iris_seed).
+    // seeded with a needle along the heading when stalled (step::iris_seed),
+    // and it held two steps of three inside the tunnel (36.46 s) until a
+    // region that held no formation was grown again from the needle
+    // (step::retry_seed). Issue 12: the filter costs at most 5 % of the
+    // mission time.
+    let mut times = Vec::new();
     for (name, args) in [
         ("switch", &["--set", "safety.enabled=false"][..]),
         ("switch-filter", &[][..]),
     ] {
         let run = launch(name, "configs/lattice-switch.toml", args);
         assert_safe_arrival(&run);
+        times.push(f(&run, "mission_time_s"));
         let shapes: Vec<(u64, String)> = run
             .steps()
             .iter()
@@ -447,6 +453,12 @@ fn lattice_switch_switches_and_switches_back() {
             assert!((12.0..=25.0).contains(&y), "{name}: lattice at y = {y}");
         }
     }
+    assert!(
+        times[1] <= 1.05 * times[0],
+        "with the filter {:.2} s, without {:.2} s",
+        times[1],
+        times[0]
+    );
 }
 
 /// worldsim in real time over iceoryx2 (twice real time): the forest is

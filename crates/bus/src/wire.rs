@@ -310,6 +310,7 @@ impl Reader<'_> {
             4 => Phase::Decision,
             5 => Phase::Groups,
             6 => Phase::Membership,
+            7 => Phase::RegionRetry,
             _ => return None,
         };
         let round = self.u32()?;

@@ -25,6 +25,9 @@ pub enum Phase {
     /// Which members the group drops at the end of the step
     /// ([`LossFlood`](crate::LossFlood)).
     Membership,
+    /// Alg. 3.4 again, from the needle, after a step whose region held no
+    /// formation (`step::retry_seed`).
+    RegionRetry,
 }
 
 /// One robot's row of the cost matrix (eq. 3-4) in compact form: only the

@@ -455,6 +455,33 @@ pub fn iris_seed(
     }
 }
 
+/// The seed of a step's second region (Alg. 3.4 again, the same on every
+/// member) when the first, grown from `first`, held no formation: the
+/// needle along the agreed heading through the same point. `None` when the
+/// first was already a needle, or there is no heading.
+///
+/// Why: in a passage the ball's region is cut short by the planes of the
+/// members who see only part of it (lattice-switch held two steps of three
+/// inside its tunnel with the filter on). Flown from the needle at every
+/// step, lattice-switch and corridor-rotate took 22.70 and 22.02 s, but
+/// the forest and urban teams split and merged elsewhere than the
+/// thesis's (BENCHMARKS.md): so the thesis's ball comes first, and the
+/// needle only where the ball's region holds no formation.
+pub fn retry_seed(
+    dir: &DirectionDecision,
+    first: &IrisSeed,
+    p: &PlannerParams,
+) -> Option<IrisSeed> {
+    let h = dir.heading?;
+    if first.along.is_some() || (dir.waypoint - p.goal).xy().norm() <= 1e-9 {
+        return None;
+    }
+    Some(IrisSeed {
+        point: first.point,
+        along: Some(Vector3::new(h.cos(), h.sin(), 0.0)),
+    })
+}
+
 /// Radius of the needle IRIS starts from (m); obstacles keep twice this
 /// from its axis (see [`start_ellipsoid`]).
 pub const NEEDLE_RADIUS: f64 = 0.05;
@@ -876,6 +903,33 @@ mod tests {
                 Vector3::new(20.0, 40.0, 6.0),
             )
         }
+    }
+
+    #[test]
+    fn the_retry_is_the_needle_through_the_first_seed() {
+        let p = params();
+        let dir = |heading: Option<f64>, waypoint: Vector3<f64>| DirectionDecision {
+            center: Vector3::zeros(),
+            alpha: 0.0,
+            heading,
+            waypoint,
+            best: Vec::new(),
+            ids: Vec::new(),
+            split: None,
+        };
+        let w = Vector3::new(1.0, 2.0, 1.5);
+        let ball = IrisSeed::at(w);
+        let h = std::f64::consts::FRAC_PI_2;
+        let retry = retry_seed(&dir(Some(h), w), &ball, &p).unwrap();
+        assert_eq!(retry.point, w);
+        assert!((retry.along.unwrap() - Vector3::y()).norm() < 1e-12);
+        // Already a needle, no heading, or the waypoint is the goal: none.
+        assert_eq!(retry_seed(&dir(Some(h), w), &retry, &p), None);
+        assert_eq!(retry_seed(&dir(None, w), &ball, &p), None);
+        assert_eq!(
+            retry_seed(&dir(Some(h), p.goal), &IrisSeed::at(p.goal), &p),
+            None
+        );
     }
 
     #[test]
