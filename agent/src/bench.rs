@@ -771,13 +771,7 @@ mod plan {
         };
         let p = params::planner(&s);
         let w = world(&s)?;
-        let lidar = sim::Lidar::new(sim::LidarParams {
-            channels: s.sensing.lidar_channels as usize,
-            vfov_deg: s.sensing.lidar_vfov_deg,
-            points_per_channel: s.sensing.lidar_points_per_channel as usize,
-            range: s.sensing.r_det,
-        })
-        .map_err(|e| anyhow!("{e}"))?;
+        let lidar = sim::Lidar::new(params::lidar(&s)).map_err(|e| anyhow!("{e}"))?;
         let radius = s.vehicle.radius;
         let clearance = radius + 0.25;
         let n = starts.len();

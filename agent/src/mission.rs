@@ -749,7 +749,7 @@ impl Agent<'_> {
         let (mut merged, seed) = self.region(&mut cx, view, None)?;
         let t = Instant::now();
         let mut fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
-        cx.busy += t.elapsed();
+        let mut formation_time = t.elapsed();
         // No formation fits the region grown from the ball: once more from
         // the needle (every member sees the same infeasible step).
         if let Some(retry) = fd
@@ -760,12 +760,13 @@ impl Agent<'_> {
             (merged, _) = self.region(&mut cx, view, Some(retry))?;
             let t = Instant::now();
             fd = step::formation_step(&members, &dir, &merged, prev, force_reassign, &self.p);
-            cx.busy += t.elapsed();
+            formation_time += t.elapsed();
         }
+        cx.busy += formation_time;
+        cx.stage_ms[2] = formation_time.as_secs_f64() * 1e3;
         self.memory
             .escape
             .visited(step, &merged, &dir.center, &self.p);
-        cx.stage_ms[2] = t.elapsed().as_secs_f64() * 1e3;
         let mut verdict = self.decision(&mut cx, &fd, prev, &present, (aim.digest(), merge))?;
         // A member whose process is dead commands nothing: its missing
         // digest cannot lead to divergent commands (a kill mid-step must
@@ -1540,13 +1541,7 @@ mod tests {
         let s = config::load(std::path::Path::new(path)).unwrap();
         let p = crate::params::planner(&s);
         let world = sim::World::from_spec(&s.world().unwrap());
-        let lidar = sim::Lidar::new(sim::LidarParams {
-            channels: s.sensing.lidar_channels as usize,
-            vfov_deg: s.sensing.lidar_vfov_deg,
-            points_per_channel: s.sensing.lidar_points_per_channel as usize,
-            range: s.sensing.r_det,
-        })
-        .unwrap();
+        let lidar = sim::Lidar::new(crate::params::lidar(&s)).unwrap();
         let members = [
             [10.4197, 14.7309, 1.6048],
             [10.4238, 13.5065, 1.6005],

@@ -65,6 +65,16 @@ pub fn escape(s: &Scenario) -> formation::guide::EscapeSettings {
     }
 }
 
+/// The lidar worldsim gives every UAV (`sensing.*`; range `R_det`).
+pub fn lidar(s: &Scenario) -> sim::LidarParams {
+    sim::LidarParams {
+        channels: s.sensing.lidar_channels as usize,
+        vfov_deg: s.sensing.lidar_vfov_deg,
+        points_per_channel: s.sensing.lidar_points_per_channel as usize,
+        range: s.sensing.r_det,
+    }
+}
+
 /// The controller worldsim flies every UAV with (its defaults at the
 /// scenario's v_pref): the nominal velocity of a position target is its
 /// position loop.

@@ -445,7 +445,7 @@ pub fn iris_seed(
     let stalled = prev_center.is_some_and(|c| (dir.center - c).norm() < STALL * step);
     match dir.heading {
         Some(h) if stalled && (dir.waypoint - p.goal).xy().norm() > 1e-9 => {
-            let along = Vector3::new(h.cos(), h.sin(), 0.0);
+            let along = Frame::from_heading(h).forward;
             IrisSeed {
                 point: dir.waypoint + along * (SEED_LOOKAHEAD * step),
                 along: Some(along),
@@ -478,7 +478,7 @@ pub fn retry_seed(
     }
     Some(IrisSeed {
         point: first.point,
-        along: Some(Vector3::new(h.cos(), h.sin(), 0.0)),
+        along: Some(Frame::from_heading(h).forward),
     })
 }
 
