@@ -335,6 +335,35 @@ pub fn cost_sum(rows: &[Vec<f64>]) -> Vec<f64> {
     (0..m).map(|j| rows.iter().map(|r| r[j]).sum()).collect()
 }
 
+/// The fallback of eq. (3-5) when [`cost_sum`] is `∞` at every heading
+/// (a departure from the thesis, which holds; docs/design-notes.md): the
+/// sum of the finite entries at the headings that the fewest rows block,
+/// `∞` elsewhere, and `∞` everywhere when every row blocks every heading.
+///
+/// Why: a member blocks a heading when it sees an obstacle within one step
+/// along it. A group that has two fallen UAVs among its members, or a
+/// trunk between them, can have every heading blocked by some member, and
+/// the thesis's hold then repeats the same step for good (two of 33 double
+/// kills in the forest deadlocked so). The heading only places the
+/// waypoint; the targets still lie in the obstacle-free region (eq. 3-11)
+/// and the separation filter still guards the bodies, so a heading that
+/// some member finds blocked is safe to try. Every member sums the same
+/// agreed rows, so the fallback is the same on all of them.
+pub fn least_blocked_sum(rows: &[Vec<f64>]) -> Vec<f64> {
+    let m = rows.iter().map(Vec::len).min().unwrap_or(0);
+    let blocked = |j: usize| rows.iter().filter(|r| !r[j].is_finite()).count();
+    let fewest = (0..m).map(blocked).min().unwrap_or(0);
+    (0..m)
+        .map(|j| {
+            if fewest < rows.len() && blocked(j) == fewest {
+                rows.iter().map(|r| r[j]).filter(|c| c.is_finite()).sum()
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect()
+}
+
 /// Alg. 3.1, step 11 (and eq. 3-6 for one row): the index of
 /// `θ* = argmin_θ costs(θ)` over the finite entries (`∞` and NaN are never
 /// chosen). Costs within a relative 1e-12 of the minimum tie; ties go to the
@@ -382,6 +411,24 @@ mod tests {
 
     fn deg(x: f64) -> f64 {
         x.to_radians()
+    }
+
+    #[test]
+    fn the_fallback_sums_the_headings_the_fewest_rows_block() {
+        let rows = vec![
+            vec![INF, 1.0, INF, 2.0],
+            vec![3.0, INF, INF, INF],
+            vec![INF, 0.5, 4.0, INF],
+        ];
+        assert!(cost_sum(&rows).iter().all(|c| c.is_infinite()));
+        // Blocked by 2, 1, 2, 2 rows: only heading 1, with 1.0 + 0.5.
+        assert_eq!(least_blocked_sum(&rows), vec![INF, 1.5, INF, INF]);
+        // Every row blocks every heading: nothing.
+        let caged = vec![vec![INF; 3], vec![INF; 3]];
+        assert_eq!(least_blocked_sum(&caged), vec![INF; 3]);
+        // A free heading is the plain sum's.
+        let free = vec![vec![1.0, INF], vec![2.0, 0.0]];
+        assert_eq!(least_blocked_sum(&free), vec![3.0, INF]);
     }
 
     /// Table 3.1 / Fig. 3.15: Θ = 45° … 135° in 9° steps (the printed third

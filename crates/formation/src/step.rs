@@ -349,7 +349,12 @@ pub fn direction_step(
         })
         .collect();
     let sum = direction::cost_sum(&turned);
-    let heading = direction::best_heading(&sum, &p.headings, alpha).map(|j| p.headings[j]);
+    let heading = direction::best_heading(&sum, &p.headings, alpha)
+        .or_else(|| {
+            let fallback = direction::least_blocked_sum(&turned);
+            direction::best_heading(&fallback, &p.headings, alpha)
+        })
+        .map(|j| p.headings[j]);
     let to_goal = Vector2::new(p.goal.x - center.x, p.goal.y - center.y).norm();
     let waypoint = match heading {
         None => center,
@@ -1080,6 +1085,44 @@ mod tests {
         // w_h = 0 is the thesis whatever the previous heading.
         p.direction.w_h = 0.0;
         assert_eq!(heading(&members, Some(130f64.to_radians()), &p), Some(59.0));
+    }
+
+    #[test]
+    fn a_group_whose_members_block_every_heading_between_them_still_moves() {
+        let p = params();
+        // Goal straight ahead (+y, 90°). Member 0 sees an obstacle within a
+        // step at 0° … 179°, member 1 at 180° … 359° (two fallen UAVs on
+        // either side of the group): every heading of the sum is ∞, and
+        // the thesis holds for good. Member 2 also blocks 80° … 100°.
+        let row = |blocked: &dyn Fn(usize) -> bool| -> Vec<f64> {
+            (0..360)
+                .map(|j| if blocked(j) { f64::INFINITY } else { 0.5 })
+                .collect()
+        };
+        let rows = [
+            row(&|j| j < 180),
+            row(&|j| j >= 180),
+            row(&|j| (80..=100).contains(&j)),
+        ];
+        let members: Vec<Member> = (0..3u32)
+            .map(|id| Member {
+                id,
+                position: Vector3::new(f64::from(id) - 1.0, 0.0, 1.5),
+                obstacle: rows[id as usize].clone(),
+                passage: None,
+                velocity: Vector3::zeros(),
+            })
+            .collect();
+        assert!(direction::cost_sum(&rows).iter().all(|c| c.is_infinite()));
+        let d = direction_step(&members, false, None, false, &p);
+        // One member blocks every heading outside 80° … 100°; the nearest
+        // of those to the goal's 90° are 79° and 101° (the tie goes to the
+        // smaller index).
+        let h = d.heading.expect("a heading that the fewest members block");
+        assert_eq!(h.to_degrees().round(), 79.0);
+        let mut shuffled = members.clone();
+        shuffled.reverse();
+        assert_eq!(direction_step(&shuffled, false, None, false, &p), d);
     }
 
     #[test]
