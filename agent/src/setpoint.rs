@@ -14,7 +14,8 @@
 //! * a peer whose latest beacon is older: **passive**, where it was last
 //!   seen, inflated by `v_max · age`; a dropped one's inflation is capped
 //!   at its failsafe braking distance `|v| / kp_pos` (worldsim brakes it
-//!   onto `p + v / kp_pos`);
+//!   to rest within it), and once it is surely at rest it is left to the
+//!   scan (`NeighbourModel::rest_age`);
 //! * the step's scan without the bodies of the peers that beaconed at
 //!   tick 0 (the scan's time) and without the own body: trunks, walls,
 //!   ground, and the bodies of UAVs that did not report.
@@ -361,10 +362,19 @@ impl SetpointLoop {
             fresh_age: 0.5 * self.tick_s,
             v_max: self.filter.settings.v_max,
             kp_pos: self.controller.kp_pos_xy,
+            kp_vel: self.controller.kp_vel_xy,
+            a_max: self.controller.a_max_xy,
         };
+        // The scan is the step's first (up to a planning period old): a
+        // braking UAV is left to it once it was at rest when scanned.
+        let period = f64::from(self.ticks) * self.tick_s;
         self.latest
             .values()
             .filter(|b| (Vector3::from(b.position) - pos).norm() <= FILTER_RANGE)
+            .filter(|b| {
+                let age = (t - b.t).max(0.0);
+                !(braking(b.id, age) && age - period >= model.rest_age(b))
+            })
             .map(|b| {
                 let age = (t - b.t).max(0.0);
                 let n = model.neighbour(b, age, braking(b.id, age));
@@ -399,7 +409,9 @@ pub const STOPPED_PERIODS: f64 = 10.0;
 ///
 /// `braking` holds for a dropped UAV whose agent no longer commands it
 /// (its process is dead, or its beacons stopped [`STOPPED_PERIODS`] ago):
-/// worldsim's failsafe brakes it onto `p + v / kp_pos` at most.
+/// worldsim's failsafe brakes it to rest within `|v| / kp_pos` of `p`.
+/// Once it is surely at rest ([`NeighbourModel::rest_age`]) it is left to
+/// the scan, which holds its body like a trunk's.
 #[derive(Clone, Copy, Debug)]
 pub struct NeighbourModel {
     /// Half a setpoint period (s).
@@ -408,9 +420,30 @@ pub struct NeighbourModel {
     pub v_max: f64,
     /// The position loop's gain (1/s).
     pub kp_pos: f64,
+    /// The velocity loop's gain (1/s).
+    pub kp_vel: f64,
+    /// The controller's horizontal acceleration limit (m/s²).
+    pub a_max: f64,
 }
 
 impl NeighbourModel {
+    /// How long after its last beacon `b` a braking UAV is surely at rest:
+    /// `|v| / a_max` of braking at the acceleration limit, then ten time
+    /// constants `1 / kp_vel` of the velocity loop (the residual speed is
+    /// below `e⁻¹⁰` of where the limit lets go).
+    ///
+    /// Why: the disc of `|v| / kp_pos` around the last beacon is the right
+    /// keep-out while it brakes, but it stayed for good: two survivors
+    /// between a dead UAV's 0.79 m disc, a trunk and each other had no
+    /// feasible velocity, one safe-stopped and the other was squeezed to
+    /// zero, every setpoint until the deadlock verdict (forest,
+    /// `--kill 4@step:18 --kill 1@step:26`). At rest, its body is in every
+    /// scan taken since, and the filter keeps the body clearance from it.
+    pub fn rest_age(&self, b: &BeaconMsg) -> f64 {
+        Vector3::from(b.velocity).xy().norm() / self.a_max + 10.0 / self.kp_vel
+    }
+
+    /// The neighbour of beacon `b`, `age` seconds old.
     /// The neighbour of beacon `b`, `age` seconds old.
     pub fn neighbour(&self, b: &BeaconMsg, age: f64, braking: bool) -> Neighbour {
         let velocity = Vector3::from(b.velocity);
@@ -474,7 +507,58 @@ mod tests {
             fresh_age: 0.5 * TICK,
             v_max: SafetySettings::default().v_max,
             kp_pos: c.kp_pos_xy,
+            kp_vel: c.kp_vel_xy,
+            a_max: c.a_max_xy,
         }
+    }
+
+    /// The simulator's quadrotor at full speed gets the failsafe's zero
+    /// velocity setpoint: from [`NeighbourModel::rest_age`] after its last
+    /// beacon on it has stopped (under 1 mm/s) and moves less than 1 mm
+    /// in the next 2 s, and it came to rest within `|v| / kp_pos` of the
+    /// beacon's position (the braking disc).
+    #[test]
+    fn a_braking_uav_is_at_rest_by_its_rest_age() {
+        let c = ControllerParams::default();
+        let world = World {
+            min: Vector3::new(-50.0, -50.0, 0.0),
+            max: Vector3::new(50.0, 50.0, 10.0),
+            ground: true,
+            obstacles: vec![],
+        };
+        let mut sim = Sim::new(
+            world,
+            &[Vector3::new(-20.0, 0.0, 1.5)],
+            VehicleParams::default(),
+            c.clone(),
+            LidarParams::default(),
+        )
+        .unwrap();
+        let dir = Vector3::new(0.6, 0.8, 0.0);
+        sim.set_setpoint(0, Setpoint::velocity(dir * c.v_pref))
+            .unwrap();
+        for _ in 0..100 {
+            sim.advance(TICK).unwrap();
+        }
+        let s = sim.states()[0].clone();
+        assert!(s.velocity.norm() > 0.95 * c.v_pref, "{:?}", s.velocity);
+        let b = beacon(0, sim.time(), s.position, s.velocity);
+        sim.set_setpoint(0, Setpoint::velocity(Vector3::zeros()))
+            .unwrap();
+        let m = model(&c);
+        let rest = m.rest_age(&b);
+        assert!(rest > 0.0 && rest < 3.0, "{rest}");
+        while sim.time() - b.t < rest {
+            sim.advance(TICK).unwrap();
+        }
+        let at = sim.states()[0].clone();
+        assert!(at.velocity.norm() < 1e-3, "{:?}", at.velocity);
+        let reach = Vector3::from(b.velocity).norm() / c.kp_pos_xy;
+        assert!((at.position - s.position).norm() <= reach);
+        for _ in 0..40 {
+            sim.advance(TICK).unwrap();
+        }
+        assert!((sim.states()[0].position - at.position).norm() < 1e-3);
     }
 
     /// Two UAVs on the simulator's quadrotors fly head-on to each other's
