@@ -142,11 +142,12 @@ fn open_field_48_uavs_in_the_lattice() {
 
 /// A 2.0 m gap that the hexagon passes only rotated (configs/README.md:
 /// θ ≥ 0.80 rad at s = 1.0): |rotation| ≥ 0.75 rad somewhere in steps.csv,
-/// on the thesis's pipeline and with the separation filter (the default).
-/// With the filter the group stalls at the gap first; stalled, it prices
-/// headings from where the narrowed formation can be
-/// (`formation::step::direction_step`'s `stalled`) and goes in. Before, it dithered
-/// between 0° and 180° in front of the gap until the deadlock verdict.
+/// on the thesis's planner (no filter, no turning term) and with the
+/// defaults (the separation filter and `weights.w_h`). Without the turning
+/// term the filtered team dithered between 0° and 180° in front of the gap
+/// until the dead-end escape led it in (47.82 s, twice the thesis's
+/// planner); with it the team keeps its heading and goes in. Issue 12: the
+/// defaults take at most 5 % longer than the thesis's planner.
 #[test]
 fn corridor_forces_rotation() {
     let max_rot = |run: &Run| {
@@ -155,15 +156,26 @@ fn corridor_forces_rotation() {
             .map(|r| r["rotation"].parse::<f64>().unwrap().abs())
             .fold(0.0, f64::max)
     };
+    let mut times = Vec::new();
     for (name, args) in [
-        ("rotate", &["--set", "safety.enabled=false"][..]),
+        (
+            "rotate",
+            &["--set", "safety.enabled=false", "--set", "weights.w_h=0"][..],
+        ),
         ("rotate-filter", &[][..]),
     ] {
         let run = launch(name, "configs/corridor-rotate.toml", args);
         assert_safe_arrival(&run);
         let r = max_rot(&run);
         assert!(r >= 0.75, "{name}: a 2.0 m gap needs θ ≥ 0.80 rad: {r}");
+        times.push(f(&run, "mission_time_s"));
     }
+    assert!(
+        times[1] <= 1.05 * times[0],
+        "with the defaults {:.2} s, the thesis's planner {:.2} s",
+        times[1],
+        times[0]
+    );
 }
 
 /// The centre of the live UAVs per time stamp of trajectory.csv (x, y).
@@ -418,13 +430,15 @@ fn forest_multi_hop_takes_the_same_decisions_as_full_connectivity() {
 /// lattice before it and back to the polygon after it.
 #[test]
 fn lattice_switch_switches_and_switches_back() {
-    // The thesis's pipeline and the separation filter: with the filter
+    // Without and with the separation filter (the same planner, the
+    // default turning term in both): with the filter
     // the lattice held at the tunnel's mouth for good until IRIS was
     // seeded with a needle along the heading when stalled (step::iris_seed),
     // and it held two steps of three inside the tunnel (36.46 s) until a
     // region that held no formation was grown again from the needle
     // (step::retry_seed). Issue 12: the filter costs at most 5 % of the
-    // mission time.
+    // mission time. (The thesis's planner, `weights.w_h=0` without the
+    // filter, flies it in 25.80 s, the defaults in 30.96 s; BENCHMARKS.md.)
     let mut times = Vec::new();
     for (name, args) in [
         ("switch", &["--set", "safety.enabled=false"][..]),

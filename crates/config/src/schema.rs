@@ -159,9 +159,10 @@ pub struct Weights {
     pub w_r: f64,
     /// w_h: heading continuity, the cost per radian of turning away from
     /// the group's previous heading, added to eq. 3-4 (a departure from
-    /// the thesis, docs/design-notes.md). 0 is the thesis and the default
-    /// (1 halves the worst time of a forest campaign but slows urban.toml
-    /// past its efficiency bound; docs/campaign.md).
+    /// the thesis, docs/design-notes.md). 0 is the thesis. Default 0.5:
+    /// corridor-rotate stops dithering 0° ↔ 180° in front of its gap
+    /// (22.70 s instead of 47.82 s); 1 slows urban.toml past its
+    /// efficiency bound (docs/campaign.md).
     pub w_h: f64,
 }
 
@@ -173,7 +174,7 @@ impl Default for Weights {
             w_t: 1.0,
             w_s: 0.5,
             w_r: 0.45,
-            w_h: 0.0,
+            w_h: 0.5,
         }
     }
 }
