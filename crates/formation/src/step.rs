@@ -272,7 +272,8 @@ pub struct DirectionDecision {
     pub center: Vector3<f64>,
     /// α: angle from the centre to the goal (rad).
     pub alpha: f64,
-    /// θ* (rad); `None` when every heading costs ∞ (hold).
+    /// θ* (rad); `None` when every member blocks every heading (hold; see
+    /// [`direction::least_blocked_sum`]).
     pub heading: Option<f64>,
     /// Intermediate waypoint (m): centre + step·(cos θ*, sin θ*), or the goal
     /// when it is closer than a step, or the centre when holding.
