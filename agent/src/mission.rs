@@ -310,7 +310,7 @@ pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()
         }
         None => (link, beacons, None),
     };
-    let vehicle = Vehicle::open(&node, id)?;
+    let vehicle = Vehicle::open(&node, id, s.run.mode == config::Mode::Realtime)?;
     let setpoints = SetpointLoop::open(s, &node, id, beacons, params::safety(s))?;
     let planner = params::planner(s);
     let mut a = Agent {
@@ -515,6 +515,8 @@ impl Agent<'_> {
         let mut formation: Option<FormationState> = None;
         let mut force_reassign = true;
         let mut msg = first;
+        // The stamp of the state the planning scan was taken at.
+        let mut scan_at = (0, 0);
         let mut step = 0u64;
         let budget = Duration::from_millis(self.s.comms.peer_timeout_ms);
         loop {
@@ -555,6 +557,7 @@ impl Agent<'_> {
             let period = Period {
                 step,
                 first: &msg,
+                scan_at,
                 target,
                 live: &peers,
                 fallen: &fallen,
@@ -568,8 +571,10 @@ impl Agent<'_> {
                 self.setpoints
                     .fly(&mut self.vehicle, &period, (every, &mut resend))?;
             emit(&AgentEvent::Safety(record));
+            let mut next = None;
             match end {
                 PeriodEnd::Flown => {}
+                PeriodEnd::Next(m) => next = Some(m),
                 PeriodEnd::Stopped => return Ok(Exit::stopped("stopped")),
                 PeriodEnd::Behind(k) => {
                     return Ok(Exit::kept_out(format!(
@@ -586,11 +591,15 @@ impl Agent<'_> {
             let every = Duration::from_millis(self.s.comms.round_timeout_ms);
             let (link, inbox) = (&mut self.link, &self.inbox);
             let mut resend = || resend_last_round(link, inbox);
-            msg = match self
-                .vehicle
-                .state((step, 0), budget, (every, &mut resend))?
-            {
-                Sensed::Msg(m) => m,
+            let sensed = match next {
+                // Real time: the setpoint loop already holds it.
+                Some(m) => Sensed::Msg(m),
+                None => self
+                    .vehicle
+                    .state((step, 0), budget, (every, &mut resend))?,
+            };
+            (msg, scan_at) = match sensed {
+                Sensed::Msg(m) => self.vehicle.with_scan(m),
                 Sensed::Stopped => return Ok(Exit::stopped("stopped")),
                 Sensed::Behind(k) => {
                     return Ok(Exit::kept_out(format!(

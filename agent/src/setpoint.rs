@@ -59,20 +59,46 @@ const FILTER_RANGE: f64 = 10.0;
 /// stalled the whole lockstep; the peer is then flown around where its
 /// last beacon put it, inflated by its age (`formation::safety`), which
 /// is what a lost beacon means anyway.
+///
+/// In real time (`run.mode = "realtime"`) at most half a setpoint period
+/// of wall time: the simulator does not wait, and a peer a tick behind
+/// held every agent that waited for it up to a round timeout per tick, so
+/// the whole swarm fell behind for good (the forest crawled to its step
+/// limit after one agent was slowed to 1 % of a core for 3 s).
 fn beacon_timeout(s: &config::Scenario) -> Duration {
     let round = Duration::from_millis(s.comms.round_timeout_ms);
-    match &s.comms.link_faults {
+    let wait = match &s.comms.link_faults {
         Some(f) if f.loses() => round.min(2 * (f.delay + f.jitter) + Duration::from_millis(20)),
         _ => round,
+    };
+    if s.run.mode == config::Mode::Realtime {
+        let tick_wall = s.planning_period() / f64::from(s.setpoint_ticks()) / s.run.realtime_factor;
+        wait.min(Duration::from_secs_f64(0.5 * tick_wall))
+    } else {
+        wait
     }
+}
+
+/// Setpoint periods from stamp `from` up to (not including) `to`, with
+/// `ticks` periods per planning step; `from` may name the tick one past a
+/// step's last (`(k, ticks)` is `(k + 1, 0)`).
+fn ticks_between(from: (u64, u32), to: (u64, u32), ticks: u32) -> u32 {
+    let index = |(k, j): (u64, u32)| {
+        k.saturating_mul(u64::from(ticks))
+            .saturating_add(u64::from(j))
+    };
+    u32::try_from(index(to).saturating_sub(index(from))).unwrap_or(u32::MAX)
 }
 
 /// What the planning step hands the setpoint loop.
 pub struct Period<'a> {
     /// Planning step.
     pub step: u64,
-    /// Its sense message (tick 0, with the scan).
+    /// Its sense message (tick 0, with the scan; in catch-up mode it may
+    /// be a later tick carrying an earlier scan, [`Vehicle::with_scan`]).
     pub first: &'a SenseMsg,
+    /// The stamp of the state the scan was taken at.
+    pub scan_at: (u64, u32),
     /// The planner's target; `None`: hold where the step began.
     pub target: Option<[f64; 3]>,
     /// Agents expected to beacon (live, not this one).
@@ -93,6 +119,9 @@ pub enum PeriodEnd {
     Stopped,
     /// The simulator went on without this agent.
     Behind(u64),
+    /// Catch-up mode: the simulator reached a later step; its newest
+    /// state begins the next planning step.
+    Next(SenseMsg),
 }
 
 /// The setpoint loop of one agent.
@@ -189,27 +218,21 @@ impl SetpointLoop {
         let braking = |id: u32, age: f64| {
             p.fallen.contains(&id) && (dead.contains(&id) || age >= stopped_age)
         };
-        for tick in 0..self.ticks {
-            let msg;
-            let state = if tick == 0 {
-                p.first
-            } else {
-                match vehicle.state((p.step, tick), self.state_budget, (every, &mut *action))? {
-                    Sensed::Msg(m) => {
-                        msg = m;
-                        &msg
-                    }
-                    Sensed::Stopped => return Ok((PeriodEnd::Stopped, rec)),
-                    Sensed::Behind(k) => return Ok((PeriodEnd::Behind(k), rec)),
-                }
-            };
+        let catch_up = vehicle.catches_up();
+        // The state being answered: the step's first, then each next one.
+        let mut owned: Option<SenseMsg> = None;
+        for flown in 0u32.. {
+            let state = owned.as_ref().unwrap_or(p.first);
             let pos = Vector3::from(state.position);
             let vel = Vector3::from(state.velocity);
+            // Stamped as the state answered (worldsim's step and tick; the
+            // planning step's in lockstep).
+            let at = (state.step, state.tick);
             let beacon = BeaconMsg {
                 mission: self.mission_hash,
                 id: self.id,
-                step: p.step,
-                tick,
+                step: at.0,
+                tick: at.1,
                 t: state.t,
                 position: state.position,
                 velocity: state.velocity,
@@ -218,9 +241,9 @@ impl SetpointLoop {
             self.beacons
                 .send(&beacon)
                 .map_err(|e| anyhow!("beacon: {e}"))?;
-            self.gather((p.step, tick), p.live)?;
-            if tick == 0 {
-                self.scan_points(state, p.live);
+            self.gather(at, p.live)?;
+            if flown == 0 {
+                self.scan_points(p, &pos);
             }
             let neighbours = self.neighbours(state.t, &pos, &braking, &mut rec);
             let nominal = position_loop(&self.controller, &pos, &Setpoint::position(target));
@@ -252,8 +275,8 @@ impl SetpointLoop {
                 position(target)
             };
             vehicle.send(&CommandMsg {
-                step: p.step,
-                tick,
+                step: at.0,
+                tick: at.1,
                 id: self.id,
                 motion,
             })?;
@@ -273,13 +296,37 @@ impl SetpointLoop {
                     tracing::warn!("agent {}: telemetry: {e}", self.id);
                 }
             }
+            if !catch_up && flown + 1 == self.ticks {
+                break;
+            }
+            // Lockstep: the next tick of this step. Catch-up: the newest
+            // state after this one; one of a later step ends the period
+            // and begins the next planning step.
+            let want = if catch_up {
+                (at.0, at.1 + 1)
+            } else {
+                (p.step, flown + 1)
+            };
+            match vehicle.state(want, self.state_budget, (every, &mut *action))? {
+                Sensed::Msg(m) => {
+                    let skipped = ticks_between(want, (m.step, m.tick), self.ticks);
+                    rec.skipped_ticks = rec.skipped_ticks.saturating_add(skipped);
+                    if catch_up && m.step > p.first.step {
+                        return Ok((PeriodEnd::Next(m), rec));
+                    }
+                    owned = Some(m);
+                }
+                Sensed::Stopped => return Ok((PeriodEnd::Stopped, rec)),
+                Sensed::Behind(k) => return Ok((PeriodEnd::Behind(k), rec)),
+            }
         }
         Ok((PeriodEnd::Flown, rec))
     }
 
-    /// Collects the beacons of `at` from the expected peers (bounded).
+    /// Collects the beacons of `at` (or later: a peer that caught up
+    /// first) from the expected peers (bounded).
     fn gather(&mut self, at: (u64, u32), live: &BTreeSet<u32>) -> Result<()> {
-        let fresh = |b: &BeaconMsg| (b.step, b.tick) == at;
+        let fresh = |b: &BeaconMsg| (b.step, b.tick) >= at;
         let mut waiting: BTreeSet<u32> = live
             .iter()
             .copied()
@@ -335,18 +382,16 @@ impl SetpointLoop {
 
     /// The step's scan without the bodies of the peers that beaconed at
     /// the scan's tick and without the own body.
-    fn scan_points(&mut self, first: &SenseMsg, live: &BTreeSet<u32>) {
-        let at = (first.step, 0);
-        let own = Vector3::from(first.position);
+    fn scan_points(&mut self, p: &Period, own: &Vector3<f64>) {
         let bodies: Vec<(Vector3<f64>, Vector3<f64>)> = self
             .latest
             .values()
-            .filter(|b| (b.step, b.tick) == at && live.contains(&b.id))
+            .filter(|b| (b.step, b.tick) == p.scan_at && p.live.contains(&b.id))
             .map(|b| Vector3::from(b.position))
-            .chain(std::iter::once(own))
-            .map(|p| (p, p))
+            .chain(std::iter::once(*own))
+            .map(|x| (x, x))
             .collect();
-        self.points = obstacle_points(&first.scan, &bodies, self.radius + BODY_SLACK);
+        self.points = obstacle_points(&p.first.scan, &bodies, self.radius + BODY_SLACK);
     }
 
     /// The filter's view of the other UAVs at simulated time `t`
@@ -488,6 +533,17 @@ mod tests {
     use sim::{LidarParams, Sim, VehicleParams, World};
 
     const TICK: f64 = 0.05;
+
+    #[test]
+    fn ticks_between_counts_across_steps() {
+        // 7 periods per step: (3, 5) → (4, 2) skips (3, 5), (3, 6), (4, 0), (4, 1).
+        assert_eq!(ticks_between((3, 5), (4, 2), 7), 4);
+        // One past a step's last tick is the next step's first.
+        assert_eq!(ticks_between((3, 7), (4, 0), 7), 0);
+        assert_eq!(ticks_between((3, 1), (3, 1), 7), 0);
+        // A state older than the one wanted is no skip.
+        assert_eq!(ticks_between((4, 0), (3, 6), 7), 0);
+    }
 
     fn beacon(id: u32, t: f64, p: Vector3<f64>, v: Vector3<f64>) -> BeaconMsg {
         BeaconMsg {

@@ -20,17 +20,28 @@ pub enum Sensed {
     Behind(u64),
 }
 
+/// A state's stamp: (planning step, setpoint period) in the simulator's
+/// numbering.
+pub type Stamp = (u64, u32);
+
 /// One UAV's vehicle link over the mission's worldsim services.
 pub struct Vehicle {
     sense: Box<dyn SenseSource>,
     cmd: Box<dyn CommandSink>,
     presence: Presence,
     id: u32,
+    /// Real time (`run.mode = "realtime"`): the simulator does not wait,
+    /// so a late agent skips to the newest state instead of leaving.
+    catch_up: bool,
+    /// The latest scan seen and the stamp of its state (catch-up only): a
+    /// planning step whose newest state is not a scan tick plans on it.
+    scan: Option<(Stamp, Vec<[f32; 3]>)>,
 }
 
 impl Vehicle {
-    /// Opens `sense/<id>` and `cmd/<id>` on `node`.
-    pub fn open(node: &Bus, id: u32) -> Result<Self> {
+    /// Opens `sense/<id>` and `cmd/<id>` on `node`; `catch_up` for a
+    /// simulator that runs on the wall clock ([`Vehicle::state`]).
+    pub fn open(node: &Bus, id: u32, catch_up: bool) -> Result<Self> {
         Ok(Self {
             sense: node
                 .sense_source(id)
@@ -40,7 +51,54 @@ impl Vehicle {
                 .map_err(|e| anyhow!("opening cmd/{id}: {e}"))?,
             presence: node.presence(),
             id,
+            catch_up,
+            scan: None,
         })
+    }
+
+    /// Whether a late state is skipped to the newest ([`Vehicle::state`]).
+    pub fn catches_up(&self) -> bool {
+        self.catch_up
+    }
+
+    /// The newest of `m` and every state already queued after it (the
+    /// queued ones are skipped); every scan passed on the way is kept.
+    fn newest(&mut self, mut m: SenseMsg) -> Result<SenseMsg> {
+        loop {
+            if m.tick == 0 {
+                self.scan = Some(((m.step, m.tick), m.scan.clone()));
+            }
+            match self
+                .sense
+                .recv(Duration::ZERO)
+                .map_err(|e| anyhow!("sense: {e}"))?
+            {
+                Some(n) if (n.step, n.tick) > (m.step, m.tick) => m = n,
+                Some(_) => {}
+                None => return Ok(m),
+            }
+        }
+    }
+
+    /// `m` with the latest scan seen, and the stamp of the state that scan
+    /// belongs to: `m`'s own for a scan tick (tick 0). A caught-up state
+    /// of a later tick plans on the scan of its step (or an earlier one):
+    /// the obstacles are static and the scan is in the world frame.
+    pub fn with_scan(&self, mut m: SenseMsg) -> (SenseMsg, Stamp) {
+        if m.tick == 0 {
+            let at = (m.step, m.tick);
+            return (m, at);
+        }
+        match &self.scan {
+            Some((at, scan)) => {
+                m.scan = scan.clone();
+                (m, *at)
+            }
+            None => {
+                let at = (m.step, m.tick);
+                (m, at)
+            }
+        }
     }
 
     fn worldsim_alive(&self) -> bool {
@@ -54,7 +112,12 @@ impl Vehicle {
             .unwrap_or(false)
     }
 
-    /// The state of `(step, tick)`, or why there is none. Each `budget`
+    /// The state of `(step, tick)`, or why there is none. In catch-up mode
+    /// `(step, tick)` is the earliest stamp wanted: a later state is
+    /// taken (the newest queued, [`Vehicle::newest`]) and the ticks in
+    /// between are skipped, as an autopilot link drops stale telemetry;
+    /// otherwise (lockstep) a later state means the simulator went on
+    /// without this agent ([`Sensed::Behind`]). Each `budget`
     /// without one, the simulator's node is checked: not alive is an error
     /// (the mission cannot go on), alive means keep waiting (lockstep
     /// worldsim may be waiting for a late agent). `idle` runs every
@@ -86,7 +149,12 @@ impl Vehicle {
                 .recv(Duration::from_millis(50).min(budget))
                 .map_err(|e| anyhow!("sense: {e}"))?
             {
-                Some(m) if (m.step, m.tick) == (step, tick) => return Ok(Sensed::Msg(m)),
+                Some(m) if (m.step, m.tick) == (step, tick) && !self.catch_up => {
+                    return Ok(Sensed::Msg(m));
+                }
+                Some(m) if (m.step, m.tick) >= (step, tick) && self.catch_up => {
+                    return Ok(Sensed::Msg(self.newest(m)?));
+                }
                 Some(m) if (m.step, m.tick) > (step, tick) => return Ok(Sensed::Behind(m.step)),
                 Some(_) => {}
                 None if since.elapsed() >= budget => {

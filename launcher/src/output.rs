@@ -305,6 +305,7 @@ impl Flight {
             out.min_pair_m = min(out.min_pair_m, r.min_pair_m);
             out.min_point_m = min(out.min_point_m, r.min_point_m);
             out.stale_beacons += u64::from(r.stale_beacons);
+            out.skipped_ticks += u64::from(r.skipped_ticks);
         }
         out
     }

@@ -369,6 +369,54 @@ fn slow_agents_under_loss_are_waited_for_not_dropped() {
     assert!(slowest >= 1000.0, "slowest step {slowest} ms: not slowed");
 }
 
+/// Slow is not dead in real time either (issue 16): with worldsim on the
+/// wall clock (twice real time), agent 2 gets 1 % of a core for 3 s from
+/// step 6. The swarm's steps then take longer than a planning period of
+/// wall time, so every agent finds the simulator ticks ahead. Each skips
+/// to the newest state instead of leaving, and a UAV whose agent is
+/// stalled brakes (the offboard-loss failsafe). Before: every agent left
+/// ("resumed at step 8 but the simulator is at step 9") and two UAVs
+/// collided. Now nobody is dropped and the goal is reached without
+/// contact (recomputed from the files).
+#[test]
+fn a_slow_agent_in_real_time_is_caught_up_not_dropped() {
+    if !swarm_tests::is_root() {
+        swarm_tests::tool_missing("--throttle needs root");
+        return;
+    }
+    let _t = turn();
+    let run = launch(
+        "rtslow",
+        FOREST,
+        &[
+            "--set",
+            "run.mode=\"realtime\"",
+            "--set",
+            "run.realtime_factor=2",
+            "--no-mcap",
+            "--throttle",
+            "2@step:6:cpu=1%:for=3",
+        ],
+    );
+    let s = &run.summary;
+    swarm_tests::checks::assert_safe_arrival(&run);
+    assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
+    assert!(run.stderr.contains("throttle agent-2"), "{}", run.stderr);
+    // The slowness was real: some step took longer than a planning period
+    // (0.34375 s simulated, 172 ms of wall time at factor 2), so the world
+    // moved on meanwhile, and the agents skipped the ticks they missed.
+    let slowest = agent_steps(&run)
+        .iter()
+        .filter(|r| (6..=30).contains(&r["step"].as_u64().unwrap()))
+        .map(|r| r["step_wall_ms"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(slowest >= 172.0, "slowest step {slowest} ms: not slowed");
+    assert!(
+        s["safety"]["skipped_ticks"].as_u64().unwrap() > 0,
+        "nothing skipped: {s}"
+    );
+}
+
 #[test]
 fn garbage_flood_is_dropped_and_counted() {
     let _t = turn();

@@ -26,7 +26,9 @@
 //! gets its first scan, re-sent as above); from then on, every
 //! `T / (ticks · realtime_factor)` of wall time the setpoints that arrived
 //! are applied and one setpoint period is simulated; late agents keep
-//! their last setpoint.
+//! their last setpoint. A late agent's setpoint for an earlier tick is
+//! applied when it arrives if it is that agent's newest (agents skip to
+//! the newest state in real time, `agent::vehicle`).
 
 use anyhow::{Context, Result, anyhow};
 use bus::liveness::{NodeLiveness, Role as NodeRole};
@@ -45,6 +47,10 @@ use std::time::{Duration, Instant};
 
 /// Re-send period of sense messages to agents that have not answered.
 const RESEND: Duration = Duration::from_millis(100);
+/// Real time: setpoint periods a setpoint is flown without a newer one
+/// before the UAV brakes ([`Waiter::expire`]): the one period until the
+/// next setpoint is due, and one more of grace.
+const SETPOINT_TTL: u64 = 2;
 /// How long a step waits before it starts checking for dead agents.
 const DEAD_CHECK_AFTER: Duration = Duration::from_millis(150);
 /// How long step 0 waits for agents to start (process start-up included).
@@ -212,6 +218,13 @@ struct Waiter {
     next_tick: Instant,
     /// Realtime mode: wall time of one setpoint period at factor 1.
     tick_wall: Duration,
+    /// Realtime mode: the stamp of each agent's latest applied setpoint.
+    applied: Vec<Option<(u64, u32)>>,
+    /// Realtime mode: for a UAV flying a setpoint that moves it (not a
+    /// hold), the tick (counted over the mission) it was applied in.
+    moving_since: Vec<Option<u64>>,
+    /// Setpoint periods per planning step.
+    ticks: u32,
 }
 
 impl Waiter {
@@ -221,6 +234,35 @@ impl Waiter {
     fn end_step(&mut self) {
         self.pace.record(self.step_slowest);
         self.step_slowest = Duration::ZERO;
+    }
+
+    /// Applies `c` in tick `(step, tick)` and remembers its stamp.
+    fn take(&mut self, sim: &mut Sim, c: &CommandMsg, (step, tick): (u64, u32)) {
+        let i = c.id as usize;
+        apply(sim, c);
+        self.applied[i] = Some((c.step, c.tick));
+        self.moving_since[i] = (!matches!(c.motion, Motion::Hold))
+            .then(|| step * u64::from(self.ticks) + u64::from(tick));
+    }
+
+    /// Real time: the offboard-loss failsafe of an autopilot (PX4's
+    /// `COM_OF_LOSS_T`, here in setpoint periods). A setpoint is only good
+    /// while the stream lasts: the separation filter checked it for one
+    /// period, and a velocity setpoint would fly on forever, a position
+    /// target in a straight line that nobody checks any more. A UAV whose
+    /// agent sent no newer one for [`SETPOINT_TTL`] periods (its agent is
+    /// stalled, e.g. in a slow consensus round) brakes to rest where it
+    /// is, at full deceleration: the filter keeps every state it commands
+    /// safe to brake from (`formation::safety`'s braking barrier). The
+    /// next setpoint its agent sends is flown again.
+    fn expire(&mut self, sim: &mut Sim, (step, tick): (u64, u32)) {
+        let now = step * u64::from(self.ticks) + u64::from(tick);
+        for (i, since) in self.moving_since.iter_mut().enumerate() {
+            if since.is_some_and(|k| now >= k + SETPOINT_TTL) {
+                hover_here(sim, i);
+                *since = None;
+            }
+        }
     }
 
     /// Publishes the state of `(step, tick)` and collects the setpoints of
@@ -277,6 +319,7 @@ impl Waiter {
                     let d = self.next_tick + self.tick_wall.div_f64(f);
                     if Instant::now() >= d {
                         self.next_tick = d;
+                        self.expire(sim, (step, tick));
                         return Ok(late);
                     }
                     d
@@ -305,7 +348,7 @@ impl Waiter {
                 Some(c)
                     if (c.step, c.tick) == (step, tick) && pending.contains(&(c.id as usize)) =>
                 {
-                    apply(sim, &c);
+                    self.take(sim, &c, (step, tick));
                     last_answer = Some(Instant::now());
                     if !first {
                         // (The first tick waits out the processes' start.)
@@ -313,6 +356,19 @@ impl Waiter {
                     }
                     pending.remove(&(c.id as usize));
                     self.silent.remove(&(c.id as usize));
+                }
+                // Real time: a late agent's setpoint answers an earlier
+                // tick; it is still the newest that agent sent, so it is
+                // flown (the agent skips to the newest state and catches
+                // up, issue 16).
+                Some(c)
+                    if matches!(self.mode, Mode::Realtime(_))
+                        && !first
+                        && (c.id as usize) < self.n
+                        && (c.step, c.tick) < (step, tick)
+                        && self.applied[c.id as usize].is_none_or(|a| a < (c.step, c.tick)) =>
+                {
+                    self.take(sim, &c, (step, tick));
                 }
                 // An answer for an old tick: a resumed agent that is still
                 // behind (the swarm may have dropped it); not waited for.
@@ -388,6 +444,9 @@ pub fn serve(
         silent: BTreeSet::new(),
         next_tick: Instant::now(),
         tick_wall: Duration::from_secs_f64(period / f64::from(ticks)),
+        applied: vec![None; n],
+        moving_since: vec![None; n],
+        ticks,
         pace: Pace::new(s.comms.pace_factor),
         step_slowest: Duration::ZERO,
     };

@@ -143,6 +143,10 @@ pub struct SafetyStep {
     pub min_point_m: Option<f64>,
     /// Beacons of the period that came late (older than one period).
     pub stale_beacons: u32,
+    /// Setpoint periods skipped to catch up with a simulator on the wall
+    /// clock (`run.mode = "realtime"`; always 0 in lockstep).
+    #[serde(default)]
+    pub skipped_ticks: u32,
 }
 
 /// Something that happened in an agent's planning step (`AgentStep::events`),

@@ -50,6 +50,10 @@ pub struct SafetySummary {
     pub min_point_m: Option<f64>,
     /// Beacons that came late.
     pub stale_beacons: u64,
+    /// Setpoint periods the agents skipped to catch up with a simulator
+    /// on the wall clock (real time only).
+    #[serde(default)]
+    pub skipped_ticks: u64,
 }
 
 /// `summary.json` (DESIGN §8; extra fields are additions).

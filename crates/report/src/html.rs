@@ -281,6 +281,10 @@ fn safety_table(sf: &crate::files::SafetySummary) -> String {
             opt(sf.min_point_m),
         ),
         ("Late beacons", sf.stale_beacons.to_string()),
+        (
+            "Setpoint periods skipped to catch up (real time)",
+            sf.skipped_ticks.to_string(),
+        ),
     ];
     let mut h = String::from("</table>\n<h2>Separation filter</h2>\n<table id=\"safety\">\n");
     for (k, v) in rows {
@@ -350,6 +354,7 @@ mod tests {
             min_pair_m: Some(0.7053),
             min_point_m: None,
             stale_beacons: 5,
+            skipped_ticks: 17,
         };
         let t = safety_table(&sf);
         assert!(t.contains("<table id=\"safety\">"));
@@ -362,6 +367,7 @@ mod tests {
             "0.705",
             "n/a",
             "<td class=\"n\">5</td>",
+            "<td class=\"n\">17</td>",
         ] {
             assert!(t.contains(needle), "safety table lacks {needle}: {t}");
         }
