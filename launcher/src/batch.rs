@@ -20,6 +20,8 @@ pub struct Job {
     pub log: PathBuf,
     /// `--mission-id` of the run.
     pub mission: String,
+    /// Arguments of this run only (after the shared ones), e.g. its faults.
+    pub args: Vec<String>,
 }
 
 /// A finished mission.
@@ -84,6 +86,7 @@ fn run_one(exe: &Path, job: &Job, bin_dir: Option<&Path>, extra: &[&str]) -> std
         .arg(&job.out)
         .args(["--mission-id", &job.mission])
         .args(extra)
+        .args(&job.args)
         .stdin(Stdio::null())
         .stdout(log.try_clone()?)
         .stderr(log);

@@ -1,5 +1,6 @@
 //! `launcher campaign --template forest|urban|CONFIG --seeds A..B [--jobs J]
-//! [--set KEY=LO..HI|KEY=VALUE]... [--out DIR]`: a Monte-Carlo campaign.
+//! [--set KEY=LO..HI|KEY=VALUE]... [--kills N] [--out DIR]`: a Monte-Carlo
+//! campaign, optionally with N agents of every world killed.
 //! From each seed a random world is drawn ([`crate::worlds`]) and written
 //! as a scenario file that `launcher run` flies as it is; each is flown
 //! once (a `launcher run` child per world, [`crate::batch`]), and the
@@ -47,6 +48,14 @@ pub struct CampaignArgs {
         long_help = worlds::set_help()
     )]
     pub set: Vec<String>,
+    /// Kill N agents in every world (robustness under faults): `--kill
+    /// ID@step:K` with distinct ids drawn from the seed, the first at a
+    /// step in 3..=40 and each next 1..=20 steps later, as
+    /// `tests/configs/double-kills.py` draws them. At most the team size
+    /// less one (one UAV always survives). The kills are in the CSV
+    /// (`campaign.kills`) and in each row's reproducing command.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub kills: u32,
     /// Output directory (default: runs/campaign-<template>-<timestamp>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -205,6 +214,37 @@ struct Seed {
     seed: u64,
     world: Result<worlds::World, String>,
     name: String,
+    /// `--kill` arguments of this world's flight.
+    kills: Vec<String>,
+}
+
+/// The `--kill` specs of a world of `uavs` UAVs from `seed` (the
+/// `--kills` rule above); its own stream, so the world is the same with
+/// and without kills.
+fn draw_kills(seed: u64, uavs: usize, n: u32) -> Vec<String> {
+    use rand::seq::SliceRandom;
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x6b69_6c6c_735f_3031);
+    let mut ids: Vec<usize> = (0..uavs).collect();
+    ids.shuffle(&mut rng);
+    let n = (n as usize).min(uavs.saturating_sub(1));
+    let mut step = rng.random_range(3..=40u32);
+    let mut out = Vec::with_capacity(n);
+    for (k, id) in ids.into_iter().take(n).enumerate() {
+        if k > 0 {
+            step += rng.random_range(1..=20u32);
+        }
+        out.push(format!("{id}@step:{step}"));
+    }
+    out
+}
+
+/// `--kill A --kill B …`.
+fn kill_args(kills: &[String]) -> Vec<String> {
+    kills
+        .iter()
+        .flat_map(|k| ["--kill".to_string(), k.clone()])
+        .collect()
 }
 
 /// `launcher campaign`: exit 0 when every world arrived, 1 otherwise, 2
@@ -230,19 +270,29 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
     let mut planned = Vec::new();
     for &seed in &seeds {
         let name = format!("seed-{seed:0width$}");
-        let world = worlds::draw(&plan, seed);
-        if let Ok(w) = &world {
+        let mut world = worlds::draw(&plan, seed);
+        let mut kills = Vec::new();
+        if let Ok(w) = &mut world {
+            if args.kills > 0 {
+                kills = draw_kills(seed, w.scenario.mission.uavs, args.kills);
+                w.params.push(("campaign.kills".into(), kills.join(" ")));
+            }
             let path = world_file(&out, &name);
             let drawn: Vec<String> = w.params.iter().map(|(k, v)| format!("{k}={v}")).collect();
             let text = format!(
-                "# The world of seed {seed} of `{command}`.\n# Drawn: {}.\n# Fly it: launcher run {}\n\n{}",
+                "# The world of seed {seed} of `{command}`.\n# Drawn: {}.\n# Fly it: {}\n\n{}",
                 drawn.join(" "),
-                path.display(),
+                reproduce(&path, &kills),
                 w.scenario.to_toml()
             );
             std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
         }
-        planned.push(Seed { seed, world, name });
+        planned.push(Seed {
+            seed,
+            world,
+            name,
+            kills,
+        });
     }
     let flown: Vec<&Seed> = planned.iter().filter(|s| s.world.is_ok()).collect();
     let jobs: Vec<batch::Job> = flown
@@ -252,6 +302,7 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
             out: out.join("runs").join(&s.name),
             log: out.join("logs").join(format!("{}.log", s.name)),
             mission: format!("{prefix}-{}", s.seed),
+            args: kill_args(&s.kills),
         })
         .collect();
     let skipped = planned.len() - flown.len();
@@ -344,6 +395,14 @@ fn world_file(out: &Path, name: &str) -> PathBuf {
     out.join("worlds").join(format!("{name}.toml"))
 }
 
+/// The command that flies a world again (its kills included).
+fn reproduce(file: &Path, kills: &[String]) -> String {
+    std::iter::once(format!("launcher run {}", file.display()))
+        .chain(kill_args(kills))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// The row of one seed, from its flight's files.
 fn row(out: &Path, s: &Seed) -> CampaignRow {
     let run = out.join("runs").join(&s.name);
@@ -361,7 +420,7 @@ fn row(out: &Path, s: &Seed) -> CampaignRow {
             (
                 w.params.clone(),
                 file.display().to_string(),
-                format!("launcher run {}", file.display()),
+                reproduce(&file, &s.kills),
                 facts.ok(),
                 note,
             )
@@ -407,6 +466,33 @@ fn prepare(args: &CampaignArgs) -> Result<(Plan, Vec<u64>, PathBuf, String)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn kills_are_drawn_from_the_seed_within_their_rule() {
+        for seed in 0..200 {
+            let k = draw_kills(seed, 6, 2);
+            assert_eq!(k, draw_kills(seed, 6, 2), "not a function of the seed");
+            let parsed: Vec<(usize, u32)> = k
+                .iter()
+                .map(|s| {
+                    let (id, step) = s.split_once("@step:").unwrap();
+                    (id.parse().unwrap(), step.parse().unwrap())
+                })
+                .collect();
+            assert_eq!(parsed.len(), 2);
+            assert_ne!(parsed[0].0, parsed[1].0);
+            assert!(parsed.iter().all(|(id, _)| *id < 6));
+            assert!((3..=40).contains(&parsed[0].1));
+            assert!((1..=20).contains(&(parsed[1].1 - parsed[0].1)));
+        }
+        // One UAV always survives; none asked, none drawn.
+        assert_eq!(draw_kills(7, 3, 5).len(), 2);
+        assert!(draw_kills(7, 3, 0).is_empty());
+        assert_eq!(
+            kill_args(&draw_kills(7, 3, 1)),
+            ["--kill".to_string(), draw_kills(7, 3, 1)[0].clone()]
+        );
+    }
 
     #[test]
     fn seed_ranges() {
@@ -489,6 +575,7 @@ mod tests {
             world: None,
             seeds: "1..2".into(),
             set: sets.iter().map(|s| s.to_string()).collect(),
+            kills: 0,
             out: None,
             batch: batch::BatchArgs {
                 jobs: 1,
@@ -535,6 +622,7 @@ mod tests {
             world: None,
             seeds: "1".into(),
             set: vec![],
+            kills: 0,
             out: None,
             batch: batch::BatchArgs {
                 jobs: 1,

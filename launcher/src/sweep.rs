@@ -148,6 +148,7 @@ fn prepare(args: &SweepArgs) -> Result<(String, PathBuf, Vec<Job>)> {
                 out: out.join("runs").join(&name),
                 log: out.join("logs").join(format!("{name}.log")),
                 mission: format!("{prefix}-{i}"),
+                args: Vec::new(),
             },
         });
     }

@@ -152,7 +152,14 @@ fn check_campaign(out: &Path, seeds: &[u64], code: i32) -> Vec<BTreeMap<String, 
         let seed = &r["seed"];
         let world = PathBuf::from(&r["world"]);
         let run = PathBuf::from(&r["run"]);
-        assert_eq!(r["command"], format!("launcher run {}", world.display()));
+        let kills: String = r
+            .get("campaign.kills")
+            .map(|k| k.split(' ').map(|k| format!(" --kill {k}")).collect())
+            .unwrap_or_default();
+        assert_eq!(
+            r["command"],
+            format!("launcher run {}{kills}", world.display())
+        );
         // The world file is what was flown: the run's resolved scenario is
         // the file without its comment header.
         let text = read(&world);
@@ -305,6 +312,70 @@ fn a_small_forest_campaign_matches_its_flights() {
         .map(|r| format!("{} {}", r["campaign.length"], r["campaign.trunks"]))
         .collect();
     assert_eq!(distinct.len(), 3);
+}
+
+/// `--kills 2`: two agents of every world are killed at steps drawn from
+/// the seed (distinct ids, the first at step 3..=40, the next 1..=20
+/// later); the kills are in the csv and the reproducing command, and
+/// every kill the flight reached was injected and lost that agent.
+#[test]
+fn a_campaign_with_kills_kills_what_it_lists() {
+    let _turn = FLIGHTS.lock().unwrap_or_else(|e| e.into_inner());
+    let (o, out, prefix) = campaign(
+        "kills",
+        &[
+            "--template",
+            "forest",
+            "--seeds",
+            "5..6",
+            "--kills",
+            "2",
+            "--set",
+            "campaign.length=25..30",
+        ],
+    );
+    for seed in 5..=6 {
+        assert_no_leftovers(&format!("{prefix}-{seed}"));
+    }
+    let rows = check_campaign(&out, &[5, 6], o.status.code().unwrap_or(-1));
+    let mut injected = 0;
+    for r in &rows {
+        let uavs = num(r, "mission.uavs") as u64;
+        let kills: Vec<(u64, u64)> = r["campaign.kills"]
+            .split(' ')
+            .map(|k| {
+                let (id, step) = k.split_once("@step:").expect("ID@step:K");
+                (id.parse().unwrap(), step.parse().unwrap())
+            })
+            .collect();
+        assert_eq!(kills.len(), 2, "{r:?}");
+        assert_ne!(kills[0].0, kills[1].0, "{r:?}");
+        assert!(kills.iter().all(|(id, _)| *id < uavs), "{r:?}");
+        assert!((3..=40).contains(&kills[0].1), "{r:?}");
+        assert!((1..=20).contains(&(kills[1].1 - kills[0].1)), "{r:?}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&read(&Path::new(&r["run"]).join("summary.json"))).unwrap();
+        let steps = summary["steps"].as_u64().unwrap();
+        let lost: Vec<u64> = summary["agents_lost"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        for (id, step) in kills.iter().filter(|(_, k)| *k + 1 < steps) {
+            assert!(
+                lost.contains(id),
+                "kill {id}@step:{step} not lost: {summary}"
+            );
+            injected += 1;
+        }
+        // Nobody else was lost.
+        assert!(
+            lost.iter().all(|id| kills.iter().any(|(k, _)| k == id)),
+            "{summary}"
+        );
+    }
+    assert!(injected >= 2, "no kill was reached");
 }
 
 #[test]
