@@ -1168,6 +1168,21 @@ impl Agent<'_> {
             &seed,
             &self.p,
         ) {
+            // More rows than a region may send (the union refuses its own
+            // contribution beyond the cap, and the agent left the mission:
+            // a lone survivor in a random city, `launcher campaign
+            // --template urban --kills 2`, seeds 2, 12, 14, 18): the step
+            // plans on the last region instead, as when IRIS fails; never
+            // on a truncated one, which would be larger than the free space.
+            Ok(poly) if region::to_rows(&poly).len() > MAX_ROWS_PER_AGENT => {
+                cx.events.push(report::events::StepEvent::RegionFailed {
+                    error: format!(
+                        "{} rows, more than the {MAX_ROWS_PER_AGENT} a region may send",
+                        poly.len()
+                    ),
+                });
+                region_fallback(&self.last_region, &v3(pos))
+            }
             Ok(poly) => {
                 let rows = region::to_rows(&poly);
                 self.last_region.clone_from(&rows);

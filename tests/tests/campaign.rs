@@ -378,6 +378,30 @@ fn a_campaign_with_kills_kills_what_it_lists() {
     assert!(injected >= 2, "no kill was reached");
 }
 
+/// A lone survivor in a random city: seed 2 of the urban template with
+/// two of its three agents killed. Its IRIS region had 366 rows, more
+/// than a region may send (256); the union refused its own contribution
+/// and the agent left ("own contribution rejected: TooLong"): all agents
+/// lost. Now the step plans on the last region and the survivor arrives.
+#[test]
+fn a_lone_survivor_with_a_region_too_big_to_send_still_arrives() {
+    let _turn = FLIGHTS.lock().unwrap_or_else(|e| e.into_inner());
+    let (o, out, prefix) = campaign(
+        "lone",
+        &["--template", "urban", "--seeds", "2", "--kills", "2"],
+    );
+    assert_no_leftovers(&format!("{prefix}-2"));
+    let rows = check_campaign(&out, &[2], o.status.code().unwrap_or(-1));
+    assert_eq!(rows[0]["mission.uavs"], "3", "{:?}", rows[0]);
+    assert_eq!(rows[0]["outcome"], "arrived", "{:?}", rows[0]);
+    // The case was met: a region too big to send, flown on the last one.
+    let steps = read(&Path::new(&rows[0]["run"]).join("agent_steps.jsonl"));
+    assert!(
+        steps.contains("a region may send"),
+        "no oversized region: the world no longer tests it"
+    );
+}
+
 #[test]
 fn a_failed_world_is_listed_with_its_command_and_exits_1() {
     let _turn = FLIGHTS.lock().unwrap_or_else(|e| e.into_inner());
