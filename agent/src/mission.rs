@@ -1174,7 +1174,7 @@ impl Agent<'_> {
             // --template urban --kills 2`, seeds 2, 12, 14, 18): the step
             // plans on the last region instead, as when IRIS fails; never
             // on a truncated one, which would be larger than the free space.
-            Ok(poly) if region::to_rows(&poly).len() > MAX_ROWS_PER_AGENT => {
+            Ok(poly) if poly.len() > MAX_ROWS_PER_AGENT => {
                 cx.events.push(report::events::StepEvent::RegionFailed {
                     error: format!(
                         "{} rows, more than the {MAX_ROWS_PER_AGENT} a region may send",

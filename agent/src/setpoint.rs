@@ -299,14 +299,11 @@ impl SetpointLoop {
             if !catch_up && flown + 1 == self.ticks {
                 break;
             }
-            // Lockstep: the next tick of this step. Catch-up: the newest
-            // state after this one; one of a later step ends the period
-            // and begins the next planning step.
-            let want = if catch_up {
-                (at.0, at.1 + 1)
-            } else {
-                (p.step, flown + 1)
-            };
+            // The tick after this state's: in lockstep exactly that one
+            // (`at` is `(p.step, flown)` there); in catch-up mode the newest
+            // at or after it, and one of a later step ends the period and
+            // begins the next planning step.
+            let want = (at.0, at.1 + 1);
             match vehicle.state(want, self.state_budget, (every, &mut *action))? {
                 Sensed::Msg(m) => {
                     let skipped = ticks_between(want, (m.step, m.tick), self.ticks);
