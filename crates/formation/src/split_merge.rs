@@ -290,6 +290,29 @@ pub fn merge_decision(
     })
 }
 
+/// Merging at the goal (a departure from the thesis, docs/design-notes.md):
+/// once a group's centre is within `arrived` (m, the mission's goal
+/// tolerance) of the goal, eq. (3-10) cannot hold any more. That group sits
+/// at the end of the overall-centre → goal line, so the overall centre, both
+/// group centres and the goal are nearly collinear: `σ_G1 ≈ σ_G2 ≈ 0`, and
+/// the signs of σ and of the turn are those of tracking noise. The group
+/// that arrived first then holds the goal while the other waits beside it
+/// (the forest with `w_h = 0.5`: the second triangle waited 5 steps beside
+/// the first). At the goal there is nothing left to pass, so the groups
+/// merge when `d_G < merge_distance` (m, see [`merge_range`]) and each sees
+/// the other through free space, whatever their headings. False for
+/// non-finite input.
+pub fn merge_at_goal(
+    groups: &[GroupState; 2],
+    goal: &Vector2<f64>,
+    arrived: f64,
+    merge_distance: f64,
+) -> bool {
+    let at_goal = |g: &GroupState| (g.center - goal).norm() <= arrived;
+    let d_g = (groups[0].center - groups[1].center).norm();
+    groups.iter().any(at_goal) && groups.iter().all(|g| g.sees_other) && d_g < merge_distance
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -565,6 +588,67 @@ mod tests {
             groups[1],
         ];
         assert!(!merge_decision(&hidden, &center, &goal, t));
+    }
+
+    #[test]
+    fn groups_merge_at_the_goal_whatever_their_headings() {
+        let goal = v(17.5, 40.0);
+        let t = merge_range(1.4, 4.0, &triangle(), &triangle());
+        // The forest with w_h = 0.5, step 70: the right triangle sits on the
+        // goal, the left one 2.4 m from it, both in sight of each other.
+        let groups = [
+            GroupState {
+                center: v(17.50, 40.0),
+                heading: deg(95.0),
+                sees_other: true,
+            },
+            GroupState {
+                center: v(16.10, 38.15),
+                heading: deg(70.0),
+                sees_other: true,
+            },
+        ];
+        let overall = (groups[0].center + groups[1].center) / 2.0;
+        // Eq. (3-10) does not merge them: the arrived group is on the line.
+        assert!(!merge_decision(&groups, &overall, &goal, t));
+        assert!(merge_at_goal(&groups, &goal, 0.5, t));
+        // Nobody has arrived yet: only eq. (3-10) decides.
+        let before = [
+            GroupState {
+                center: v(17.5, 38.9),
+                ..groups[0]
+            },
+            groups[1],
+        ];
+        assert!(!merge_at_goal(&before, &goal, 0.5, t));
+        // Out of range, or out of sight: no merge.
+        let far = [
+            groups[0],
+            GroupState {
+                center: v(12.0, 38.0),
+                ..groups[1]
+            },
+        ];
+        assert!(!merge_at_goal(&far, &goal, 0.5, t));
+        let hidden = [
+            groups[0],
+            GroupState {
+                sees_other: false,
+                ..groups[1]
+            },
+        ];
+        assert!(!merge_at_goal(&hidden, &goal, 0.5, t));
+        // A holding group at the goal still merges; NaN never does.
+        let hold = [
+            GroupState {
+                heading: None,
+                ..groups[0]
+            },
+            groups[1],
+        ];
+        assert!(merge_at_goal(&hold, &goal, 0.5, t));
+        assert!(!merge_at_goal(&groups, &goal, 0.5, f64::NAN));
+        assert!(!merge_at_goal(&groups, &v(f64::NAN, 40.0), 0.5, t));
     }
 
     #[test]
