@@ -128,9 +128,6 @@ struct Agent<'a> {
     peers: PeerWatch,
     /// The mission goal (`p.goal` is the own group's goal of the step).
     goal: Vector3<f64>,
-    /// `mission.goal_tolerance` (m): a group whose centre is this close to
-    /// the goal has arrived ([`split_merge::merge_at_goal`]).
-    goal_tolerance: f64,
     /// Every agent's offset in the start formation from its centre.
     slots: BTreeMap<u32, Vector3<f64>>,
     /// CPU time spent inside this step's consensus exchanges (µs).
@@ -330,7 +327,6 @@ pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()
         rejected: BTreeMap::new(),
         peers: PeerWatch::new(0..n as u32, Duration::from_millis(s.comms.peer_timeout_ms)),
         goal: Vector3::from(s.mission.goal),
-        goal_tolerance: s.mission.goal_tolerance,
         slots: start_slots(&s.start_positions()),
         exchange_cpu_us: 0,
         prev_t: None,
@@ -1061,7 +1057,12 @@ impl Agent<'_> {
             // The group's goal, not the aim point of an escape: the other
             // group decides with the same goal.
             merge = split_merge::merge_decision(&groups, &overall, &goal.xy(), d)
-                || split_merge::merge_at_goal(&groups, &goal.xy(), self.goal_tolerance, d);
+                || split_merge::merge_at_goal(
+                    &groups,
+                    &goal.xy(),
+                    self.s.mission.goal_tolerance,
+                    d,
+                );
         }
         cx.busy += t.elapsed();
         Ok((merge, others))
