@@ -5,6 +5,7 @@
 //! `crates/formation`, every agreement from `crates/consensus`. One JSON
 //! line per step on stdout (`report::events::AgentEvent`), logs on stderr.
 
+mod awake;
 mod bench;
 mod mission;
 mod params;

@@ -16,6 +16,7 @@
 //! itself in the agreed loss set, and exits; its UAV hovers (worldsim) and
 //! stays an obstacle.
 
+use crate::awake::AwakeClock;
 use crate::params;
 use crate::peers::PeerWatch;
 use crate::scan::obstacle_points;
@@ -30,7 +31,7 @@ use config::Scenario;
 use consensus::{
     CostRow, DigestFlood, Dissemination, Envelope, Fnv1a, GroupSummary, Header, HyperplaneUnion,
     Inbox, Link, LossFlood, MaxMerge, Membership, PROTOCOL_VERSION, Payload, Phase, RoundCtx,
-    SummaryFlood, SystemClock, run_exchange,
+    SummaryFlood, run_exchange,
 };
 use formation::guide::Mode;
 use formation::nalgebra::{Vector2, Vector3};
@@ -43,6 +44,7 @@ use formation::step::{
 use report::events::{AgentEvent, AgentStep, ExitKind};
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
+use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 /// Group id used in the header of swarm-wide exchanges (Groups phase).
@@ -123,7 +125,8 @@ struct Agent<'a> {
     vehicle: Vehicle,
     setpoints: SetpointLoop,
     inbox: Inbox,
-    clock: SystemClock,
+    /// Timeouts discount this agent's own stalls ([`AwakeClock`]).
+    clock: Rc<AwakeClock>,
     rejected: BTreeMap<String, u64>,
     peers: PeerWatch,
     /// The mission goal (`p.goal` is the own group's goal of the step).
@@ -313,6 +316,12 @@ pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()
     let vehicle = Vehicle::open(&node, id, s.run.mode == config::Mode::Realtime)?;
     let setpoints = SetpointLoop::open(s, &node, id, beacons, params::safety(s))?;
     let planner = params::planner(s);
+    let clock = Rc::new(AwakeClock::new());
+    if !clock.discounts_stalls() {
+        tracing::warn!(
+            "agent {id}: /proc/thread-self/schedstat unreadable: timeouts run on the wall clock"
+        );
+    }
     let mut a = Agent {
         s,
         p: planner.clone(),
@@ -323,9 +332,13 @@ pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()
         vehicle,
         setpoints,
         inbox: Inbox::new(64 * n.max(8)),
-        clock: SystemClock::new(),
+        clock: clock.clone(),
         rejected: BTreeMap::new(),
-        peers: PeerWatch::new(0..n as u32, Duration::from_millis(s.comms.peer_timeout_ms)),
+        peers: PeerWatch::new(
+            0..n as u32,
+            Duration::from_millis(s.comms.peer_timeout_ms),
+            clock,
+        ),
         goal: Vector3::from(s.mission.goal),
         slots: start_slots(&s.start_positions()),
         exchange_cpu_us: 0,
@@ -649,7 +662,7 @@ impl Agent<'_> {
             membership,
             self.s.comms.r_com,
             round_timeout,
-            &self.clock,
+            &*self.clock,
         )
         .map_err(|e| anyhow!("{e}"))?
         .with_patience(patience, &probe)
@@ -698,6 +711,7 @@ impl Agent<'_> {
             return Ok(None);
         }
         let wall = Instant::now();
+        let stalled0 = self.clock.stalled();
         let cpu0 = crate::bench::cpu_us();
         self.exchange_cpu_us = 0;
         let group = swarm.group_of(self.id);
@@ -803,9 +817,15 @@ impl Agent<'_> {
             command = None;
         }
         let target = command.unwrap_or(cx.pos);
+        // A split or merge changes the groups from the next step on: only
+        // one the members share is applied. A member whose rows differed
+        // from the others' (it missed some while starved) decided a split
+        // of its own; applied, it flew alone while the others waited for
+        // it (docs/faults.md).
         let merge = merge && !verdict.diverged();
+        let split = dir.split.as_ref().filter(|_| !verdict.diverged());
         let (mut next, reassign) =
-            next_swarm(&mut cx, swarm, &members, &fd, &dir, merge, &others, &lost);
+            next_swarm(&mut cx, swarm, &members, &fd, split, merge, &others, &lost);
         // After digests that differ, every member that saw them assigns
         // afresh and forgets the group's memory. A member that only missed
         // a digest computed what the others did: it holds this step and
@@ -848,6 +868,7 @@ impl Agent<'_> {
                 / 1e3,
             stage_ms: cx.stage_ms,
             step_wall_ms: wall.elapsed().as_secs_f64() * 1e3,
+            stalled_ms: self.clock.stalled().saturating_sub(stalled0).as_secs_f64() * 1e3,
             round_us: cx.rounds.wall_us,
             round_latency_us: cx.rounds.latency_us,
             disagreements: u32::from(verdict.own_differs),
@@ -1433,7 +1454,7 @@ fn next_swarm(
     swarm: &Swarm,
     members: &[Member],
     fd: &FormationDecision,
-    dir: &DirectionDecision,
+    split: Option<&(Vec<u32>, Vec<u32>)>,
     merge: bool,
     others: &BTreeMap<u32, [f64; 3]>,
     lost: &BTreeSet<u32>,
@@ -1458,7 +1479,7 @@ fn next_swarm(
         .chain(others.keys().copied())
         .collect();
     let mut reassign = false;
-    if let Some((left, right)) = &dir.split {
+    if let Some((left, right)) = split {
         let (l, r): (BTreeSet<u32>, BTreeSet<u32>) = (
             left.iter().copied().collect(),
             right.iter().copied().collect(),

@@ -10,8 +10,10 @@
 //! [`consensus::LossFlood`] so every survivor removes it at the same step.
 
 use bus::Presence;
+use consensus::Clock;
 use std::collections::{BTreeMap, BTreeSet};
-use std::time::{Duration, Instant};
+use std::rc::Rc;
+use std::time::Duration;
 
 /// The agents of `ids` whose node in `mission` is alive (all of them
 /// when the nodes cannot be listed: never give up on a peer for that).
@@ -35,10 +37,13 @@ pub const ABSENT_STEPS: u32 = 3;
 pub const MAX_BACKOFF: u32 = 5;
 
 /// Last time each peer completed a round with this agent, and which
-/// peers missed the last exchange they were expected in.
-#[derive(Debug)]
+/// peers missed the last exchange they were expected in. Times are read
+/// on the agent's clock ([`crate::awake::AwakeClock`] in flight): a
+/// silence is measured while this agent could listen, not while it
+/// waited for a CPU itself.
 pub struct PeerWatch {
-    last_heard: BTreeMap<u32, Instant>,
+    clock: Rc<dyn Clock>,
+    last_heard: BTreeMap<u32, Duration>,
     /// The step in which each peer last completed an exchange.
     heard_step: BTreeMap<u32, u64>,
     /// The current step ([`PeerWatch::begin_step`]).
@@ -46,7 +51,7 @@ pub struct PeerWatch {
     missed: BTreeSet<u32>,
     /// Since when, and for how many steps, each peer has been absent from
     /// the step's agreed view without a break (see [`PeerWatch::suspects`]).
-    absent_since: BTreeMap<u32, (Instant, u32)>,
+    absent_since: BTreeMap<u32, (Duration, u32)>,
     timeout: Duration,
     /// Doublings of the peer timeout now ([`PeerWatch::begin_step`]).
     backoff: u32,
@@ -59,11 +64,29 @@ pub struct PeerWatch {
     late_step: BTreeMap<u32, u64>,
 }
 
+impl std::fmt::Debug for PeerWatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PeerWatch")
+            .field("last_heard", &self.last_heard)
+            .field("step", &self.step)
+            .field("missed", &self.missed)
+            .field("timeout", &self.timeout)
+            .field("backoff", &self.backoff)
+            .finish_non_exhaustive()
+    }
+}
+
 impl PeerWatch {
-    /// Every peer in `ids` counts as heard now (after the start barrier).
-    pub fn new(ids: impl IntoIterator<Item = u32>, timeout: Duration) -> Self {
-        let now = Instant::now();
+    /// Every peer in `ids` counts as heard now (after the start barrier),
+    /// on `clock`.
+    pub fn new(
+        ids: impl IntoIterator<Item = u32>,
+        timeout: Duration,
+        clock: Rc<dyn Clock>,
+    ) -> Self {
+        let now = Duration::from_micros(clock.now_us());
         Self {
+            clock,
             last_heard: ids.into_iter().map(|i| (i, now)).collect(),
             heard_step: BTreeMap::new(),
             step: 0,
@@ -78,9 +101,13 @@ impl PeerWatch {
         }
     }
 
+    fn now(&self) -> Duration {
+        Duration::from_micros(self.clock.now_us())
+    }
+
     /// `ids` completed a round just now.
     pub fn heard(&mut self, ids: impl IntoIterator<Item = u32>) {
-        let now = Instant::now();
+        let now = self.now();
         for i in ids {
             self.last_heard.insert(i, now);
             self.heard_step.insert(i, self.step);
@@ -92,7 +119,7 @@ impl PeerWatch {
     /// left ([`consensus::ExchangeReport::late`]): alive and behind. They
     /// count as heard (not silent) and are waited for again.
     pub fn heard_late(&mut self, ids: impl IntoIterator<Item = u32>) {
-        let now = Instant::now();
+        let now = self.now();
         for i in ids {
             if let Some(t) = self.last_heard.get_mut(&i) {
                 *t = now;
@@ -180,7 +207,7 @@ impl PeerWatch {
     /// Lists the mission's nodes only when `absent` is non-empty (a
     /// directory scan).
     pub fn suspects(&mut self, mission: &Presence, absent: &BTreeSet<u32>) -> BTreeSet<u32> {
-        let now = Instant::now();
+        let now = self.now();
         self.absent_since.retain(|i, _| absent.contains(i));
         for i in absent {
             self.absent_since.entry(*i).or_insert((now, 0)).1 += 1;
@@ -198,10 +225,10 @@ impl PeerWatch {
                 let silent = self
                     .last_heard
                     .get(i)
-                    .is_none_or(|t| t.elapsed() >= self.timeout);
+                    .is_none_or(|t| now.saturating_sub(*t) >= self.timeout);
                 // Behind, not hung: only silence for the timeout counts.
                 let behind = self.late_step.get(i).is_some_and(|k| k + 1 >= self.step);
-                let absent_long = since.elapsed() >= self.timeout && !behind;
+                let absent_long = now.saturating_sub(since) >= self.timeout && !behind;
                 suspect(gone, steps, silent || absent_long)
             })
             .collect()
@@ -223,7 +250,7 @@ mod tests {
     #[test]
     fn a_peer_heard_late_doubles_the_timeout_a_hung_one_does_not() {
         let base = Duration::from_secs(1);
-        let mut w = PeerWatch::new(0..3, base);
+        let mut w = PeerWatch::new(0..3, base, Rc::new(consensus::SystemClock::new()));
         w.begin_step(1, base);
         // Peer 2 misses an exchange and sends nothing: hung, no backoff.
         w.missed([2]);

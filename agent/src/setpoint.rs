@@ -219,6 +219,17 @@ impl SetpointLoop {
             p.fallen.contains(&id) && (dead.contains(&id) || age >= stopped_age)
         };
         let catch_up = vehicle.catches_up();
+        // Catch-up mode: the simulator step whose end ends this period. A
+        // period ends at a simulator step's boundary, the same for every
+        // agent: that of the step in which this agent decided (the first
+        // state it reads after the step's first), not of the step it
+        // sensed in. An agent that planned past a boundary flies the rest
+        // of the simulator step it finds instead of leaving at once: an
+        // agent left one step behind by a stall (agent 2 at 1 % of a core)
+        // otherwise stayed behind for good, flying its full periods while
+        // the others waited for its rows each step and braked, their
+        // setpoint loops idle (a 27 m flight timed out after 400 steps).
+        let mut boundary = p.first.step;
         // The state being answered: the step's first, then each next one.
         let mut owned: Option<SenseMsg> = None;
         for flown in 0u32.. {
@@ -301,15 +312,18 @@ impl SetpointLoop {
             }
             // The tick after this state's: in lockstep exactly that one
             // (`at` is `(p.step, flown)` there); in catch-up mode the newest
-            // at or after it, and one of a later step ends the period and
-            // begins the next planning step.
+            // at or after it, and one of a step after `boundary` ends the
+            // period and begins the next planning step.
             let want = (at.0, at.1 + 1);
             match vehicle.state(want, self.state_budget, (every, &mut *action))? {
                 Sensed::Msg(m) => {
                     let skipped = ticks_between(want, (m.step, m.tick), self.ticks);
                     rec.skipped_ticks = rec.skipped_ticks.saturating_add(skipped);
-                    if catch_up && m.step > p.first.step {
-                        return Ok((PeriodEnd::Next(m), rec));
+                    if catch_up && m.step > boundary {
+                        if flown > 0 {
+                            return Ok((PeriodEnd::Next(m), rec));
+                        }
+                        boundary = m.step;
                     }
                     owned = Some(m);
                 }

@@ -90,6 +90,12 @@ pub struct AgentStep {
     pub stage_ms: [f64; 3],
     /// Wall time of the whole step, sense to command (ms).
     pub step_wall_ms: f64,
+    /// Of `step_wall_ms`, the time the agent's thread waited to run
+    /// (ms): behind other processes in a run queue or throttled by a CPU
+    /// quota (Linux `run_delay`; 0 where it cannot be read). Its
+    /// timeouts discount it (`agent::awake`).
+    #[serde(default)]
+    pub stalled_ms: f64,
     /// Wall time of each consensus round of the step (µs).
     pub round_us: Vec<u64>,
     /// Per round that completed with every neighbour: µs from the latest

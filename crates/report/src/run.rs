@@ -202,6 +202,7 @@ pub(crate) mod tests {
                     planning_cpu_ms: 0.9 + f64::from(id),
                     stage_ms: [0.1, 0.4, 0.5],
                     step_wall_ms: 4.0,
+                    stalled_ms: 0.5,
                     round_us: vec![100, 200],
                     round_latency_us: vec![20, 30],
                     disagreements: 0,
