@@ -249,11 +249,12 @@ impl Verdict {
     }
 
     /// Whether some digest that arrived differs from another: the members
-    /// do not all hold the same decision. The step's merge is then dropped
-    /// by every member that saw it, and with it in the digest a member
-    /// whose merge test differs is seen. A digest that merely did not
-    /// arrive does not drop it: the members that heard it all merge, and
-    /// the one that missed it must merge with them.
+    /// do not all hold the same decision. The step's merge and split are
+    /// then dropped by every member that saw it (with the merge test's
+    /// answer in the digest, a member whose test differs is seen). A
+    /// digest that merely did not arrive drops neither: the members that
+    /// heard it all merge or split, and the one that missed it must do as
+    /// they do.
     fn diverged(&self) -> bool {
         self.own_differs || !self.disagreeing.is_empty()
     }
@@ -1565,7 +1566,7 @@ mod tests {
         assert!(v(true, &[1], &[]).hold());
         // A digest that never arrived: agreement unknown.
         assert!(v(false, &[], &[2]).hold());
-        // Only digests that differ drop the step's merge.
+        // Only digests that differ drop the step's merge and split.
         assert!(!v(false, &[], &[2]).diverged());
         assert!(v(false, &[3], &[]).diverged() && v(true, &[], &[]).diverged());
         assert!(!v(false, &[], &[]).diverged());
