@@ -221,17 +221,25 @@ impl PeerWatch {
             .copied()
             .filter(|i| {
                 let gone = alive.as_ref().is_some_and(|a| !a.contains(i));
-                let (since, steps) = self.absent_since[i];
-                let silent = self
-                    .last_heard
-                    .get(i)
-                    .is_none_or(|t| now.saturating_sub(*t) >= self.timeout);
-                // Behind, not hung: only silence for the timeout counts.
-                let behind = self.late_step.get(i).is_some_and(|k| k + 1 >= self.step);
-                let absent_long = now.saturating_sub(since) >= self.timeout && !behind;
-                suspect(gone, steps, silent || absent_long)
+                suspect(gone, self.absent_since[i].1, self.timed_out(*i, now))
             })
             .collect()
+    }
+
+    /// Whether absent peer `i` has been silent, or absent, for the peer
+    /// timeout at `now` on this agent's clock (a peer heard late, behind
+    /// not hung, only by its silence).
+    fn timed_out(&self, i: u32, now: Duration) -> bool {
+        let silent = self
+            .last_heard
+            .get(&i)
+            .is_none_or(|t| now.saturating_sub(*t) >= self.timeout);
+        let behind = self.late_step.get(&i).is_some_and(|k| k + 1 >= self.step);
+        let absent_long = self
+            .absent_since
+            .get(&i)
+            .is_some_and(|(since, _)| now.saturating_sub(*since) >= self.timeout);
+        silent || (absent_long && !behind)
     }
 }
 
@@ -279,6 +287,35 @@ mod tests {
         // Unknown ids are ignored.
         w.heard_late([9]);
         assert!(!w.step_late.contains(&9));
+    }
+
+    /// A clock set by hand: the agent's awake time.
+    struct Manual(std::cell::Cell<u64>);
+
+    impl Clock for Manual {
+        fn now_us(&self) -> u64 {
+            self.0.get()
+        }
+    }
+
+    #[test]
+    fn silence_is_measured_on_the_agents_clock_not_the_wall_clock() {
+        let base = Duration::from_millis(1);
+        let clock = Rc::new(Manual(std::cell::Cell::new(0)));
+        let mut w = PeerWatch::new(0..3, base, clock.clone());
+        w.begin_step(1, base);
+        w.heard([1, 2]);
+        // Wall time passes while this agent waits for a CPU: its clock
+        // stands still, and nobody has been silent for the timeout.
+        std::thread::sleep(3 * base);
+        assert!(!w.timed_out(2, w.now()));
+        // The same span of awake time: peer 2 has been silent that long.
+        clock.0.set(1_000);
+        assert!(w.timed_out(2, w.now()));
+        assert!(!w.timed_out(2, Duration::from_micros(999)));
+        // Heard again: silent for no time.
+        w.heard([2]);
+        assert!(!w.timed_out(2, w.now()));
     }
 
     #[test]
