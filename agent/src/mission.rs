@@ -752,7 +752,7 @@ impl Agent<'_> {
         let aim = self.memory.escape.plan(step, &members, &goal, &self.p);
         self.aim_events(&mut cx, &aim);
         self.p.goal = aim.point;
-        self.memory.aim = (aim.mode == Mode::Escape).then_some(aim.point);
+        self.memory.aim = (aim.mode != Mode::Direct).then_some(aim.point);
         let dir = step::direction_step(
             &members,
             !swarm.split(),
@@ -891,13 +891,14 @@ impl Agent<'_> {
         }))
     }
 
-    /// The escape's events of this step: it began, it guides, it ended.
+    /// The escape's events of this step: it began, it guides (in escape or
+    /// guided ahead of a stall), it ended.
     fn aim_events(&self, cx: &mut StepCtx, aim: &formation::guide::Aim) {
         use report::events::StepEvent;
         if let Some(since) = aim.entered_since {
             cx.events.push(StepEvent::EscapeBegan { since });
         }
-        if aim.mode == Mode::Escape {
+        if aim.mode != Mode::Direct {
             cx.events.push(StepEvent::Guide {
                 aim: aim.point.into(),
                 path_m: aim.path.as_ref().map(|p| p.length),

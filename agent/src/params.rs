@@ -53,7 +53,7 @@ pub fn planner(s: &Scenario) -> PlannerParams {
 }
 
 /// The dead-end escape's settings (`planner.progress_m`,
-/// `planner.progress_steps`, `planner.map_cell`).
+/// `planner.progress_steps`, `planner.map_cell`, `planner.guide_ahead_m`).
 pub fn escape(s: &Scenario) -> formation::guide::EscapeSettings {
     formation::guide::EscapeSettings {
         progress: formation::guide::ProgressSettings {
@@ -61,6 +61,7 @@ pub fn escape(s: &Scenario) -> formation::guide::EscapeSettings {
             progress_steps: s.planner.progress_steps,
         },
         cell: s.planner.map_cell,
+        guide_ahead: s.planner.guide_ahead_m,
         ..Default::default()
     }
 }

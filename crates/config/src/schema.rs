@@ -199,6 +199,14 @@ pub struct Planner {
     pub progress_steps: u32,
     /// Cell size of the coarse map of the escape, m. Default 0.5.
     pub map_cell: f64,
+    /// Look-ahead of the guide before a stall, m: when the straight way to
+    /// the goal is blocked on the coarse map, at the formation's clearance,
+    /// within this distance, the heading already aims along the guide
+    /// path (docs/design-notes.md); 0 waits for the stall (the thesis's
+    /// direct mode). Default 0: a look-ahead of 4 m (R_det) brings more
+    /// random forests within 1.5 × the ideal time but takes the splits out
+    /// of forest.toml and urban.toml (docs/design-notes.md).
+    pub guide_ahead_m: f64,
 }
 
 impl Default for Planner {
@@ -210,6 +218,7 @@ impl Default for Planner {
             progress_m: 0.5,
             progress_steps: 10,
             map_cell: 0.5,
+            guide_ahead_m: 0.0,
         }
     }
 }

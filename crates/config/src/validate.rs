@@ -179,6 +179,12 @@ fn check_planner_sensing(s: &Scenario) -> Check {
     }
     at_least("planner.angles", p.angles, 4)?;
     positive("planner.progress_m", p.progress_m)?;
+    if !(p.guide_ahead_m >= 0.0 && p.guide_ahead_m.is_finite()) {
+        return fail(
+            "planner.guide_ahead_m",
+            format!("must be finite and ≥ 0, got {:?}", p.guide_ahead_m),
+        );
+    }
     if !(p.map_cell >= 0.05 && p.map_cell <= 5.0) {
         return fail(
             "planner.map_cell",

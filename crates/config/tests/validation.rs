@@ -182,6 +182,19 @@ fn angles_below_4() {
 }
 
 #[test]
+fn guide_ahead_must_be_finite_and_not_negative() {
+    invalid(
+        &with("[planner]\nguide_ahead_m = -1.0\n"),
+        "planner.guide_ahead_m",
+        "must be finite and ≥ 0, got -1.0",
+    );
+    let s = parse(&with("[planner]\nguide_ahead_m = 4.0\n"), "t.toml").unwrap();
+    assert_eq!(s.planner.guide_ahead_m, 4.0);
+    let s = parse(&with(""), "t.toml").unwrap();
+    assert_eq!(s.planner.guide_ahead_m, 0.0, "off by default (the thesis)");
+}
+
+#[test]
 fn negative_weights() {
     for w in ["w_a", "w_d", "w_t", "w_s", "w_r"] {
         invalid(

@@ -220,8 +220,9 @@ pub enum StepEvent {
         /// The step of the last progress.
         since: u64,
     },
-    /// In escape: the heading cost aims at `aim` on a guide path of
-    /// length `path_m` (`None`: no path was found, it aims at the goal).
+    /// In escape, or guided before a stall (`planner.guide_ahead_m`): the
+    /// heading cost aims at `aim` on a guide path of length `path_m`
+    /// (`None`: no path was found, it aims at the goal).
     Guide {
         /// The aim point (m).
         aim: [f64; 3],

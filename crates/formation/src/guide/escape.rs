@@ -27,6 +27,12 @@ pub struct EscapeSettings {
     pub grown_cost: f64,
     /// See [`SearchSettings::trap_cost`].
     pub trap_cost: f64,
+    /// Look-ahead (m) of [`Mode::Guided`]: in direct mode, when the
+    /// straight way from the group centre towards the goal is blocked on
+    /// the map, at the formation's clearance, within this distance, the
+    /// heading aims along the guide path before any stall; `0` waits for
+    /// the stall (the thesis's direct mode).
+    pub guide_ahead: f64,
 }
 
 impl Default for EscapeSettings {
@@ -36,6 +42,7 @@ impl Default for EscapeSettings {
             cell: 0.5,
             grown_cost: SearchSettings::default().grown_cost,
             trap_cost: SearchSettings::default().trap_cost,
+            guide_ahead: 0.0,
         }
     }
 }
@@ -71,6 +78,7 @@ impl Aim {
         eat(match self.mode {
             Mode::Direct => 0,
             Mode::Escape => 1,
+            Mode::Guided => 2,
         });
         for v in self.point.iter() {
             eat(v.to_bits());
@@ -163,7 +171,14 @@ impl Escape {
             left: transition == Transition::Left,
             path: None,
         };
-        if self.monitor.mode() == Mode::Direct {
+        let mode = match self.monitor.mode() {
+            Mode::Direct if self.blocked_ahead(&center.xy(), &goal.xy(), search.clearance) => {
+                Mode::Guided
+            }
+            mode => mode,
+        };
+
+        if mode == Mode::Direct {
             self.path = None;
             return direct(Mode::Direct);
         }
@@ -172,7 +187,11 @@ impl Escape {
             .search_from(&center.xy(), &goal.xy(), &search, self.path.as_ref());
         self.path.clone_from(&found);
         let Some(path) = found else {
-            return direct(Mode::Escape);
+            return direct(if mode == Mode::Guided {
+                Mode::Direct
+            } else {
+                mode
+            });
         };
         let aim: Vector2<f64> = self.map.aim(
             &path,
@@ -183,11 +202,25 @@ impl Escape {
         );
         Aim {
             point: Vector3::new(aim.x, aim.y, goal.z),
-            mode: Mode::Escape,
+            mode,
             entered_since,
             left: false,
             path: Some(path),
         }
+    }
+
+    /// Whether the straight way from `center` towards `goal`, over the
+    /// first [`EscapeSettings::guide_ahead`] metres, crosses a cell within
+    /// `clearance` of an occupied one ([`CoarseMap::line_clear`]); never
+    /// with a look-ahead of 0.
+    fn blocked_ahead(&self, center: &Vector2<f64>, goal: &Vector2<f64>, clearance: f64) -> bool {
+        let ahead = self.settings.guide_ahead;
+        let d = (goal - center).norm();
+        if !(ahead > 0.0 && d > 0.0) {
+            return false;
+        }
+        let to = center + (goal - center) * (ahead / d).min(1.0);
+        !self.map.line_clear(&self.map.grown(clearance), center, &to)
     }
 
     /// After the region consensus of `step`: the merged region is visited
@@ -242,7 +275,14 @@ mod tests {
     }
 
     fn members(center: &Vector3<f64>, p: &PlannerParams) -> Vec<Member> {
-        let pts = u_wall();
+        members_before(&u_wall(), center, p)
+    }
+
+    fn members_before(
+        pts: &[Vector3<f64>],
+        center: &Vector3<f64>,
+        p: &PlannerParams,
+    ) -> Vec<Member> {
         let pos: Vec<Vector3<f64>> = [(-1.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, -1.0)]
             .iter()
             .map(|(dx, dy)| center + Vector3::new(*dx, *dy, 0.0))
@@ -250,7 +290,7 @@ mod tests {
         pos.iter()
             .enumerate()
             .map(|(id, q)| {
-                let rows = step::direction_rows(&pts, q, &pos, p);
+                let rows = step::direction_rows(pts, q, &pos, p);
                 Member {
                     id: id as u32,
                     position: *q,
@@ -310,5 +350,60 @@ mod tests {
         assert!(aim.point.y < c.y - 0.5, "{:?}", aim.point);
         // The way is longer than the straight line by going around an arm.
         assert!(path.length > (goal - c).xy().norm() + 10.0);
+    }
+
+    /// A wall of columns across the way, y = 12, x 9 … 21, seen from a
+    /// group at (15, 9) on its way to (15, 36).
+    fn wall_across() -> Vec<Vector3<f64>> {
+        (0..=60)
+            .flat_map(|k| {
+                (0..5).map(move |h| Vector3::new(9.0 + 0.2 * k as f64, 12.0, 1.3 + 0.1 * h as f64))
+            })
+            .collect()
+    }
+
+    /// With a look-ahead, a group that sees a wall across its straight way
+    /// aims round one of the wall's ends at once, before any stall, the
+    /// same on every member; with none (the thesis) or one shorter than
+    /// the way to the wall, it aims at the goal.
+    #[test]
+    fn a_wall_ahead_is_aimed_round_before_the_group_stalls() {
+        let p = params();
+        let c = Vector3::new(15.0, 9.0, 1.5);
+        let ms = members_before(&wall_across(), &c, &p);
+        let mut shuffled = ms.clone();
+        shuffled.rotate_left(1);
+        let plan = |ahead: f64, ms: &[Member]| {
+            let settings = EscapeSettings {
+                guide_ahead: ahead,
+                ..EscapeSettings::default()
+            };
+            let mut e = Escape::new(settings, &p).unwrap();
+            (e.plan(0, ms, &p.goal, &p), e)
+        };
+        let (thesis, _) = plan(0.0, &ms);
+        assert_eq!(thesis.mode, Mode::Direct);
+        assert_eq!(thesis.point, p.goal);
+        // The wall's cells grown by the clearance begin about 1.5 m ahead.
+        let (short, _) = plan(0.5, &ms);
+        assert_eq!(short.mode, Mode::Direct);
+        let (guided, e) = plan(8.0, &ms);
+        let (other, _) = plan(8.0, &shuffled);
+        assert_eq!(guided, other);
+        assert_eq!(guided.digest(), other.digest());
+        assert_ne!(guided.digest(), thesis.digest());
+        assert_eq!(guided.mode, Mode::Guided);
+        assert_eq!(guided.entered_since, None);
+        assert_eq!(e.mode(), Mode::Direct, "the monitor saw no stall");
+        let path = guided.path.expect("a way round the wall");
+        // The way passes an end of the part of the wall the members see
+        // (within R_det = 4 m: x 11.5 … 18.5) ...
+        assert!(
+            path.cells
+                .iter()
+                .any(|q| (e.map().center(*q).x - 15.0).abs() > 3.5)
+        );
+        // ... and the aim turns off the straight way, towards that end.
+        assert!((guided.point.x - 15.0).abs() > 1.0, "{:?}", guided.point);
     }
 }

@@ -34,8 +34,12 @@ impl Default for ProgressSettings {
 pub enum Mode {
     /// At the goal (the thesis).
     Direct,
-    /// At the guide path's aim point.
+    /// At the guide path's aim point, after a stall.
     Escape,
+    /// At the guide path's aim point before any stall, because the
+    /// straight way is blocked ahead ([`super::EscapeSettings::guide_ahead`]);
+    /// the monitor itself is never in this mode.
+    Guided,
 }
 
 /// What one [`ProgressMonitor::update`] did.
