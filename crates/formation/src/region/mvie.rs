@@ -49,17 +49,19 @@ pub enum MvieObjective {
     LogDet,
     /// clarabel: `max (Π Lⱼⱼ)^{1/D}` with a tree of rotated second-order
     /// cones: only symmetric cones, fewer and cheaper interior-point
-    /// iterations. The default: the flights of `configs/` are tested with
-    /// it.
-    #[default]
+    /// iterations. The reference the barrier method is tested against, and
+    /// its fallback.
     GeoMean,
     /// A dense Newton barrier method on `(L, d)` from a strictly interior
     /// start (`mvie_dense.rs`, FIRI's approach); [`MvieObjective::GeoMean`]
     /// when there is none or the method fails. Same volume within 1e-6
-    /// (tests), 2.5× faster IRIS (BENCHMARKS.md), but not yet the default:
-    /// its regions differ in the last digits, and the corridor-rotate
-    /// flight without the separation filter (knife-edge) then rotates the
-    /// other way and two UAVs touch.
+    /// (tests), 2.5× faster IRIS (BENCHMARKS.md). The default since
+    /// 2026-12-23: before, its last-digit differences sent the knife-edge
+    /// corridor-rotate flight without the separation filter the other way
+    /// round and two UAVs touched; the flights of `configs/` (that one as
+    /// the thesis's planner, `corridor_forces_rotation`) now fly with
+    /// either.
+    #[default]
     Barrier,
 }
 
