@@ -15,6 +15,7 @@ use super::search::{GuidePath, SearchSettings};
 use crate::region::Polytope;
 use crate::step::{self, Member, PlannerParams};
 use nalgebra::{Vector2, Vector3};
+use std::cell::OnceCell;
 
 /// Settings of the escape.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -153,8 +154,15 @@ impl Escape {
             ..SearchSettings::default()
         };
         let dist = (goal - center).norm();
+        // The map's cells within the clearance of an obstacle: made at most
+        // once per step, when a check or the search first needs them (the
+        // traps marked below do not change them).
+        let grown: OnceCell<Vec<bool>> = OnceCell::new();
         let map = &self.map;
-        let clear = || map.line_clear(&map.grown(search.clearance), &center.xy(), &goal.xy());
+        let clear = || {
+            let layer = grown.get_or_init(|| map.grown(search.clearance));
+            map.line_clear(layer, &center.xy(), &goal.xy())
+        };
         let transition = self.monitor.update(step, dist, clear);
         let entered_since = match transition {
             Transition::Entered { since } => {
@@ -171,20 +179,26 @@ impl Escape {
             left: transition == Transition::Left,
             path: None,
         };
+        let layer = || {
+            grown
+                .get_or_init(|| self.map.grown(search.clearance))
+                .as_slice()
+        };
         let mode = match self.monitor.mode() {
-            Mode::Direct if self.blocked_ahead(&center.xy(), &goal.xy(), search.clearance) => {
-                Mode::Guided
-            }
+            Mode::Direct if self.blocked_ahead(&center.xy(), &goal.xy(), layer) => Mode::Guided,
             mode => mode,
         };
-
         if mode == Mode::Direct {
             self.path = None;
             return direct(Mode::Direct);
         }
-        let found = self
-            .map
-            .search_from(&center.xy(), &goal.xy(), &search, self.path.as_ref());
+        let found = self.map.search_through(
+            layer(),
+            &center.xy(),
+            &goal.xy(),
+            &search,
+            self.path.as_ref(),
+        );
         self.path.clone_from(&found);
         let Some(path) = found else {
             return direct(if mode == Mode::Guided {
@@ -210,17 +224,23 @@ impl Escape {
     }
 
     /// Whether the straight way from `center` towards `goal`, over the
-    /// first [`EscapeSettings::guide_ahead`] metres, crosses a cell within
-    /// `clearance` of an occupied one ([`CoarseMap::line_clear`]); never
-    /// with a look-ahead of 0.
-    fn blocked_ahead(&self, center: &Vector2<f64>, goal: &Vector2<f64>, clearance: f64) -> bool {
+    /// first [`EscapeSettings::guide_ahead`] metres, crosses a cell of the
+    /// `grown` layer (cells within the clearance of an occupied one,
+    /// [`CoarseMap::line_clear`]); never with a look-ahead of 0, which
+    /// does not ask for the layer.
+    fn blocked_ahead<'a>(
+        &self,
+        center: &Vector2<f64>,
+        goal: &Vector2<f64>,
+        grown: impl FnOnce() -> &'a [bool],
+    ) -> bool {
         let ahead = self.settings.guide_ahead;
         let d = (goal - center).norm();
         if !(ahead > 0.0 && d > 0.0) {
             return false;
         }
         let to = center + (goal - center) * (ahead / d).min(1.0);
-        !self.map.line_clear(&self.map.grown(clearance), center, &to)
+        !self.map.line_clear(grown(), center, &to)
     }
 
     /// After the region consensus of `step`: the merged region is visited

@@ -107,9 +107,25 @@ impl CoarseMap {
         s: &SearchSettings,
         previous: Option<&GuidePath>,
     ) -> Option<GuidePath> {
+        self.search_through(&self.grown(s.clearance), start, goal, s, previous)
+    }
+
+    /// [`CoarseMap::search_from`] over `grown`, the layer
+    /// [`CoarseMap::grown`] gives for `s.clearance` (for a caller that
+    /// needs the layer itself too); `None` when it is not of this map.
+    pub fn search_through(
+        &self,
+        grown: &[bool],
+        start: &Vector2<f64>,
+        goal: &Vector2<f64>,
+        s: &SearchSettings,
+        previous: Option<&GuidePath>,
+    ) -> Option<GuidePath> {
         let (s0, g0) = (self.cell_of(start)?, self.cell_of(goal)?);
-        let grown = self.grown(s.clearance);
         let (nx, ny) = self.dims();
+        if grown.len() != nx * ny {
+            return None;
+        }
         let (gi, gk) = (g0, self.index(g0));
         let wall = |k: usize| self.is_occupied((k % nx, k / nx));
         let forbidden = |k: usize| wall(k) || (grown[k] && s.grown_cost.is_infinite());
