@@ -427,7 +427,7 @@ fn run_steps<L: Link>(
             max_rows,
             reference: [0.0; 3],
         };
-        let mut hu = HyperplaneUnion::new(own, mode, 1e-9, cap)?;
+        let mut hu = HyperplaneUnion::new(own, mode, consensus::union::DEFAULT_TOL, cap)?;
         let rr = if costs_only {
             ExchangeReport::default()
         } else {

@@ -753,9 +753,12 @@ impl Agent<'_> {
         self.aim_events(&mut cx, &aim);
         self.p.goal = aim.point;
         self.memory.aim = (aim.mode != Mode::Direct).then_some(aim.point);
+        // A group led along a guide path follows it as one: Alg. 3.2
+        // splits only in direct mode (halves that split in a dead end
+        // merged again with fresh memories and stalled anew, forever).
         let dir = step::direction_step(
             &members,
-            !swarm.split(),
+            !swarm.split() && aim.mode == Mode::Direct,
             self.memory.heading,
             aim.mode == Mode::Escape,
             &self.p,
@@ -1225,7 +1228,7 @@ impl Agent<'_> {
         let mut hu = HyperplaneUnion::new(
             &own_rows,
             Dissemination::Delta,
-            1e-9,
+            consensus::union::DEFAULT_TOL,
             consensus::RowCap {
                 max_rows: MAX_ROWS_PER_AGENT * present.len().max(1),
                 reference: seed.point.into(),

@@ -392,6 +392,62 @@ fn alg_3_4_ring_union_is_the_same_canonical_set_everywhere() {
     }
 }
 
+/// Two members' own IRIS rows that differ in the last digits (what two
+/// UAVs facing the same trunk compute): with the default tolerance every
+/// member ends with the same rows bit for bit, both of them kept; with a
+/// tolerance that makes them one row, each member keeps the one it had
+/// first (its own), and their regions differ.
+#[test]
+fn alg_3_4_near_duplicates_leave_every_member_the_same_rows() {
+    let n = 4;
+    let (members, _) = ring(n);
+    let base = [
+        -0.969_747_294_482_147_4,
+        0.0,
+        -0.244_111_009_265_365_66,
+        -24.234_389_094_793_315,
+    ];
+    let near = [
+        base[0] + 1.6e-11,
+        base[1] + 2.5e-16,
+        base[2] + 6.4e-11,
+        base[3] - 2.5e-10,
+    ];
+    let own = |id: u32| {
+        let mut r = vec![[0.0, 0.0, 1.0, 3.0 + f64::from(id)]];
+        r.push(if id == members[0].0 { base } else { near });
+        r
+    };
+    let run = |tol: f64| {
+        let links = Hub::endpoints(&ids(&members), usize::MAX);
+        run_group(
+            &members,
+            100.0,
+            Phase::Region,
+            None,
+            LONG,
+            links,
+            |id, _| HyperplaneUnion::new(&own(id), Dissemination::Delta, tol, CAP).unwrap(),
+        )
+    };
+    let out = run(crate::union::DEFAULT_TOL);
+    let first = out.values().next().unwrap().0.rows().to_vec();
+    assert!(first.contains(&base) && first.contains(&near));
+    for (id, (u, report)) in &out {
+        assert_eq!(u.rows(), first.as_slice(), "agent {id}");
+        assert!(report.missing.is_empty());
+    }
+    let out = run(1e-9);
+    let kept: Vec<bool> = out
+        .values()
+        .map(|(u, _)| u.rows().contains(&base))
+        .collect();
+    assert!(
+        kept.contains(&true) && kept.contains(&false),
+        "with 1e-9 the members keep different rows: {kept:?}"
+    );
+}
+
 fn hostile_plan(seed: u64) -> AdversaryPlan {
     AdversaryPlan {
         seed,

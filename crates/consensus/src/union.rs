@@ -8,7 +8,8 @@
 //! once, and every agent that received the same rows holds bit-identical
 //! rows. Two *different* rows within `tol` of each other are one row, and
 //! which of them is kept is the first to arrive, so such near-duplicates may
-//! leave agents with representatives that differ by at most `tol`.
+//! leave agents with representatives that differ by at most `tol`: the
+//! agents use [`DEFAULT_TOL`] (`0`, exact duplicates only).
 //!
 //! **The row cap** ([`RowCap`]). At most `max_rows` rows are kept. Beyond
 //! that the rows kept are the most constraining ones at a reference point
@@ -33,8 +34,16 @@ use crate::chunk::pack;
 use crate::protocol::{Dissemination, Protocol, Reject};
 use crate::wire::{PLANE_BOUND, Payload};
 
-/// Default duplicate tolerance (max-norm on `[a, b]`).
-pub const DEFAULT_TOL: f64 = 1e-9;
+/// Default duplicate tolerance (max-norm on `[a, b]`): `0`, exact
+/// duplicates only. With any `tol > 0` the representative of two rows
+/// within `tol` is the first to arrive, and agents holding the same rows
+/// may decide differently in the last digits: a 2-UAV group whose own
+/// IRIS rows differed by 2e-11 kept one each, their formation decisions
+/// differed by 3e-11 and the digests by everything (a decision hold,
+/// and a merge the other group applied alone; forest campaign, dense
+/// worlds, seed 86). The exact union is order-independent: every agent
+/// that heard the same rows holds bit-identical ones.
+pub const DEFAULT_TOL: f64 = 0.0;
 
 /// The most rows a [`HyperplaneUnion`] keeps, and the point whose nearest
 /// rows it keeps beyond that (see the module docs).

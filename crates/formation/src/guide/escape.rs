@@ -100,6 +100,10 @@ pub struct Escape {
     monitor: ProgressMonitor,
     /// The guide path of the last step in escape.
     path: Option<GuidePath>,
+    /// The shortest guide path (m) since the guide last made progress,
+    /// and the step of that progress ([`Escape::refuse_stalled_way`]).
+    guide_best: f64,
+    guide_best_step: u64,
 }
 
 impl Escape {
@@ -110,6 +114,8 @@ impl Escape {
             map: CoarseMap::new(p.world_min.xy(), p.world_max.xy(), settings.cell)?,
             monitor: ProgressMonitor::new(settings.progress),
             path: None,
+            guide_best: f64::INFINITY,
+            guide_best_step: 0,
         })
     }
 
@@ -190,15 +196,32 @@ impl Escape {
         };
         if mode == Mode::Direct {
             self.path = None;
+            self.guide_best = f64::INFINITY;
             return direct(Mode::Direct);
         }
-        let found = self.map.search_through(
-            layer(),
-            &center.xy(),
-            &goal.xy(),
-            &search,
-            self.path.as_ref(),
-        );
+        let refused = self.refuse_stalled_way(step, &center.xy(), search.clearance, p);
+        let fresh: Vec<bool>;
+        let layer: &[bool] = if refused {
+            fresh = self.map.grown(search.clearance);
+            &fresh
+        } else {
+            grown.get_or_init(|| self.map.grown(search.clearance))
+        };
+        let mut found =
+            self.map
+                .search_through(layer, &center.xy(), &goal.xy(), &search, self.path.as_ref());
+        if found.is_none() && self.map.forget_refused() > 0 {
+            // No way is left without the refused cells: they are tried again.
+            found = self
+                .map
+                .search_from(&center.xy(), &goal.xy(), &search, self.path.as_ref());
+        }
+        if let Some(f) = &found
+            && f.length < self.guide_best - self.settings.progress.progress_m
+        {
+            self.guide_best = f.length;
+            self.guide_best_step = step;
+        }
         self.path.clone_from(&found);
         let Some(path) = found else {
             return direct(if mode == Mode::Guided {
@@ -221,6 +244,69 @@ impl Escape {
             left: false,
             path: Some(path),
         }
+    }
+
+    /// Learning from a way not taken: when the guide path has not grown
+    /// shorter by `progress_m` in `progress_steps` steps while the group
+    /// follows it, the formation cannot take that way (a gap the map shows
+    /// open at the clearance that the formation does not enter, or that the
+    /// optimisation of §3.6 holds before, step after step). The cells of
+    /// the last path from the one nearest `center` up to `R_det` along it,
+    /// and those within `clearance` of them, beyond `clearance` from
+    /// `center`, are refused
+    /// ([`CoarseMap::refuse`]): the search leads another way, and the
+    /// guide's progress is measured afresh. Returns whether a cell was
+    /// refused.
+    fn refuse_stalled_way(
+        &mut self,
+        step: u64,
+        center: &Vector2<f64>,
+        clearance: f64,
+        p: &PlannerParams,
+    ) -> bool {
+        let s = self.settings.progress;
+        if s.progress_steps == 0
+            || !self.guide_best.is_finite()
+            || step < self.guide_best_step + u64::from(s.progress_steps)
+        {
+            return false;
+        }
+        self.guide_best = f64::INFINITY;
+        let Some(path) = self.path.as_ref() else {
+            return false;
+        };
+        let map = &self.map;
+        let dist = |c: (usize, usize)| (map.center(c) - center).norm();
+        let Some(i0) = (0..path.cells.len())
+            .min_by(|&a, &b| dist(path.cells[a]).total_cmp(&dist(path.cells[b])))
+        else {
+            return false;
+        };
+        // The way is as wide as the formation needs: every cell within the
+        // clearance (at least one cell) of a path cell ahead.
+        let band = clearance.max(map.cell());
+        let k = (band / map.cell()).ceil() as isize;
+        let (nx, ny) = map.dims();
+        let mut along = 0.0;
+        let mut ahead = Vec::new();
+        for w in path.cells[i0..].windows(2) {
+            along += (map.center(w[1]) - map.center(w[0])).norm();
+            if along > p.direction.r_det {
+                break;
+            }
+            let (i, j) = (w[1].0 as isize, w[1].1 as isize);
+            for (a, b) in (-k..=k).flat_map(|dj| (-k..=k).map(move |di| (i + di, j + dj))) {
+                if a < 0 || b < 0 || a >= nx as isize || b >= ny as isize {
+                    continue;
+                }
+                let q = (a as usize, b as usize);
+                let near_path = (map.center(q) - map.center(w[1])).norm() <= band;
+                if near_path && dist(q) > clearance {
+                    ahead.push(q);
+                }
+            }
+        }
+        self.map.refuse(&ahead) > 0
     }
 
     /// Whether the straight way from `center` towards `goal`, over the
@@ -425,5 +511,83 @@ mod tests {
         );
         // ... and the aim turns off the straight way, towards that end.
         assert!((guided.point.x - 15.0).abs() > 1.0, "{:?}", guided.point);
+    }
+
+    /// A group that follows its guide path without getting any nearer
+    /// along it (open ground here, the group held where it stands) refuses
+    /// the way ahead after `progress_steps` more steps, and is led another
+    /// way; the same on every member, whatever the order of their rows; a
+    /// region over the refused cells does not open them again.
+    #[test]
+    fn a_way_the_group_does_not_take_is_refused() {
+        let p = params();
+        let settings = EscapeSettings::default();
+        let steps = u64::from(settings.progress.progress_steps);
+        let mut a = Escape::new(settings, &p).unwrap();
+        let mut b = Escape::new(settings, &p).unwrap();
+        let c = Vector3::new(15.0, 9.0, 1.5);
+        let ms = members_before(&[], &c, &p);
+        let mut shuffled = ms.clone();
+        shuffled.rotate_left(2);
+        let clearance = Escape::clearance(ms.len(), &p);
+        let straight = |path: &GuidePath, e: &Escape| {
+            path.cells
+                .iter()
+                .all(|q| (e.map().center(*q).x - c.x).abs() < 0.5)
+        };
+        let mut first = None;
+        let mut refused_at = None;
+        for step in 0..4 * steps {
+            let aa = a.plan(step, &ms, &p.goal, &p);
+            let ab = b.plan(step, &shuffled, &p.goal, &p);
+            assert_eq!(aa, ab, "step {step}");
+            assert_eq!(a, b, "step {step}");
+            let region = Polytope::from_box(
+                &Vector3::new(c.x - 6.0, c.y - 6.0, 0.0),
+                &Vector3::new(c.x + 6.0, c.y + 6.0, 3.0),
+            );
+            a.visited(step, &region, &c, &p);
+            b.visited(step, &region, &c, &p);
+            let Some(path) = aa.path else {
+                assert_eq!(aa.mode, Mode::Direct, "step {step}");
+                continue;
+            };
+            if first.is_none() {
+                // Escape began: the way is the straight one.
+                assert!(straight(&path, &a), "step {step}");
+                first = Some(step);
+            } else if refused_at.is_none() && !straight(&path, &a) {
+                refused_at = Some(step);
+                let (nx, ny) = a.map().dims();
+                let refused: Vec<(usize, usize)> = (0..ny)
+                    .flat_map(|j| (0..nx).map(move |i| (i, j)))
+                    .filter(|q| a.map().is_refused(*q))
+                    .collect();
+                // The cells refused are the straight way ahead, beyond the
+                // clearance and within R_det of the group ...
+                assert!(!refused.is_empty());
+                for q in &refused {
+                    let d = a.map().center(*q) - c.xy();
+                    assert!(d.x.abs() <= clearance + 0.5 && d.y > 0.0, "{q:?}");
+                    assert!(d.norm() <= p.direction.r_det + clearance + 0.5, "{q:?}");
+                }
+                // ... and the new way passes none of them.
+                assert!(path.cells.iter().all(|q| !a.map().is_refused(*q)));
+            }
+        }
+        let first = first.expect("escape began");
+        assert_eq!(
+            refused_at,
+            Some(first + steps),
+            "refused after a stalled guide"
+        );
+        // A region over the refused cells (the last one covered them all)
+        // left them refused.
+        let (nx, ny) = a.map().dims();
+        assert!(
+            (0..ny)
+                .flat_map(|j| (0..nx).map(move |i| (i, j)))
+                .any(|q| a.map().is_refused(q))
+        );
     }
 }

@@ -42,6 +42,9 @@ pub struct CoarseMap {
     occupied: Vec<bool>,
     visited: Vec<u32>,
     trap: Vec<bool>,
+    /// Cells occupied by [`CoarseMap::refuse`] that nothing was seen in:
+    /// a region does not clear them, [`CoarseMap::forget_refused`] does.
+    refused: Vec<bool>,
 }
 
 impl CoarseMap {
@@ -68,6 +71,7 @@ impl CoarseMap {
             occupied: vec![false; n],
             visited: vec![NEVER; n],
             trap: vec![false; n],
+            refused: vec![false; n],
         })
     }
 
@@ -124,6 +128,7 @@ impl CoarseMap {
         if let Some(c) = self.cell_of(p) {
             let k = self.index(c);
             self.occupied[k] = true;
+            self.refused[k] = false;
         }
     }
 
@@ -168,6 +173,7 @@ impl CoarseMap {
                 if dist(&self.center((i, j))) <= half_diag {
                     let k = self.index((i, j));
                     self.occupied[k] = true;
+                    self.refused[k] = false;
                 }
             }
         }
@@ -272,14 +278,54 @@ impl CoarseMap {
                 let k = self.index((i, j));
                 self.visited[k] = step;
                 let corners = [(-h, -h), (h, -h), (h, h), (-h, h)];
-                if corners
-                    .iter()
-                    .all(|(dx, dy)| inside(&(q + Vector2::new(*dx, *dy))))
+                if !self.refused[k]
+                    && corners
+                        .iter()
+                        .all(|(dx, dy)| inside(&(q + Vector2::new(*dx, *dy))))
                 {
                     self.occupied[k] = false;
                 }
             }
         }
+    }
+
+    /// Occupies `cells` (those outside the map are ignored): a way the
+    /// group was led along and did not take ([`super::Escape`]). A region
+    /// does not clear such a cell, an obstacle seen in it makes it an
+    /// ordinary occupied one. Returns how many cells were newly refused.
+    pub fn refuse(&mut self, cells: &[(usize, usize)]) -> usize {
+        let mut n = 0;
+        for &(i, j) in cells {
+            if i >= self.nx || j >= self.ny {
+                continue;
+            }
+            let k = self.index((i, j));
+            if !self.occupied[k] {
+                self.occupied[k] = true;
+                self.refused[k] = true;
+                n += 1;
+            }
+        }
+        n
+    }
+
+    /// Frees every refused cell (when no way is left without them);
+    /// returns how many there were.
+    pub fn forget_refused(&mut self) -> usize {
+        let mut n = 0;
+        for (o, r) in self.occupied.iter_mut().zip(self.refused.iter_mut()) {
+            if *r {
+                *o = false;
+                *r = false;
+                n += 1;
+            }
+        }
+        n
+    }
+
+    /// Whether cell `c` is refused ([`CoarseMap::refuse`]).
+    pub fn is_refused(&self, c: (usize, usize)) -> bool {
+        self.refused[self.index(c)]
     }
 
     /// Marks every cell visited at or after `since` as a trap: the group
@@ -402,6 +448,27 @@ mod tests {
         m.add_cost_row(&pos, &[f64::INFINITY, 0.0, f64::NAN], &h, &p);
         m.add_cost_row(&Vector3::new(f64::NAN, 0.0, 0.0), &row, &h, &p);
         assert_eq!(m.occupied_count(), 0);
+    }
+
+    #[test]
+    fn refused_cells_stay_until_forgotten_or_seen() {
+        let mut m = map();
+        m.occupy_point(&Vector2::new(1.1, 1.1)); // cell (2, 2), seen
+        assert_eq!(m.refuse(&[(2, 2), (10, 5), (11, 5), (99, 0)]), 2);
+        assert!(m.is_refused((10, 5)) && m.is_occupied((10, 5)));
+        assert!(!m.is_refused((2, 2)) && m.is_occupied((2, 2)));
+        // A region over them does not clear them (it clears a seen cell).
+        m.occupy_point(&Vector2::new(6.1, 2.6)); // cell (12, 5), seen
+        let region = Polytope::from_box(&Vector3::new(3.0, 1.0, 0.0), &Vector3::new(7.0, 4.0, 3.0));
+        m.visit_region(&region, &Vector3::new(5.0, 2.5, 1.5), 10.0, 3);
+        assert!(m.is_occupied((10, 5)) && m.is_occupied((11, 5)));
+        assert!(!m.is_occupied((12, 5)));
+        // An obstacle seen in a refused cell makes it an ordinary one.
+        m.occupy_point(&Vector2::new(5.6, 2.6)); // cell (11, 5)
+        assert!(!m.is_refused((11, 5)));
+        assert_eq!(m.forget_refused(), 1);
+        assert!(!m.is_occupied((10, 5)));
+        assert!(m.is_occupied((11, 5)) && m.is_occupied((2, 2)));
     }
 
     #[test]
