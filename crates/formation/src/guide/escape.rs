@@ -100,10 +100,46 @@ pub struct Escape {
     monitor: ProgressMonitor,
     /// The guide path of the last step in escape.
     path: Option<GuidePath>,
-    /// The shortest guide path (m) since the guide last made progress,
-    /// and the step of that progress ([`Escape::refuse_stalled_way`]).
-    guide_best: f64,
-    guide_best_step: u64,
+    /// Progress along the guide ([`Escape::refuse_stalled_way`]): the last
+    /// step's path length (m), the step the guide last made progress, and
+    /// the shortening gathered since.
+    guide: Option<GuideProgress>,
+}
+
+/// Progress along the guide path: the sum of the path's shortenings from
+/// one step to the next, each counted only when it is at most two step
+/// lengths (a longer change is a re-plan: another way, neither progress
+/// nor loss). A group that follows its path shortens it step by step; one
+/// led back and forth between two ways, or held in place, does not.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct GuideProgress {
+    last: f64,
+    since: u64,
+    gain: f64,
+}
+
+impl GuideProgress {
+    fn new(step: u64, length: f64) -> Self {
+        Self {
+            last: length,
+            since: step,
+            gain: 0.0,
+        }
+    }
+
+    /// Feeds this step's path length; `max_gain` bounds one step's
+    /// shortening, `progress_m` is the shortening that counts as progress.
+    fn update(&mut self, step: u64, length: f64, max_gain: f64, progress_m: f64) {
+        let d = self.last - length;
+        if d > 0.0 && d <= max_gain {
+            self.gain += d;
+        }
+        self.last = length;
+        if self.gain >= progress_m {
+            self.since = step;
+            self.gain = 0.0;
+        }
+    }
 }
 
 impl Escape {
@@ -114,8 +150,7 @@ impl Escape {
             map: CoarseMap::new(p.world_min.xy(), p.world_max.xy(), settings.cell)?,
             monitor: ProgressMonitor::new(settings.progress),
             path: None,
-            guide_best: f64::INFINITY,
-            guide_best_step: 0,
+            guide: None,
         })
     }
 
@@ -196,7 +231,7 @@ impl Escape {
         };
         if mode == Mode::Direct {
             self.path = None;
-            self.guide_best = f64::INFINITY;
+            self.guide = None;
             return direct(Mode::Direct);
         }
         let refused = self.refuse_stalled_way(step, &center.xy(), search.clearance, p);
@@ -216,11 +251,15 @@ impl Escape {
                 .map
                 .search_from(&center.xy(), &goal.xy(), &search, self.path.as_ref());
         }
-        if let Some(f) = &found
-            && f.length < self.guide_best - self.settings.progress.progress_m
-        {
-            self.guide_best = f.length;
-            self.guide_best_step = step;
+        if let Some(f) = &found {
+            let (max_gain, progress_m) = (
+                2.0 * p.direction.step_length,
+                self.settings.progress.progress_m,
+            );
+            match self.guide.as_mut() {
+                Some(g) => g.update(step, f.length, max_gain, progress_m),
+                None => self.guide = Some(GuideProgress::new(step, f.length)),
+            }
         }
         self.path.clone_from(&found);
         let Some(path) = found else {
@@ -248,7 +287,7 @@ impl Escape {
 
     /// Learning from a way not taken: when the guide path has not grown
     /// shorter by `progress_m` in `progress_steps` steps while the group
-    /// follows it, the formation cannot take that way (a gap the map shows
+    /// follows it ([`GuideProgress`]), the formation cannot take that way (a gap the map shows
     /// open at the clearance that the formation does not enter, or that the
     /// optimisation of §3.6 holds before, step after step). The cells of
     /// the last path from the one nearest `center` up to `R_det` along it,
@@ -265,13 +304,11 @@ impl Escape {
         p: &PlannerParams,
     ) -> bool {
         let s = self.settings.progress;
-        if s.progress_steps == 0
-            || !self.guide_best.is_finite()
-            || step < self.guide_best_step + u64::from(s.progress_steps)
-        {
-            return false;
+        match self.guide {
+            Some(g) if s.progress_steps > 0 && step >= g.since + u64::from(s.progress_steps) => {}
+            _ => return false,
         }
-        self.guide_best = f64::INFINITY;
+        self.guide = None;
         let Some(path) = self.path.as_ref() else {
             return false;
         };
@@ -589,5 +626,31 @@ mod tests {
                 .flat_map(|j| (0..nx).map(move |i| (i, j)))
                 .any(|q| a.map().is_refused(q))
         );
+    }
+
+    /// The guide's progress counts a path that shortens step by step, also
+    /// after a re-plan made it longer; a path that flips between two ways,
+    /// or stays as long as it was, never makes progress.
+    #[test]
+    fn guide_progress_follows_the_way_not_the_flips() {
+        let (max_gain, progress_m) = (2.2, 0.5);
+        // Followed: 0.5 m a step, a re-plan 5 m longer at step 3.
+        let mut g = GuideProgress::new(0, 16.6);
+        for (step, len) in [(1, 16.6), (2, 16.6), (3, 21.7), (4, 21.2), (5, 20.7)] {
+            g.update(step, len, max_gain, progress_m);
+        }
+        assert_eq!(g.since, 5, "progress along the new way at steps 4 and 5");
+        g.update(6, 20.7, max_gain, progress_m);
+        assert_eq!(g.since, 5);
+        g.update(7, 20.4, max_gain, progress_m);
+        g.update(8, 20.1, max_gain, progress_m);
+        assert_eq!(g.since, 8, "two small shortenings add up");
+        // Flipping between a short and a long way: no progress.
+        let mut f = GuideProgress::new(0, 10.7);
+        for step in 1..40u64 {
+            let len = if step % 2 == 1 { 60.5 } else { 10.7 };
+            f.update(step, len, max_gain, progress_m);
+        }
+        assert_eq!(f.since, 0);
     }
 }
