@@ -793,7 +793,7 @@ impl Agent<'_> {
         cx.stage_ms[2] = formation_time.as_secs_f64() * 1e3;
         self.memory
             .escape
-            .visited(step, &merged, &dir.center, &self.p);
+            .visited(step, &merged, &dir.center, fd.infeasible, &self.p);
         let mut verdict = self.decision(&mut cx, &fd, prev, &present, (aim.digest(), merge))?;
         // A member whose process is dead commands nothing: its missing
         // digest cannot lead to divergent commands (a kill mid-step must

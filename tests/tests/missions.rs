@@ -232,6 +232,25 @@ fn a_dead_end_is_backed_out_of() {
     assert!(log.contains("\"escape_began\""), "no escape event");
 }
 
+/// A dense random forest (tests/configs/dense-forest-86.toml): the team
+/// splits and merges among 90 trunks with every member holding the same
+/// rows bit for bit, so no step is held for a disagreement and no live
+/// agent is dropped (before the exact union: a one-sided merge, three
+/// agents dropped, deadlock).
+#[test]
+fn a_dense_forest_splits_and_merges_without_a_disagreement() {
+    let run = launch("dense-86", "tests/configs/dense-forest-86.toml", &[]);
+    assert_safe_arrival(&run);
+    assert!(f(&run, "splits") >= 1.0, "{}", run.summary);
+    assert!(f(&run, "merges") >= 1.0, "{}", run.summary);
+    let lost = run.summary["agents_lost"].as_array().expect("agents_lost");
+    assert!(lost.is_empty(), "{}", run.summary);
+    let log = std::fs::read_to_string(run.out.join("agent_steps.jsonl")).unwrap();
+    for kind in ["\"decision_hold\"", "\"apart\"", "\"lost\""] {
+        assert!(!log.contains(kind), "a {kind} event");
+    }
+}
+
 #[test]
 fn corridor_forces_shrinking() {
     let run = launch("shrink", "configs/corridor-shrink.toml", &[]);

@@ -104,6 +104,10 @@ pub struct Escape {
     /// step's path length (m), the step the guide last made progress, and
     /// the shortening gathered since.
     guide: Option<GuideProgress>,
+    /// The first of the consecutive steps up to the last one whose
+    /// formation optimisation found no formation in the merged region
+    /// (the group held, [`Escape::visited`]).
+    held_since: Option<u64>,
 }
 
 /// Progress along the guide path: the sum of the path's shortenings from
@@ -151,6 +155,7 @@ impl Escape {
             monitor: ProgressMonitor::new(settings.progress),
             path: None,
             guide: None,
+            held_since: None,
         })
     }
 
@@ -287,9 +292,12 @@ impl Escape {
 
     /// Learning from a way not taken: when the guide path has not grown
     /// shorter by `progress_m` in `progress_steps` steps while the group
-    /// follows it ([`GuideProgress`]), the formation cannot take that way (a gap the map shows
-    /// open at the clearance that the formation does not enter, or that the
-    /// optimisation of §3.6 holds before, step after step). The cells of
+    /// follows it ([`GuideProgress`]), and the group held at every one of
+    /// those steps (no formation of §3.6 fitted the merged region: a gap
+    /// the map shows open at the clearance that no formation enters), the
+    /// formation cannot take that way. A group that moves but does not get
+    /// on (before a tunnel it will enter after switching shape) is left to
+    /// the planner. The cells of
     /// the last path from the one nearest `center` up to `R_det` along it,
     /// and those within `clearance` of them, beyond `clearance` from
     /// `center`, are refused
@@ -304,9 +312,11 @@ impl Escape {
         p: &PlannerParams,
     ) -> bool {
         let s = self.settings.progress;
-        match self.guide {
-            Some(g) if s.progress_steps > 0 && step >= g.since + u64::from(s.progress_steps) => {}
-            _ => return false,
+        let n = u64::from(s.progress_steps);
+        let stalled = self.guide.is_some_and(|g| step >= g.since + n);
+        let held = self.held_since.is_some_and(|h| step >= h + n);
+        if n == 0 || !stalled || !held {
+            return false;
         }
         self.guide = None;
         let Some(path) = self.path.as_ref() else {
@@ -366,15 +376,23 @@ impl Escape {
         !self.map.line_clear(grown(), center, &to)
     }
 
-    /// After the region consensus of `step`: the merged region is visited
-    /// (and cleared) around the group centre `center`.
+    /// After the region consensus and the optimisation of `step`: the
+    /// merged region is visited (and cleared) around the group centre
+    /// `center`; `held`: no formation fitted the region (the agreed
+    /// decision's `infeasible`), the group holds this step.
     pub fn visited(
         &mut self,
         step: u64,
         region: &Polytope<3>,
         center: &Vector3<f64>,
+        held: bool,
         p: &PlannerParams,
     ) {
+        if held {
+            self.held_since.get_or_insert(step);
+        } else {
+            self.held_since = None;
+        }
         self.map.visit_region(
             region,
             center,
@@ -474,8 +492,8 @@ mod tests {
                 &Vector3::new(c.x - 2.0, c.y - 2.0, 0.0),
                 &Vector3::new(c.x + 2.0, c.y + 2.0, 3.0),
             );
-            a.visited(step, &region, &c, &p);
-            b.visited(step, &region, &c, &p);
+            a.visited(step, &region, &c, false, &p);
+            b.visited(step, &region, &c, false, &p);
             assert_eq!(a, b);
             if aa.entered_since.is_some() {
                 entered = Some(step);
@@ -560,8 +578,6 @@ mod tests {
         let p = params();
         let settings = EscapeSettings::default();
         let steps = u64::from(settings.progress.progress_steps);
-        let mut a = Escape::new(settings, &p).unwrap();
-        let mut b = Escape::new(settings, &p).unwrap();
         let c = Vector3::new(15.0, 9.0, 1.5);
         let ms = members_before(&[], &c, &p);
         let mut shuffled = ms.clone();
@@ -572,47 +588,57 @@ mod tests {
                 .iter()
                 .all(|q| (e.map().center(*q).x - c.x).abs() < 0.5)
         };
-        let mut first = None;
-        let mut refused_at = None;
-        for step in 0..4 * steps {
-            let aa = a.plan(step, &ms, &p.goal, &p);
-            let ab = b.plan(step, &shuffled, &p.goal, &p);
-            assert_eq!(aa, ab, "step {step}");
-            assert_eq!(a, b, "step {step}");
-            let region = Polytope::from_box(
-                &Vector3::new(c.x - 6.0, c.y - 6.0, 0.0),
-                &Vector3::new(c.x + 6.0, c.y + 6.0, 3.0),
-            );
-            a.visited(step, &region, &c, &p);
-            b.visited(step, &region, &c, &p);
-            let Some(path) = aa.path else {
-                assert_eq!(aa.mode, Mode::Direct, "step {step}");
-                continue;
-            };
-            if first.is_none() {
-                // Escape began: the way is the straight one.
-                assert!(straight(&path, &a), "step {step}");
-                first = Some(step);
-            } else if refused_at.is_none() && !straight(&path, &a) {
-                refused_at = Some(step);
-                let (nx, ny) = a.map().dims();
-                let refused: Vec<(usize, usize)> = (0..ny)
-                    .flat_map(|j| (0..nx).map(move |i| (i, j)))
-                    .filter(|q| a.map().is_refused(*q))
-                    .collect();
-                // The cells refused are the straight way ahead, beyond the
-                // clearance and within R_det of the group ...
-                assert!(!refused.is_empty());
-                for q in &refused {
-                    let d = a.map().center(*q) - c.xy();
-                    assert!(d.x.abs() <= clearance + 0.5 && d.y > 0.0, "{q:?}");
-                    assert!(d.norm() <= p.direction.r_det + clearance + 0.5, "{q:?}");
+        let refused_cells = |e: &Escape| -> Vec<(usize, usize)> {
+            let (nx, ny) = e.map().dims();
+            (0..ny)
+                .flat_map(|j| (0..nx).map(move |i| (i, j)))
+                .filter(|q| e.map().is_refused(*q))
+                .collect()
+        };
+        // `held`: no formation fits the region at any step (the group
+        // holds); otherwise it moves, just not on.
+        let fly = |held: bool| {
+            let mut a = Escape::new(settings, &p).unwrap();
+            let mut b = Escape::new(settings, &p).unwrap();
+            let mut first = None;
+            let mut refused_at = None;
+            for step in 0..4 * steps {
+                let aa = a.plan(step, &ms, &p.goal, &p);
+                let ab = b.plan(step, &shuffled, &p.goal, &p);
+                assert_eq!(aa, ab, "step {step}");
+                assert_eq!(a, b, "step {step}");
+                let region = Polytope::from_box(
+                    &Vector3::new(c.x - 6.0, c.y - 6.0, 0.0),
+                    &Vector3::new(c.x + 6.0, c.y + 6.0, 3.0),
+                );
+                a.visited(step, &region, &c, held, &p);
+                b.visited(step, &region, &c, held, &p);
+                let Some(path) = aa.path else {
+                    assert_eq!(aa.mode, Mode::Direct, "step {step}");
+                    continue;
+                };
+                if first.is_none() {
+                    // Escape began: the way is the straight one.
+                    assert!(straight(&path, &a), "step {step}");
+                    first = Some(step);
+                } else if refused_at.is_none() && !straight(&path, &a) {
+                    refused_at = Some(step);
+                    // The cells refused are the straight way ahead, beyond
+                    // the clearance and within R_det of the group ...
+                    let refused = refused_cells(&a);
+                    assert!(!refused.is_empty());
+                    for q in &refused {
+                        let d = a.map().center(*q) - c.xy();
+                        assert!(d.x.abs() <= clearance + 0.5 && d.y > 0.0, "{q:?}");
+                        assert!(d.norm() <= p.direction.r_det + clearance + 0.5, "{q:?}");
+                    }
+                    // ... and the new way passes none of them.
+                    assert!(path.cells.iter().all(|q| !a.map().is_refused(*q)));
                 }
-                // ... and the new way passes none of them.
-                assert!(path.cells.iter().all(|q| !a.map().is_refused(*q)));
             }
-        }
-        let first = first.expect("escape began");
+            (first.expect("escape began"), refused_at, a)
+        };
+        let (first, refused_at, a) = fly(true);
         assert_eq!(
             refused_at,
             Some(first + steps),
@@ -620,12 +646,11 @@ mod tests {
         );
         // A region over the refused cells (the last one covered them all)
         // left them refused.
-        let (nx, ny) = a.map().dims();
-        assert!(
-            (0..ny)
-                .flat_map(|j| (0..nx).map(move |i| (i, j)))
-                .any(|q| a.map().is_refused(q))
-        );
+        assert!(!refused_cells(&a).is_empty());
+        // A group that is not held keeps its way.
+        let (_, refused_at, a) = fly(false);
+        assert_eq!(refused_at, None);
+        assert!(refused_cells(&a).is_empty());
     }
 
     /// The guide's progress counts a path that shortens step by step, also
