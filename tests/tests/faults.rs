@@ -315,8 +315,8 @@ fn forest_under_delay_jitter_and_loss() {
 /// quota, `--throttle`): they keep running, only late. Nobody is dropped,
 /// the goal is reached without contact (recomputed from the files), every
 /// decision flown was the same on every member that flew it (a member
-/// whose digest differed held), and the slowness was real (steps of
-/// seconds).
+/// whose digest differed held), and the slowness was real (the throttled
+/// steps at least twice the flight's unthrottled pace).
 #[test]
 fn slow_agents_under_loss_are_waited_for_not_dropped() {
     if !swarm_tests::is_root() {
@@ -360,13 +360,41 @@ fn slow_agents_under_loss_are_waited_for_not_dropped() {
         .map(|f| f["action"].as_str().unwrap())
         .collect();
     assert_eq!(recorded, ["throttle", "throttle"], "{s}");
-    // Unthrottled, a step of this flight takes 0.1–0.5 s of wall time.
-    let slowest = agent_steps(&run)
-        .iter()
-        .filter(|r| (9..=20).contains(&r["step"].as_u64().unwrap()))
-        .map(|r| r["step_wall_ms"].as_f64().unwrap())
-        .fold(0.0, f64::max);
-    assert!(slowest >= 1000.0, "slowest step {slowest} ms: not slowed");
+    // The slowness was real, judged against the same flight's own pace so
+    // that neither a fast nor a loaded machine moves the bar. Agent 3 is
+    // throttled from step 8 for 15 s of wall time: steps 9..=14 lie inside
+    // that window even at 2.5 s per step. Agent 5's window (step 30, 15 s)
+    // is over by step 50 at the throttled pace of 0.6–1.3 s per step. The
+    // step time is the slowest member's (`step_wall_ms`, max per step).
+    let steps = agent_steps(&run);
+    let slowest_of = |keep: &dyn Fn(u64) -> bool| -> Vec<f64> {
+        let mut by_step: BTreeMap<u64, f64> = BTreeMap::new();
+        for r in &steps {
+            let k = r["step"].as_u64().unwrap();
+            if keep(k) {
+                let w = r["step_wall_ms"].as_f64().unwrap();
+                let e = by_step.entry(k).or_insert(0.0);
+                *e = e.max(w);
+            }
+        }
+        by_step.into_values().collect()
+    };
+    let median = |mut v: Vec<f64>| -> f64 {
+        assert!(!v.is_empty(), "no steps in the window");
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let throttled = slowest_of(&|k| (9..=14).contains(&k));
+    let slowest = throttled.iter().copied().fold(0.0, f64::max);
+    let throttled = median(throttled);
+    let free = median(slowest_of(&|k| k >= 50));
+    assert!(
+        throttled >= 2.0 * free,
+        "median step {throttled} ms throttled against {free} ms free: not slowed"
+    );
+    // Slower than the fixed round timeout of the config (200 ms) twice
+    // over: a timeout that did not follow the pace would have dropped it.
+    assert!(slowest >= 400.0, "slowest step {slowest} ms: not slowed");
 }
 
 /// Slow is not dead in real time either (issue 16): with worldsim on the
