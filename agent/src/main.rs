@@ -50,6 +50,11 @@ pub struct Args {
     /// Repeatable.
     #[arg(long, value_name = "ENDPOINT")]
     pub zenoh_connect: Vec<String>,
+    /// Fault injection (`launcher run --diverge ID@merge`): at the first
+    /// step whose merge test says merge, report a decision digest other
+    /// than the one computed, as a member whose decision differs would.
+    #[arg(long)]
+    pub diverge_at_merge: bool,
 }
 
 fn main() -> ExitCode {
@@ -113,5 +118,8 @@ fn run(args: &Args) -> Result<()> {
         scenario.mission.uavs,
         opts.transport
     );
-    mission::fly(&scenario, args.id, &args.mission_id, &opts)
+    let injected = mission::Injected {
+        diverge_at_merge: args.diverge_at_merge,
+    };
+    mission::fly(&scenario, args.id, &args.mission_id, &opts, injected)
 }

@@ -98,6 +98,51 @@ struct Swarm {
     /// as a group of their own, so the groups aim at separate points
     /// ([`Agent::group_goal`]).
     apart: BTreeSet<u32>,
+    /// The two groups a merge made this group of, until the merge is
+    /// checked (empty: no merge to check). A merge is decided by each
+    /// group on its own: a group whose decision digests differed drops
+    /// it while the other applies it. So the merged group floods its
+    /// summary once more the next step ([`Agent::merge_test`]); a summary
+    /// of another group means that group did not merge. The check ends
+    /// at a step every member of the merged group was present in.
+    merged_from: Vec<BTreeSet<u32>>,
+}
+
+/// What the merge test (Alg. 3.3) changes in the groups from the next
+/// step on. Part of the decision digest; dropped when the digests differ.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum GroupChange {
+    /// The groups stay as they are.
+    Keep,
+    /// Two groups merge into one (or a merged group whose other half did
+    /// not merge merges again, with it, when the test still says so).
+    Merge,
+    /// The other half of a merge did not merge and the test no longer
+    /// says merge: the two groups of before come back
+    /// ([`report::events::StepEvent::MergeUndone`]).
+    Unmerge,
+}
+
+impl GroupChange {
+    /// The change Alg. 3.3's answer on two group summaries makes: for a
+    /// merged group in its check ([`Swarm::merged_from`]), whose other
+    /// half did not merge, "merge" keeps the merge and "no merge" undoes
+    /// it.
+    fn of(checking: bool, merge: bool) -> Self {
+        match (checking, merge) {
+            (_, true) => Self::Merge,
+            (true, false) => Self::Unmerge,
+            (false, false) => Self::Keep,
+        }
+    }
+
+    fn code(self) -> u64 {
+        match self {
+            Self::Keep => 0,
+            Self::Merge => 1,
+            Self::Unmerge => 2,
+        }
+    }
 }
 
 impl Swarm {
@@ -110,6 +155,62 @@ impl Swarm {
     }
     fn split(&self) -> bool {
         self.groups.len() > 1
+    }
+    /// Whether the own group was made by a merge that is not checked yet
+    /// (see [`Swarm::merged_from`]).
+    fn checking_merge(&self) -> bool {
+        !self.merged_from.is_empty()
+    }
+
+    /// The groups from the next step on after the own group `own` decided
+    /// a split (Alg. 3.2) or a change of [`GroupChange`] (Alg. 3.3, and the
+    /// check of [`Swarm::merged_from`]); `all_present`: every member of
+    /// `own` was present this step. Pushes the event; returns whether the
+    /// group changed (the next step assigns afresh).
+    fn change_groups(
+        &mut self,
+        own: &BTreeSet<u32>,
+        all_present: bool,
+        split: Option<&(Vec<u32>, Vec<u32>)>,
+        change: GroupChange,
+        events: &mut Vec<report::events::StepEvent>,
+    ) -> bool {
+        use report::events::StepEvent;
+        let before = self.merged_from.clone();
+        // A merge is checked until a step every member was present in.
+        if all_present {
+            self.merged_from.clear();
+        }
+        if let Some((left, right)) = split {
+            self.groups.retain(|g| g != own);
+            self.groups.push(left.iter().copied().collect());
+            self.groups.push(right.iter().copied().collect());
+            self.groups.sort();
+            events.push(StepEvent::Split);
+            return true;
+        }
+        match change {
+            GroupChange::Keep => false,
+            GroupChange::Merge => {
+                if self.split() {
+                    self.merged_from = self.groups.clone();
+                    events.push(StepEvent::Merge);
+                } else {
+                    // A check: the other half merges now; checked again
+                    // next step.
+                    self.merged_from = before;
+                }
+                self.groups = vec![self.groups.iter().flatten().copied().collect()];
+                true
+            }
+            GroupChange::Unmerge if before.len() == 2 => {
+                self.groups = before;
+                self.merged_from.clear();
+                events.push(StepEvent::MergeUndone);
+                true
+            }
+            GroupChange::Unmerge => false,
+        }
     }
 }
 
@@ -162,6 +263,21 @@ struct Agent<'a> {
     faults: Option<bus::impair::FaultCounters>,
     /// Drops already reported in an earlier step's record.
     link_dropped: u64,
+    /// Faults injected into this agent's own decisions (`launcher run
+    /// --diverge`); none in a normal flight.
+    injected: Injected,
+}
+
+/// Faults an agent injects into its own decisions, for tests of the
+/// protocol's answer to a member whose decision differs (a flipped bit,
+/// floating-point drift): `launcher run --diverge ID@merge`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Injected {
+    /// At the first step whose merge test says merge, report a decision
+    /// digest other than the one computed: the own group's digests
+    /// differ, so it holds and drops the merge while the other group
+    /// applies it.
+    pub diverge_at_merge: bool,
 }
 
 /// See [`Agent::memory`].
@@ -296,7 +412,13 @@ impl StepCtx {
 
 /// Runs the mission for agent `id` on the transport of `opts` until
 /// worldsim stops or SIGTERM.
-pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()> {
+pub fn fly(
+    s: &Scenario,
+    id: u32,
+    mission: &str,
+    opts: &BusOptions,
+    injected: Injected,
+) -> Result<()> {
     let n = s.mission.uavs;
     let node = Bus::open(mission, NodeRole::Agent(id), opts)
         .map_err(|e| anyhow!("opening the mission on {}: {e}", opts.transport))?;
@@ -352,6 +474,7 @@ pub fn fly(s: &Scenario, id: u32, mission: &str, opts: &BusOptions) -> Result<()
         faults,
         link_dropped: 0,
         rtt: consensus::Pace::new(RESEND_FACTOR),
+        injected,
     };
     let exit = match a.run() {
         Ok(r) => r,
@@ -524,6 +647,7 @@ impl Agent<'_> {
             present: positions.keys().copied().collect(),
             fallen: BTreeMap::new(),
             apart: BTreeSet::new(),
+            merged_from: Vec::new(),
             positions,
         };
         let mut formation: Option<FormationState> = None;
@@ -758,13 +882,13 @@ impl Agent<'_> {
         // merged again with fresh memories and stalled anew, forever).
         let dir = step::direction_step(
             &members,
-            !swarm.split() && aim.mode == Mode::Direct,
+            !swarm.split() && !swarm.checking_merge() && aim.mode == Mode::Direct,
             self.memory.heading,
             aim.mode == Mode::Escape,
             &self.p,
         );
         cx.busy += t.elapsed();
-        let (merge, others) = self.merge_test(&mut cx, swarm, &members, &dir, prev, &goal)?;
+        let (change, others) = self.merge_test(&mut cx, swarm, &members, &dir, prev, &goal)?;
         let mut keep_out: Vec<[f64; 3]> = others.values().copied().collect();
         let near = 2.0 * self.p.direction.r_det;
         for (p, t) in swarm.fallen.values() {
@@ -794,7 +918,7 @@ impl Agent<'_> {
         self.memory
             .escape
             .visited(step, &merged, &dir.center, fd.infeasible, &self.p);
-        let mut verdict = self.decision(&mut cx, &fd, prev, &present, (aim.digest(), merge))?;
+        let mut verdict = self.decision(&mut cx, &fd, prev, &present, (aim.digest(), change))?;
         // A member whose process is dead commands nothing: its missing
         // digest cannot lead to divergent commands (a kill mid-step must
         // not hold the survivors).
@@ -826,10 +950,14 @@ impl Agent<'_> {
         // from the others' (it missed some while starved) decided a split
         // of its own; applied, it flew alone while the others waited for
         // it (docs/faults.md).
-        let merge = merge && !verdict.diverged();
+        let change = if verdict.diverged() {
+            GroupChange::Keep
+        } else {
+            change
+        };
         let split = dir.split.as_ref().filter(|_| !verdict.diverged());
         let (mut next, reassign) =
-            next_swarm(&mut cx, swarm, &members, &fd, split, merge, &others, &lost);
+            next_swarm(&mut cx, swarm, &members, &fd, split, change, &others, &lost);
         // After digests that differ, every member that saw them assigns
         // afresh and forgets the group's memory. A member that only missed
         // a digest computed what the others did: it holds this step and
@@ -840,8 +968,8 @@ impl Agent<'_> {
         let reassign = reassign || verdict.diverged();
         next.apart.extend(apart);
         self.memory.heading = dir.heading.or(self.memory.heading);
-        if (merge && dir.split.is_none()) || verdict.diverged() {
-            // The two groups' memories differ (a merge), or some member's
+        if (change != GroupChange::Keep && dir.split.is_none()) || verdict.diverged() {
+            // The two groups' memories differ (a merge, or one undone), or some member's
             // memory or decision differed from the others' (it missed a
             // row, say): start afresh, the same on every member that saw
             // the same digests.
@@ -1017,7 +1145,17 @@ impl Agent<'_> {
     }
 
     /// Merge test (Alg. 3.3): both groups' summaries over the whole swarm.
-    /// Returns the decision and the other group's members with positions.
+    /// Returns the change of groups and the other group's members with
+    /// positions.
+    ///
+    /// A merged group whose merge is not checked yet
+    /// ([`Swarm::merged_from`]) floods its summary too. When a summary of a
+    /// group made of its other half arrives, that half did not merge (its
+    /// digests differed at the merge step, so it dropped the merge): the
+    /// test runs again on the two summaries, which the other half tests
+    /// with as well, so both reach the same answer. Merge: the merged
+    /// group stays, and the other half now merges. No merge: the two
+    /// groups of before come back.
     fn merge_test(
         &mut self,
         cx: &mut StepCtx,
@@ -1026,16 +1164,29 @@ impl Agent<'_> {
         dir: &DirectionDecision,
         prev: Option<&FormationState>,
         goal: &Vector3<f64>,
-    ) -> Result<(bool, BTreeMap<u32, [f64; 3]>)> {
+    ) -> Result<(GroupChange, BTreeMap<u32, [f64; 3]>)> {
         let mut others: BTreeMap<u32, [f64; 3]> = BTreeMap::new();
-        if !swarm.split() {
-            return Ok((false, others));
+        let checking = swarm.checking_merge();
+        if !swarm.split() && !checking {
+            return Ok((GroupChange::Keep, others));
         }
         // The summary names the group after its smallest *present* member
         // (the flood checks that), which is the group id unless that member
         // is missing this step.
         let own_id = members.first().map(|m| m.id).unwrap_or(cx.me);
-        let sees_other = self.sees_other_group(swarm, &cx.group, members, prev);
+        // The side this agent's group is of: in a check, the half it came
+        // from (the other half is where the other group would be).
+        let side = if checking {
+            swarm
+                .merged_from
+                .iter()
+                .find(|g| g.contains(&cx.me))
+                .cloned()
+                .unwrap_or_else(|| cx.group.clone())
+        } else {
+            cx.group.clone()
+        };
+        let sees_other = self.sees_other_group(swarm, &side, members, prev);
         let own = GroupSummary {
             group: own_id,
             members: members.iter().map(|m| m.id).collect(),
@@ -1043,6 +1194,7 @@ impl Agent<'_> {
             heading: dir.heading,
             positions: members.iter().map(|m| m.position.into()).collect(),
             sees_other,
+            lattice: prev.map_or(self.p.preferred, |f| f.kind) == ShapeKind::Lattice,
         };
         let all: BTreeMap<u32, [f64; 3]> = swarm
             .positions
@@ -1055,47 +1207,72 @@ impl Agent<'_> {
         self.exchange(header, &Membership::new(all), &mut flood, cx)?;
         let t = Instant::now();
         let known = flood.known();
-        for g in known.values().filter(|g| g.group != own_id) {
+        let own_members: BTreeSet<u32> = members.iter().map(|m| m.id).collect();
+        // In a check only a group with no member present here is another
+        // group (a member of the own group that missed a row names the
+        // own group after another member).
+        let other_group = |g: &&GroupSummary| {
+            g.group != own_id && (!checking || g.members.iter().all(|m| !own_members.contains(m)))
+        };
+        for g in known.values().filter(other_group) {
             for (id, p) in g.members.iter().zip(&g.positions) {
                 others.insert(*id, *p);
             }
         }
-        let mut merge = false;
-        if known.len() == 2 {
-            let g: Vec<&GroupSummary> = known.values().collect();
-            let outline = |s: &GroupSummary| self.merge_outline(prev, s.members.len());
-            let state = |s: &GroupSummary| GroupState {
-                center: Vector2::new(s.center[0], s.center[1]),
-                heading: s.heading,
-                sees_other: s.sees_other,
-            };
-            let total: f64 = g.iter().map(|s| s.members.len() as f64).sum();
-            let overall = g.iter().fold(Vector2::zeros(), |c, s| {
-                c + Vector2::new(s.center[0], s.center[1]) * (s.members.len() as f64 / total)
-            });
-            let d = split_merge::merge_range(
-                self.p.s_pref,
-                self.p.direction.r_det,
-                &outline(g[0]),
-                &outline(g[1]),
-            );
-            let groups = [state(g[0]), state(g[1])];
-            // The group's goal, not the aim point of an escape: the other
-            // group decides with the same goal.
-            merge = split_merge::merge_decision(&groups, &overall, &goal.xy(), d)
-                || split_merge::merge_at_goal(
-                    &groups,
-                    &goal.xy(),
-                    self.s.mission.goal_tolerance,
-                    d,
-                );
+        let tested: Vec<&GroupSummary> = if checking {
+            known
+                .values()
+                .filter(|g| g.group == own_id || other_group(g))
+                .collect()
+        } else {
+            known.values().collect()
+        };
+        let mut change = GroupChange::Keep;
+        if tested.len() == 2 {
+            change = GroupChange::of(checking, self.merge_answer([tested[0], tested[1]], goal));
         }
         cx.busy += t.elapsed();
-        Ok((merge, others))
+        Ok((change, others))
     }
 
-    /// The outline the merge test gives a group of `members` UAVs: the
-    /// shape flown last step (the preferred one at first) at s_pref.
+    /// Alg. 3.3's answer for two group summaries: merge (eq. 3-9, 3-10, or
+    /// both at the goal). It reads nothing but the summaries and the
+    /// mission's parameters, so both groups reach the same answer.
+    fn merge_answer(&self, g: [&GroupSummary; 2], goal: &Vector3<f64>) -> bool {
+        let outline = |s: &GroupSummary| GroupOutline {
+            kind: if s.lattice {
+                ShapeKind::Lattice
+            } else {
+                ShapeKind::Polygon
+            },
+            members: s.members.len(),
+            size: self.p.s_pref,
+        };
+        let state = |s: &GroupSummary| GroupState {
+            center: Vector2::new(s.center[0], s.center[1]),
+            heading: s.heading,
+            sees_other: s.sees_other,
+        };
+        let total: f64 = g.iter().map(|s| s.members.len() as f64).sum();
+        let overall = g.iter().fold(Vector2::zeros(), |c, s| {
+            c + Vector2::new(s.center[0], s.center[1]) * (s.members.len() as f64 / total)
+        });
+        let d = split_merge::merge_range(
+            self.p.s_pref,
+            self.p.direction.r_det,
+            &outline(g[0]),
+            &outline(g[1]),
+        );
+        let groups = [state(g[0]), state(g[1])];
+        // The group's goal, not the aim point of an escape: the other
+        // group decides with the same goal.
+        split_merge::merge_decision(&groups, &overall, &goal.xy(), d)
+            || split_merge::merge_at_goal(&groups, &goal.xy(), self.s.mission.goal_tolerance, d)
+    }
+
+    /// The outline the line-of-sight test gives the other group of
+    /// `members` UAVs: the shape this group flew last step (the preferred
+    /// one at first) at s_pref.
     fn merge_outline(&self, prev: Option<&FormationState>, members: usize) -> GroupOutline {
         GroupOutline {
             kind: prev.map(|f| f.kind).unwrap_or(self.p.preferred),
@@ -1260,7 +1437,7 @@ impl Agent<'_> {
         fd: &FormationDecision,
         prev: Option<&FormationState>,
         present: &Membership,
-        (memory_digest, merge): (u64, bool),
+        (memory_digest, change): (u64, GroupChange),
     ) -> Result<Verdict> {
         if fd.infeasible {
             cx.events.push(report::events::StepEvent::Hold);
@@ -1284,7 +1461,16 @@ impl Agent<'_> {
         // summaries (it missed a flood under load) must not merge alone
         // (forest, 2 % loss, a loaded host: one member merged, its group
         // did not, and each side later dropped the other).
-        h = h.u64(u64::from(merge));
+        h = h.u64(change.code());
+        if self.injected.diverge_at_merge && change == GroupChange::Merge {
+            self.injected.diverge_at_merge = false;
+            tracing::warn!(
+                "agent {}: injected fault: a decision digest other than the computed one at step {}",
+                cx.me,
+                cx.step
+            );
+            h = h.u64(0xd1e5);
+        }
         for (id, t) in &fd.targets {
             h = h.u64(u64::from(*id)).f64s(t.as_slice());
         }
@@ -1460,7 +1646,7 @@ fn next_swarm(
     members: &[Member],
     fd: &FormationDecision,
     split: Option<&(Vec<u32>, Vec<u32>)>,
-    merge: bool,
+    change: GroupChange,
     others: &BTreeMap<u32, [f64; 3]>,
     lost: &BTreeSet<u32>,
 ) -> (Swarm, bool) {
@@ -1483,29 +1669,20 @@ fn next_swarm(
         .map(|m| m.id)
         .chain(others.keys().copied())
         .collect();
-    let mut reassign = false;
-    if let Some((left, right)) = split {
-        let (l, r): (BTreeSet<u32>, BTreeSet<u32>) = (
-            left.iter().copied().collect(),
-            right.iter().copied().collect(),
-        );
-        next.groups.retain(|g| *g != cx.group);
-        next.groups.push(l);
-        next.groups.push(r);
-        next.groups.sort();
-        cx.events.push(report::events::StepEvent::Split);
-        reassign = true;
-    } else if merge {
-        let all: BTreeSet<u32> = next.groups.iter().flatten().copied().collect();
-        next.groups = vec![all];
-        cx.events.push(report::events::StepEvent::Merge);
-        reassign = true;
-    }
+    let all_present = members.len() == cx.group.len();
+    let mut reassign = next.change_groups(&cx.group, all_present, split, change, &mut cx.events);
     if !lost.is_empty() {
         for g in &mut next.groups {
             g.retain(|i| !lost.contains(i));
         }
         next.groups.retain(|g| !g.is_empty());
+        for g in &mut next.merged_from {
+            g.retain(|i| !lost.contains(i));
+        }
+        next.merged_from.retain(|g| !g.is_empty());
+        if next.merged_from.len() < 2 {
+            next.merged_from.clear();
+        }
         next.live.retain(|i| !lost.contains(i));
         next.present.retain(|i| !lost.contains(i));
         for i in lost {
@@ -1551,6 +1728,98 @@ mod tests {
         // A last region (with an obstacle's plane x ≤ 3.5): it is kept.
         let last = vec![[1.0, 0.0, 0.0, 3.5], [-1.0, 0.0, 0.0, 0.0]];
         assert_eq!(region_fallback(&last, &p), last);
+    }
+
+    fn swarm_of(groups: &[&BTreeSet<u32>]) -> Swarm {
+        let live: BTreeSet<u32> = groups.iter().copied().flatten().copied().collect();
+        let at: BTreeMap<u32, [f64; 3]> = live.iter().map(|i| (*i, [0.0; 3])).collect();
+        Swarm {
+            live: live.clone(),
+            groups: groups.iter().map(|g| (*g).clone()).collect(),
+            positions: at.clone(),
+            targets: at,
+            present: live,
+            fallen: BTreeMap::new(),
+            apart: BTreeSet::new(),
+            merged_from: Vec::new(),
+        }
+    }
+
+    /// The hole this closes (issue 16): at a merge, the digests of group
+    /// {3, 4, 5} differed, so it dropped the merge that {0, 1, 2}
+    /// applied; each side then took the other for silent and dropped it
+    /// alive. Now the merged side checks the merge the next step, on the
+    /// same two summaries the other side tests, and after that step both
+    /// sides hold the same groups, whichever the answer.
+    #[test]
+    fn a_merge_one_half_dropped_is_checked_and_both_halves_agree_again() {
+        use report::events::StepEvent;
+        let a: BTreeSet<u32> = [0, 1, 2].into();
+        let b: BTreeSet<u32> = [3, 4, 5].into();
+        let all: BTreeSet<u32> = a.union(&b).copied().collect();
+        let mut ev = Vec::new();
+        // Step k: a merges; b's digests differed, so b keeps its groups.
+        let (mut va, mut vb) = (swarm_of(&[&a, &b]), swarm_of(&[&a, &b]));
+        assert!(va.change_groups(&a, true, None, GroupChange::Merge, &mut ev));
+        assert!(!vb.change_groups(&b, true, None, GroupChange::Keep, &mut ev));
+        assert_eq!(ev, [StepEvent::Merge]);
+        assert_eq!(
+            (va.groups.clone(), va.merged_from.clone()),
+            (vec![all.clone()], vec![a.clone(), b.clone()])
+        );
+        assert_eq!(vb.groups, [a.clone(), b.clone()]);
+        assert!(!vb.checking_merge());
+        for merge in [true, false] {
+            // Step k+1: a is checking, b's rows missing from its round
+            // (b runs its own); b is split. Both test the same summaries.
+            let (mut ca, mut cb) = (va.clone(), vb.clone());
+            let mut ev = Vec::new();
+            let to_a = GroupChange::of(ca.checking_merge(), merge);
+            let to_b = GroupChange::of(cb.checking_merge(), merge);
+            assert!(ca.change_groups(&all, false, None, to_a, &mut ev));
+            assert_eq!(cb.change_groups(&b, true, None, to_b, &mut ev), merge);
+            assert_eq!(ca.groups, cb.groups, "merge {merge}");
+            if merge {
+                // b merged now, a merged still: both check next step,
+                // where everyone is present and the check ends.
+                assert_eq!(ev, [StepEvent::Merge]);
+                assert_eq!(ca.merged_from, cb.merged_from);
+                for v in [&mut ca, &mut cb] {
+                    assert!(!v.change_groups(&all, true, None, GroupChange::Keep, &mut ev));
+                    assert!(!v.checking_merge());
+                }
+            } else {
+                assert_eq!(ev, [StepEvent::MergeUndone]);
+                assert_eq!(ca.groups, [a.clone(), b.clone()]);
+                assert!(!ca.checking_merge() && !cb.checking_merge());
+            }
+        }
+    }
+
+    /// A merge both halves applied: the check ends at the first step every
+    /// member is present in, and not before.
+    #[test]
+    fn a_merge_is_checked_until_everyone_was_present() {
+        let a: BTreeSet<u32> = [0, 1].into();
+        let b: BTreeSet<u32> = [2, 3].into();
+        let all: BTreeSet<u32> = a.union(&b).copied().collect();
+        let mut v = swarm_of(&[&a, &b]);
+        let mut ev = Vec::new();
+        v.change_groups(&a, true, None, GroupChange::Merge, &mut ev);
+        // A member's row missed the step: still checking.
+        assert!(!v.change_groups(&all, false, None, GroupChange::Keep, &mut ev));
+        assert!(v.checking_merge());
+        assert!(!v.change_groups(&all, true, None, GroupChange::Keep, &mut ev));
+        assert!(!v.checking_merge());
+        assert_eq!(v.groups, [all]);
+        // No check left to undo: an undo changes nothing.
+        assert!(!v.change_groups(
+            &v.groups[0].clone(),
+            true,
+            None,
+            GroupChange::Unmerge,
+            &mut ev
+        ));
     }
 
     /// Issue 16: only a step whose digests all arrived and all agree is

@@ -16,7 +16,7 @@ pub struct Cli {
 #[derive(Subcommand)]
 pub enum Command {
     /// Fly a mission: worldsim + one agent process per UAV.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Check a scenario file and print what it describes.
     Validate(ValidateArgs),
     /// Benchmarks: consensus rounds (iceoryx2 vs sockets vs one hop) and
@@ -111,6 +111,13 @@ pub struct RunArgs {
     /// Repeatable.
     #[arg(long = "throttle", value_name = "ID@step:K:cpu=P%[:for=SECONDS]")]
     pub throttle: Vec<String>,
+    /// Make an agent's decision differ: at the first step whose merge
+    /// test says merge, agent ID reports a decision digest other than the
+    /// one it computed (as a flipped bit or floating-point drift would),
+    /// so its group holds and drops the merge the other group applies.
+    /// Repeatable.
+    #[arg(long = "diverge", value_name = "ID@merge")]
+    pub diverge: Vec<String>,
     /// Fault injection: publish this many hostile messages per second on
     /// the swarm bus from a foreign node (garbage, truncated, oversized,
     /// wrong version / mission, forged senders, NaN positions, huge

@@ -9,6 +9,8 @@
 //! * `--throttle ID@step:K:cpu=P%[:for=SECONDS]` limits agent `ID`'s
 //!   process to P % of one core ([`crate::throttle`]), lifted after
 //!   SECONDS of wall time (never, without `for`): a slow agent, alive.
+//! * `--diverge ID@merge` makes agent `ID` report a decision digest other
+//!   than the one it computed at its first merge (the agent applies it).
 //! * `--flood R` publishes about R hostile samples per second on the swarm
 //!   bus from a foreign node ([`Flood`]).
 
@@ -17,7 +19,7 @@ use bus::{Bus, BusOptions};
 use consensus::{CostRow, Envelope, PROTOCOL_VERSION, Payload, Phase};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -183,6 +185,24 @@ pub fn parse_all(
         for s in specs {
             out.push(Fault::parse(s, flag, uavs)?);
         }
+    }
+    Ok(out)
+}
+
+/// The agents of `--diverge ID@merge` (the only time a digest fault takes
+/// is the first merge: the agent itself applies it, in the step whose
+/// merge test says merge).
+pub fn parse_diverge(specs: &[String], uavs: usize) -> Result<BTreeSet<u32>> {
+    let mut out = BTreeSet::new();
+    for spec in specs {
+        let Some((id, "merge")) = spec.split_once('@') else {
+            bail!("--diverge {spec}: expected ID@merge");
+        };
+        match id.parse::<u32>() {
+            Ok(i) if (i as usize) < uavs => out.insert(i),
+            Ok(i) => bail!("--diverge {spec}: agent {i} does not exist ({uavs} UAVs)"),
+            Err(_) => bail!("--diverge {spec}: '{id}' is not an agent id"),
+        };
     }
     Ok(out)
 }
@@ -356,6 +376,16 @@ fn hostile(kind: &str, mission: u64, world_step: u64, rng: &mut ChaCha8Rng) -> V
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn diverge_names_an_agent_at_its_merge() {
+        let d = |s: &[&str]| parse_diverge(&s.iter().map(|x| x.to_string()).collect::<Vec<_>>(), 6);
+        assert_eq!(d(&["4@merge", "1@merge"]).unwrap(), BTreeSet::from([1, 4]));
+        for bad in ["6@merge", "4@step:3", "x@merge", "4"] {
+            let e = d(&[bad]).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("--diverge {bad}: ")), "{e}");
+        }
+    }
 
     #[test]
     fn specs_parse_and_bad_ones_are_refused() {

@@ -27,7 +27,7 @@ fn main() -> ExitCode {
     let cli = cli::Cli::parse();
     let result = match cli.command {
         cli::Command::Validate(args) => cli::validate(&args),
-        cli::Command::Run(args) => mission::run(args),
+        cli::Command::Run(args) => mission::run(*args),
         cli::Command::Bench(args) => bench::run(args),
         cli::Command::Sweep(args) => sweep::run(&args),
         cli::Command::Campaign(args) => campaign::run(&args),

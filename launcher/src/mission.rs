@@ -163,6 +163,7 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         &args.throttle,
         scenario.mission.uavs,
     )?;
+    let diverge = crate::faults::parse_diverge(&args.diverge, scenario.mission.uavs)?;
     let cpu_controller = if args.throttle.is_empty() {
         None
     } else {
@@ -268,6 +269,7 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         zenoh_connect: args.zenoh_connect.clone(),
         only,
         zenoh_listen: args.zenoh_listen.clone(),
+        diverge,
     })
 }
 
@@ -493,6 +495,9 @@ async fn fly(plan: &Plan) -> Result<Option<(Outcome, Flight)>> {
         let id = id as usize;
         let mut a = common_args(plan);
         a.extend(["--id".to_string(), id.to_string()]);
+        if plan.diverge.contains(&(id as u32)) {
+            a.push("--diverge-at-merge".to_string());
+        }
         a.extend(links.args(Some(id as u32)));
         let (program, a) = links.command(Some(id as u32), plan.bin_dir.join("agent"), a);
         children.spawn(

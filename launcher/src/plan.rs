@@ -29,6 +29,9 @@ pub struct Plan {
     pub only: Option<Only>,
     /// `--zenoh-listen` (with `--only`): where the processes listen.
     pub zenoh_listen: Vec<String>,
+    /// `--diverge ID@merge`: agents that report a digest other than the
+    /// one computed at their first merge.
+    pub diverge: std::collections::BTreeSet<u32>,
 }
 
 /// `launcher run --only`: one part of a mission spread over hosts.

@@ -273,6 +273,89 @@ fn sigstop_two_seconds_then_sigcont() {
     assert_stopped_and_kept_out(&run, 2);
 }
 
+/// A merge one group drops (issue 16): at its first merge agent 4
+/// reports a decision digest other than the one it computed
+/// (`--diverge 4@merge`), so its group holds and drops the merge that
+/// the other group applies. Before, each side then took the other for
+/// silent and dropped it alive (`lost`, `apart`): two swarms for the rest
+/// of the flight. Now the merged side checks the merge the next step on
+/// the same two summaries the other side tests: nobody is dropped, the
+/// halves' views of the groups agree again (every member a member names
+/// names the same members) from two steps after the one-sided merge on,
+/// and the goal is reached without contact (recomputed from the files).
+#[test]
+fn a_merge_one_group_drops_is_checked_and_nobody_is_dropped() {
+    let _t = turn();
+    let run = launch("divmerge", FOREST, &["--diverge", "4@merge", "--no-mcap"]);
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal", "{s}");
+    assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
+    assert_eq!(s["collisions"], 0, "{s}");
+    let m = swarm_tests::margins(&run.out);
+    assert!(m.separation >= 0.5 && m.clearance >= 0.05, "{m:?}");
+    swarm_tests::checks::assert_flown_decisions_agree(&run);
+    let steps = agent_steps(&run);
+    let kinds = |r: &Value| -> Vec<String> {
+        r["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["kind"].as_str().unwrap().to_string())
+            .collect()
+    };
+    // The fault took: in one step agent 4's group held on differing
+    // digests while the other group merged.
+    let members_of = |r: &Value| -> BTreeSet<u64> {
+        r["members"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect()
+    };
+    let one_sided = steps
+        .iter()
+        .filter(|r| r["id"] == 4 && kinds(r).contains(&"decision_hold".to_string()))
+        .map(|r| r["step"].as_u64().unwrap())
+        .find(|k| {
+            steps.iter().any(|r| {
+                r["step"] == *k
+                    && !members_of(r).contains(&4)
+                    && kinds(r).contains(&"merge".to_string())
+            })
+        })
+        .unwrap_or_else(|| panic!("no one-sided merge: {s}"));
+    for r in &steps {
+        let k = kinds(r);
+        assert!(
+            !k.contains(&"lost".to_string()) && !k.contains(&"apart".to_string()),
+            "a live agent dropped: {r}"
+        );
+    }
+    let mut by_step: BTreeMap<u64, BTreeMap<u64, BTreeSet<u64>>> = BTreeMap::new();
+    for r in &steps {
+        by_step
+            .entry(r["step"].as_u64().unwrap())
+            .or_default()
+            .insert(r["id"].as_u64().unwrap(), members_of(r));
+    }
+    for (k, views) in by_step.range(one_sided + 2..) {
+        for (id, group) in views {
+            for j in group {
+                assert_eq!(
+                    views.get(j),
+                    Some(group),
+                    "step {k}: agent {id} names {group:?}, agent {j} does not"
+                );
+            }
+        }
+    }
+    // And they merged again: everyone in one group at the end.
+    let last = by_step.values().next_back().unwrap();
+    assert!(last.values().all(|g| g.len() == 6), "{last:?}");
+}
+
 #[test]
 fn killed_simulator_is_reported_and_every_agent_notices() {
     let _t = turn();

@@ -30,6 +30,7 @@ fn sample(k: u8) -> Envelope {
             heading: Some(0.5),
             positions: vec![[0.0; 3], [1.0; 3]],
             sees_other: k.is_multiple_of(2),
+            lattice: k.is_multiple_of(3),
         }),
         6 => Payload::Lost(vec![3, 4]),
         _ => Payload::Part {

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Bumped on every incompatible change of [`Envelope`] or [`Payload`].
-pub const PROTOCOL_VERSION: u16 = 4;
+pub const PROTOCOL_VERSION: u16 = 5;
 
 /// Which exchange of a planning step a message belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -62,6 +62,10 @@ pub struct GroupSummary {
     /// line of sight, `formation::split_merge::sees_group`), from data the
     /// group agreed on.
     pub sees_other: bool,
+    /// The group flew the lattice last step (else the polygon): the shape
+    /// of its outline in the merge test, so that both groups give each
+    /// outline the same shape and so reach the same answer.
+    pub lattice: bool,
 }
 
 /// The payload of one envelope.

@@ -164,6 +164,11 @@ pub enum StepEvent {
     Split,
     /// The groups merge into one from the next step on (Alg. 3.3).
     Merge,
+    /// The other group did not merge at the last step's merge (its
+    /// decision digests differed, so it dropped the merge), and the merge
+    /// test run again on both groups' summaries no longer says merge: the
+    /// two groups of before the merge come back from the next step on.
+    MergeUndone,
     /// The shape family differs from the previous step's (§3.6.4).
     Switch,
     /// The targets were assigned anew (LBAP, §3.7).
