@@ -103,9 +103,27 @@ struct Swarm {
     /// group on its own: a group whose decision digests differed drops
     /// it while the other applies it. So the merged group floods its
     /// summary once more the next step ([`Agent::merge_test`]); a summary
-    /// of another group means that group did not merge. The check ends
-    /// at a step every member of the merged group was present in.
+    /// of another group means that group did not merge. The check takes
+    /// that one step: kept when every member was present, else undone.
     merged_from: Vec<BTreeSet<u32>>,
+}
+
+/// The group id the rounds of a group's step carry: its smallest member,
+/// but while a merge is checked ([`Swarm::merged_from`]) a tag of all its
+/// members that no group of single ids uses (high bit set). A half that
+/// did not merge may be named after the same smallest member as the
+/// merged group; with the same id in the headers the merged side took
+/// that half's rows as its own members' while the half refused the
+/// merged side's, and the merged side saw everyone present (random
+/// forest 22 of `launcher campaign --diverge`: agent 2 merged alone and
+/// was dropped).
+fn round_group(group: &BTreeSet<u32>, checking: bool) -> u32 {
+    let first = group.first().copied().unwrap_or(0);
+    if !checking {
+        return first;
+    }
+    let h = group.iter().fold(Fnv1a::new(), |h, i| h.u64(u64::from(*i)));
+    0x8000_0000 | (h.finish() as u32 & 0x7fff_ffff)
 }
 
 /// What the merge test (Alg. 3.3) changes in the groups from the next
@@ -114,25 +132,23 @@ struct Swarm {
 enum GroupChange {
     /// The groups stay as they are.
     Keep,
-    /// Two groups merge into one (or a merged group whose other half did
-    /// not merge merges again, with it, when the test still says so).
+    /// Two groups merge into one.
     Merge,
-    /// The other half of a merge did not merge and the test no longer
-    /// says merge: the two groups of before come back
+    /// A merge in its check ([`Swarm::merged_from`]) missed members: the
+    /// two groups of before come back
     /// ([`report::events::StepEvent::MergeUndone`]).
     Unmerge,
 }
 
 impl GroupChange {
-    /// The change Alg. 3.3's answer on two group summaries makes: for a
-    /// merged group in its check ([`Swarm::merged_from`]), whose other
-    /// half did not merge, "merge" keeps the merge and "no merge" undoes
-    /// it.
-    fn of(checking: bool, merge: bool) -> Self {
-        match (checking, merge) {
-            (_, true) => Self::Merge,
-            (true, false) => Self::Unmerge,
-            (false, false) => Self::Keep,
+    /// The check of a merge: kept when every member of the merged group
+    /// was present in its step (the other half merged too), undone
+    /// otherwise (it did not, or a member fell silent in that step).
+    fn check(all_present: bool) -> Self {
+        if all_present {
+            Self::Keep
+        } else {
+            Self::Unmerge
         }
     }
 
@@ -164,23 +180,19 @@ impl Swarm {
 
     /// The groups from the next step on after the own group `own` decided
     /// a split (Alg. 3.2) or a change of [`GroupChange`] (Alg. 3.3, and the
-    /// check of [`Swarm::merged_from`]); `all_present`: every member of
-    /// `own` was present this step. Pushes the event; returns whether the
-    /// group changed (the next step assigns afresh).
+    /// check of [`Swarm::merged_from`]). Pushes the event; returns whether
+    /// the group changed (the next step assigns afresh).
     fn change_groups(
         &mut self,
         own: &BTreeSet<u32>,
-        all_present: bool,
         split: Option<&(Vec<u32>, Vec<u32>)>,
         change: GroupChange,
         events: &mut Vec<report::events::StepEvent>,
     ) -> bool {
         use report::events::StepEvent;
-        let before = self.merged_from.clone();
-        // A merge is checked until a step every member was present in.
-        if all_present {
-            self.merged_from.clear();
-        }
+        // A merge is checked in the one step after it, the same step on
+        // every member (so all switch back to the plain group id at once).
+        let before = std::mem::take(&mut self.merged_from);
         if let Some((left, right)) = split {
             self.groups.retain(|g| g != own);
             self.groups.push(left.iter().copied().collect());
@@ -191,21 +203,15 @@ impl Swarm {
         }
         match change {
             GroupChange::Keep => false,
-            GroupChange::Merge => {
-                if self.split() {
-                    self.merged_from = self.groups.clone();
-                    events.push(StepEvent::Merge);
-                } else {
-                    // A check: the other half merges now; checked again
-                    // next step.
-                    self.merged_from = before;
-                }
+            GroupChange::Merge if self.split() => {
+                self.merged_from = self.groups.clone();
+                events.push(StepEvent::Merge);
                 self.groups = vec![self.groups.iter().flatten().copied().collect()];
                 true
             }
+            GroupChange::Merge => false,
             GroupChange::Unmerge if before.len() == 2 => {
                 self.groups = before;
-                self.merged_from.clear();
                 events.push(StepEvent::MergeUndone);
                 true
             }
@@ -382,7 +388,11 @@ struct StepCtx {
     me: u32,
     pos: [f64; 3],
     group: BTreeSet<u32>,
+    /// The group's id: its smallest member (in the step records).
     gid: u32,
+    /// The group the rounds of this step name in their headers
+    /// ([`round_group`]).
+    round_gid: u32,
     busy: Duration,
     rounds: Rounds,
     events: Vec<report::events::StepEvent>,
@@ -859,6 +869,7 @@ impl Agent<'_> {
             me: self.id,
             pos: msg.position,
             gid: *group.first().unwrap_or(&self.id),
+            round_gid: round_group(&group, swarm.checking_merge()),
             group,
             busy: Duration::ZERO,
             rounds: Rounds::default(),
@@ -1117,7 +1128,7 @@ impl Agent<'_> {
             Dissemination::Delta,
         )
         .map_err(|e| anyhow!("{e}"))?;
-        let header = cx.header(self.mission_hash, Phase::Costs, cx.gid);
+        let header = cx.header(self.mission_hash, Phase::Costs, cx.round_gid);
         self.exchange(header, &membership, &mut mm, cx)?;
         let t = Instant::now();
         let m = self.p.headings.len();
@@ -1148,14 +1159,15 @@ impl Agent<'_> {
     /// Returns the change of groups and the other group's members with
     /// positions.
     ///
-    /// A merged group whose merge is not checked yet
-    /// ([`Swarm::merged_from`]) floods its summary too. When a summary of a
-    /// group made of its other half arrives, that half did not merge (its
-    /// digests differed at the merge step, so it dropped the merge): the
-    /// test runs again on the two summaries, which the other half tests
-    /// with as well, so both reach the same answer. Merge: the merged
-    /// group stays, and the other half now merges. No merge: the two
-    /// groups of before come back.
+    /// A merged group in the step after its merge ([`Swarm::merged_from`])
+    /// floods its summary too, marked `checking`, and keeps the merge only
+    /// when every member was present (its rounds carry a tag of the whole
+    /// group, [`round_group`], so a half that did not merge is absent from
+    /// them): otherwise the two groups of before come back. The half that
+    /// did not merge, split, does not merge with a group in its check
+    /// this step, nor (as always) when it heard no other summary: either
+    /// way its answer is the same on every member, whatever summaries
+    /// each heard. The next step both are split and test afresh.
     fn merge_test(
         &mut self,
         cx: &mut StepCtx,
@@ -1195,6 +1207,7 @@ impl Agent<'_> {
             positions: members.iter().map(|m| m.position.into()).collect(),
             sees_other,
             lattice: prev.map_or(self.p.preferred, |f| f.kind) == ShapeKind::Lattice,
+            checking,
         };
         let all: BTreeMap<u32, [f64; 3]> = swarm
             .positions
@@ -1219,17 +1232,14 @@ impl Agent<'_> {
                 others.insert(*id, *p);
             }
         }
-        let tested: Vec<&GroupSummary> = if checking {
-            known
-                .values()
-                .filter(|g| g.group == own_id || other_group(g))
-                .collect()
-        } else {
-            known.values().collect()
-        };
         let mut change = GroupChange::Keep;
-        if tested.len() == 2 {
-            change = GroupChange::of(checking, self.merge_answer([tested[0], tested[1]], goal));
+        if checking {
+            change = GroupChange::check(members.len() == cx.group.len());
+        } else if known.len() == 2 && !known.values().any(|g| g.checking) {
+            let g: Vec<&GroupSummary> = known.values().collect();
+            if self.merge_answer([g[0], g[1]], goal) {
+                change = GroupChange::Merge;
+            }
         }
         cx.busy += t.elapsed();
         Ok((change, others))
@@ -1417,7 +1427,7 @@ impl Agent<'_> {
         } else {
             Phase::Region
         };
-        let header = cx.header(self.mission_hash, phase, cx.gid);
+        let header = cx.header(self.mission_hash, phase, cx.round_gid);
         self.exchange(header, present, &mut hu, cx)?;
         if hu.dropped() > 0 {
             cx.events
@@ -1477,7 +1487,7 @@ impl Agent<'_> {
         let digest = h.finish();
         let mut df = DigestFlood::new(cx.me, digest, present.ids(), Dissemination::Delta)
             .map_err(|e| anyhow!("{e}"))?;
-        let header = cx.header(self.mission_hash, Phase::Decision, cx.gid);
+        let header = cx.header(self.mission_hash, Phase::Decision, cx.round_gid);
         self.exchange(header, present, &mut df, cx)?;
         Ok(match df.tally() {
             Some(t) => Verdict {
@@ -1528,7 +1538,7 @@ impl Agent<'_> {
         }
         let suspects = self.peers.suspects(&self.mission, &absent);
         let mut lf = LossFlood::new(suspects, swarm.live.iter().copied(), Dissemination::Delta);
-        let header = cx.header(self.mission_hash, Phase::Membership, cx.gid);
+        let header = cx.header(self.mission_hash, Phase::Membership, cx.round_gid);
         self.exchange(header, present, &mut lf, cx)?;
         let lost = lf.lost().clone();
         if !lost.is_empty() {
@@ -1669,8 +1679,7 @@ fn next_swarm(
         .map(|m| m.id)
         .chain(others.keys().copied())
         .collect();
-    let all_present = members.len() == cx.group.len();
-    let mut reassign = next.change_groups(&cx.group, all_present, split, change, &mut cx.events);
+    let mut reassign = next.change_groups(&cx.group, split, change, &mut cx.events);
     if !lost.is_empty() {
         for g in &mut next.groups {
             g.retain(|i| !lost.contains(i));
@@ -1748,11 +1757,12 @@ mod tests {
     /// The hole this closes (issue 16): at a merge, the digests of group
     /// {3, 4, 5} differed, so it dropped the merge that {0, 1, 2}
     /// applied; each side then took the other for silent and dropped it
-    /// alive. Now the merged side checks the merge the next step, on the
-    /// same two summaries the other side tests, and after that step both
-    /// sides hold the same groups, whichever the answer.
+    /// alive. Now the merged side checks the merge the next step: the
+    /// other half is absent from its round, so it undoes the merge, while
+    /// the other half does not merge with a group in its check. After that
+    /// step both sides hold the same groups.
     #[test]
-    fn a_merge_one_half_dropped_is_checked_and_both_halves_agree_again() {
+    fn a_merge_one_half_dropped_is_undone_and_both_halves_agree_again() {
         use report::events::StepEvent;
         let a: BTreeSet<u32> = [0, 1, 2].into();
         let b: BTreeSet<u32> = [3, 4, 5].into();
@@ -1760,66 +1770,58 @@ mod tests {
         let mut ev = Vec::new();
         // Step k: a merges; b's digests differed, so b keeps its groups.
         let (mut va, mut vb) = (swarm_of(&[&a, &b]), swarm_of(&[&a, &b]));
-        assert!(va.change_groups(&a, true, None, GroupChange::Merge, &mut ev));
-        assert!(!vb.change_groups(&b, true, None, GroupChange::Keep, &mut ev));
+        assert!(va.change_groups(&a, None, GroupChange::Merge, &mut ev));
+        assert!(!vb.change_groups(&b, None, GroupChange::Keep, &mut ev));
         assert_eq!(ev, [StepEvent::Merge]);
-        assert_eq!(
-            (va.groups.clone(), va.merged_from.clone()),
-            (vec![all.clone()], vec![a.clone(), b.clone()])
-        );
+        assert_eq!(va.groups, [all.clone()]);
+        assert_eq!(va.merged_from, [a.clone(), b.clone()]);
         assert_eq!(vb.groups, [a.clone(), b.clone()]);
         assert!(!vb.checking_merge());
-        for merge in [true, false] {
-            // Step k+1: a is checking, b's rows missing from its round
-            // (b runs its own); b is split. Both test the same summaries.
-            let (mut ca, mut cb) = (va.clone(), vb.clone());
-            let mut ev = Vec::new();
-            let to_a = GroupChange::of(ca.checking_merge(), merge);
-            let to_b = GroupChange::of(cb.checking_merge(), merge);
-            assert!(ca.change_groups(&all, false, None, to_a, &mut ev));
-            assert_eq!(cb.change_groups(&b, true, None, to_b, &mut ev), merge);
-            assert_eq!(ca.groups, cb.groups, "merge {merge}");
-            if merge {
-                // b merged now, a merged still: both check next step,
-                // where everyone is present and the check ends.
-                assert_eq!(ev, [StepEvent::Merge]);
-                assert_eq!(ca.merged_from, cb.merged_from);
-                for v in [&mut ca, &mut cb] {
-                    assert!(!v.change_groups(&all, true, None, GroupChange::Keep, &mut ev));
-                    assert!(!v.checking_merge());
-                }
-            } else {
-                assert_eq!(ev, [StepEvent::MergeUndone]);
-                assert_eq!(ca.groups, [a.clone(), b.clone()]);
-                assert!(!ca.checking_merge() && !cb.checking_merge());
-            }
-        }
+        // Step k+1: b is absent from a's round; b keeps its groups.
+        let mut ev = Vec::new();
+        assert!(va.change_groups(&all, None, GroupChange::check(false), &mut ev));
+        assert!(!vb.change_groups(&b, None, GroupChange::Keep, &mut ev));
+        assert_eq!(ev, [StepEvent::MergeUndone]);
+        assert_eq!(va.groups, vb.groups);
+        assert!(!va.checking_merge() && !vb.checking_merge());
     }
 
-    /// A merge both halves applied: the check ends at the first step every
-    /// member is present in, and not before.
+    /// The check takes the step after the merge, on every member alike:
+    /// kept when everyone was present.
     #[test]
-    fn a_merge_is_checked_until_everyone_was_present() {
+    fn a_merge_is_checked_for_one_step() {
         let a: BTreeSet<u32> = [0, 1].into();
         let b: BTreeSet<u32> = [2, 3].into();
         let all: BTreeSet<u32> = a.union(&b).copied().collect();
-        let mut v = swarm_of(&[&a, &b]);
         let mut ev = Vec::new();
-        v.change_groups(&a, true, None, GroupChange::Merge, &mut ev);
-        // A member's row missed the step: still checking.
-        assert!(!v.change_groups(&all, false, None, GroupChange::Keep, &mut ev));
+        let mut v = swarm_of(&[&a, &b]);
+        v.change_groups(&a, None, GroupChange::Merge, &mut ev);
         assert!(v.checking_merge());
-        assert!(!v.change_groups(&all, true, None, GroupChange::Keep, &mut ev));
+        assert!(!v.change_groups(&all, None, GroupChange::check(true), &mut ev));
         assert!(!v.checking_merge());
+        assert_eq!(v.groups, [all.clone()]);
+        // One group: nothing to merge; no check: nothing to undo.
+        assert!(!v.change_groups(&all, None, GroupChange::Merge, &mut ev));
+        assert!(!v.change_groups(&all, None, GroupChange::Unmerge, &mut ev));
         assert_eq!(v.groups, [all]);
-        // No check left to undo: an undo changes nothing.
-        assert!(!v.change_groups(
-            &v.groups[0].clone(),
-            true,
-            None,
-            GroupChange::Unmerge,
-            &mut ev
-        ));
+    }
+
+    /// While a merge is checked the rounds carry a tag of the whole group,
+    /// never the id a half that did not merge uses (its smallest member).
+    #[test]
+    fn the_rounds_of_a_merge_in_check_are_not_a_halfs() {
+        let a: BTreeSet<u32> = [0, 1].into();
+        let b: BTreeSet<u32> = [2].into();
+        let all: BTreeSet<u32> = a.union(&b).copied().collect();
+        assert_eq!(round_group(&all, false), 0);
+        assert_eq!(round_group(&a, false), 0);
+        let tag = round_group(&all, true);
+        assert_eq!(tag, round_group(&all.clone(), true));
+        for half in [&a, &b] {
+            assert_ne!(tag, round_group(half, false));
+            assert_ne!(tag, round_group(half, true));
+        }
+        assert!(all.iter().all(|i| *i != tag));
     }
 
     /// Issue 16: only a step whose digests all arrived and all agree is

@@ -1,5 +1,5 @@
 //! `launcher campaign --template forest|urban|CONFIG --seeds A..B [--jobs J]
-//! [--set KEY=LO..HI|KEY=VALUE]... [--kills N] [--out DIR]`: a Monte-Carlo
+//! [--set KEY=LO..HI|KEY=VALUE]... [--kills N] [--diverge] [--out DIR]`: a Monte-Carlo
 //! campaign, optionally with N agents of every world killed.
 //! From each seed a random world is drawn ([`crate::worlds`]) and written
 //! as a scenario file that `launcher run` flies as it is; each is flown
@@ -56,6 +56,12 @@ pub struct CampaignArgs {
     /// (`campaign.kills`) and in each row's reproducing command.
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub kills: u32,
+    /// In every world one agent, drawn from the seed, reports a decision
+    /// digest other than the one it computed at its first merge
+    /// (`launcher run --diverge ID@merge`): its group drops the merge the
+    /// other group applies. In the CSV as `campaign.diverge`.
+    #[arg(long)]
+    pub diverge: bool,
     /// Output directory (default: runs/campaign-<template>-<timestamp>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -214,8 +220,16 @@ struct Seed {
     seed: u64,
     world: Result<worlds::World, String>,
     name: String,
-    /// `--kill` arguments of this world's flight.
-    kills: Vec<String>,
+    /// Fault arguments of this world's flight (`--kill`, `--diverge`).
+    faults: Vec<String>,
+}
+
+/// The agent of a world of `uavs` UAVs that `--diverge` makes differ:
+/// its own stream of the seed, like the kills.
+fn draw_diverge(seed: u64, uavs: usize) -> u32 {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x6469_7665_7267_6531);
+    rng.random_range(0..uavs.max(1) as u32)
 }
 
 /// The `--kill` specs of a world of `uavs` UAVs from `seed` (the
@@ -271,18 +285,24 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
     for &seed in &seeds {
         let name = format!("seed-{seed:0width$}");
         let mut world = worlds::draw(&plan, seed);
-        let mut kills = Vec::new();
+        let mut faults = Vec::new();
         if let Ok(w) = &mut world {
             if args.kills > 0 {
-                kills = draw_kills(seed, w.scenario.mission.uavs, args.kills);
+                let kills = draw_kills(seed, w.scenario.mission.uavs, args.kills);
                 w.params.push(("campaign.kills".into(), kills.join(" ")));
+                faults = kill_args(&kills);
+            }
+            if args.diverge {
+                let id = draw_diverge(seed, w.scenario.mission.uavs);
+                w.params.push(("campaign.diverge".into(), id.to_string()));
+                faults.extend(["--diverge".to_string(), format!("{id}@merge")]);
             }
             let path = world_file(&out, &name);
             let drawn: Vec<String> = w.params.iter().map(|(k, v)| format!("{k}={v}")).collect();
             let text = format!(
                 "# The world of seed {seed} of `{command}`.\n# Drawn: {}.\n# Fly it: {}\n\n{}",
                 drawn.join(" "),
-                reproduce(&path, &kills),
+                reproduce(&path, &faults),
                 w.scenario.to_toml()
             );
             std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
@@ -291,7 +311,7 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
             seed,
             world,
             name,
-            kills,
+            faults,
         });
     }
     let flown: Vec<&Seed> = planned.iter().filter(|s| s.world.is_ok()).collect();
@@ -302,7 +322,7 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
             out: out.join("runs").join(&s.name),
             log: out.join("logs").join(format!("{}.log", s.name)),
             mission: format!("{prefix}-{}", s.seed),
-            args: kill_args(&s.kills),
+            args: s.faults.clone(),
         })
         .collect();
     let skipped = planned.len() - flown.len();
@@ -395,10 +415,10 @@ fn world_file(out: &Path, name: &str) -> PathBuf {
     out.join("worlds").join(format!("{name}.toml"))
 }
 
-/// The command that flies a world again (its kills included).
-fn reproduce(file: &Path, kills: &[String]) -> String {
+/// The command that flies a world again (its faults included).
+fn reproduce(file: &Path, faults: &[String]) -> String {
     std::iter::once(format!("launcher run {}", file.display()))
-        .chain(kill_args(kills))
+        .chain(faults.iter().cloned())
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -420,7 +440,7 @@ fn row(out: &Path, s: &Seed) -> CampaignRow {
             (
                 w.params.clone(),
                 file.display().to_string(),
-                reproduce(&file, &s.kills),
+                reproduce(&file, &s.faults),
                 facts.ok(),
                 note,
             )
@@ -492,6 +512,15 @@ mod tests {
             kill_args(&draw_kills(7, 3, 1)),
             ["--kill".to_string(), draw_kills(7, 3, 1)[0].clone()]
         );
+    }
+
+    #[test]
+    fn the_diverging_agent_is_drawn_from_the_seed_over_the_whole_team() {
+        let drawn: std::collections::BTreeSet<u32> =
+            (0..200).map(|seed| draw_diverge(seed, 5)).collect();
+        assert_eq!(drawn, (0..5).collect::<std::collections::BTreeSet<u32>>());
+        assert!((0..200).all(|seed| draw_diverge(seed, 5) == draw_diverge(seed, 5)));
+        assert_eq!(draw_diverge(3, 1), 0);
     }
 
     #[test]
@@ -576,6 +605,7 @@ mod tests {
             seeds: "1..2".into(),
             set: sets.iter().map(|s| s.to_string()).collect(),
             kills: 0,
+            diverge: false,
             out: None,
             batch: batch::BatchArgs {
                 jobs: 1,
@@ -623,6 +653,7 @@ mod tests {
             seeds: "1".into(),
             set: vec![],
             kills: 0,
+            diverge: false,
             out: None,
             batch: batch::BatchArgs {
                 jobs: 1,

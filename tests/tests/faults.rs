@@ -278,11 +278,13 @@ fn sigstop_two_seconds_then_sigcont() {
 /// (`--diverge 4@merge`), so its group holds and drops the merge that
 /// the other group applies. Before, each side then took the other for
 /// silent and dropped it alive (`lost`, `apart`): two swarms for the rest
-/// of the flight. Now the merged side checks the merge the next step on
-/// the same two summaries the other side tests: nobody is dropped, the
-/// halves' views of the groups agree again (every member a member names
-/// names the same members) from two steps after the one-sided merge on,
-/// and the goal is reached without contact (recomputed from the files).
+/// of the flight. Now the merged side checks the merge the next step:
+/// the other half is absent from its round, so it undoes the merge, and
+/// the other half does not merge with a group in its check. Nobody is
+/// dropped, the halves' views of the groups agree again (every member a
+/// member names names the same members) from two steps after the
+/// one-sided merge on, they merge later, and the goal is reached without
+/// contact (recomputed from the files).
 #[test]
 fn a_merge_one_group_drops_is_checked_and_nobody_is_dropped() {
     let _t = turn();

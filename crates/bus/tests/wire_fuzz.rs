@@ -31,6 +31,7 @@ fn sample(k: u8) -> Envelope {
             positions: vec![[0.0; 3], [1.0; 3]],
             sees_other: k.is_multiple_of(2),
             lattice: k.is_multiple_of(3),
+            checking: k.is_multiple_of(5),
         }),
         6 => Payload::Lost(vec![3, 4]),
         _ => Payload::Part {

@@ -66,6 +66,10 @@ pub struct GroupSummary {
     /// of its outline in the merge test, so that both groups give each
     /// outline the same shape and so reach the same answer.
     pub lattice: bool,
+    /// The group merged at the last step and checks the merge in this
+    /// one (a group the other half did not join comes apart again): the
+    /// other group does not merge with it this step.
+    pub checking: bool,
 }
 
 /// The payload of one envelope.

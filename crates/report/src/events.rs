@@ -164,10 +164,11 @@ pub enum StepEvent {
     Split,
     /// The groups merge into one from the next step on (Alg. 3.3).
     Merge,
-    /// The other group did not merge at the last step's merge (its
-    /// decision digests differed, so it dropped the merge), and the merge
-    /// test run again on both groups' summaries no longer says merge: the
-    /// two groups of before the merge come back from the next step on.
+    /// The merge of the last step is undone: some member of the merged
+    /// group was absent from this step (the other group did not merge,
+    /// its decision digests having differed, or a member fell silent).
+    /// The two groups of before come back from the next step on; they may
+    /// merge again after.
     MergeUndone,
     /// The shape family differs from the previous step's (§3.6.4).
     Switch,
