@@ -1773,7 +1773,7 @@ mod tests {
         assert!(va.change_groups(&a, None, GroupChange::Merge, &mut ev));
         assert!(!vb.change_groups(&b, None, GroupChange::Keep, &mut ev));
         assert_eq!(ev, [StepEvent::Merge]);
-        assert_eq!(va.groups, [all.clone()]);
+        assert_eq!(va.groups, std::slice::from_ref(&all));
         assert_eq!(va.merged_from, [a.clone(), b.clone()]);
         assert_eq!(vb.groups, [a.clone(), b.clone()]);
         assert!(!vb.checking_merge());
@@ -1799,7 +1799,7 @@ mod tests {
         assert!(v.checking_merge());
         assert!(!v.change_groups(&all, None, GroupChange::check(true), &mut ev));
         assert!(!v.checking_merge());
-        assert_eq!(v.groups, [all.clone()]);
+        assert_eq!(v.groups, std::slice::from_ref(&all));
         // One group: nothing to merge; no check: nothing to undo.
         assert!(!v.change_groups(&all, None, GroupChange::Merge, &mut ev));
         assert!(!v.change_groups(&all, None, GroupChange::Unmerge, &mut ev));
