@@ -331,28 +331,17 @@ impl Escape {
         };
         // The way is as wide as the formation needs: every cell within the
         // clearance (at least one cell) of a path cell ahead.
-        let band = clearance.max(map.cell());
-        let k = (band / map.cell()).ceil() as isize;
-        let (nx, ny) = map.dims();
+        let stamp = map.disk(clearance.max(map.cell()));
         let mut along = 0.0;
-        let mut ahead = Vec::new();
+        let mut ahead = std::collections::BTreeSet::new();
         for w in path.cells[i0..].windows(2) {
             along += (map.center(w[1]) - map.center(w[0])).norm();
             if along > p.direction.r_det {
                 break;
             }
-            let (i, j) = (w[1].0 as isize, w[1].1 as isize);
-            for (a, b) in (-k..=k).flat_map(|dj| (-k..=k).map(move |di| (i + di, j + dj))) {
-                if a < 0 || b < 0 || a >= nx as isize || b >= ny as isize {
-                    continue;
-                }
-                let q = (a as usize, b as usize);
-                let near_path = (map.center(q) - map.center(w[1])).norm() <= band;
-                if near_path && dist(q) > clearance {
-                    ahead.push(q);
-                }
-            }
+            ahead.extend(map.around(w[1], &stamp).filter(|q| dist(*q) > clearance));
         }
+        let ahead: Vec<(usize, usize)> = ahead.into_iter().collect();
         self.map.refuse(&ahead) > 0
     }
 

@@ -339,6 +339,35 @@ impl CoarseMap {
         }
     }
 
+    /// The cell offsets `(di, dj)` whose centres lie within `r` of a cell's
+    /// centre: `di² + dj² ≤ (r / cell)²` (the stamp of [`CoarseMap::grown`]
+    /// and of a refused way).
+    pub fn disk(&self, r: f64) -> Vec<(isize, isize)> {
+        if !(r.is_finite() && r >= 0.0) {
+            return vec![(0, 0)];
+        }
+        let k = (r / self.cell).floor() as isize;
+        let r2 = (r / self.cell).powi(2);
+        (-k..=k)
+            .flat_map(|dj| (-k..=k).map(move |di| (di, dj)))
+            .filter(|(di, dj)| ((di * di + dj * dj) as f64) <= r2)
+            .collect()
+    }
+
+    /// The cells of the map at the offsets `stamp` from cell `c`.
+    pub fn around<'a>(
+        &self,
+        (i, j): (usize, usize),
+        stamp: &'a [(isize, isize)],
+    ) -> impl Iterator<Item = (usize, usize)> + 'a {
+        let (nx, ny) = (self.nx as isize, self.ny as isize);
+        let (i, j) = (i as isize, j as isize);
+        stamp.iter().filter_map(move |(di, dj)| {
+            let (a, b) = (i + di, j + dj);
+            (a >= 0 && b >= 0 && a < nx && b < ny).then_some((a as usize, b as usize))
+        })
+    }
+
     /// Every cell whose centre is within `clearance` of an occupied cell's
     /// centre (occupied cells included): where a body of that radius
     /// cannot be, up to the grid's resolution.
@@ -347,12 +376,7 @@ impl CoarseMap {
         if !(clearance.is_finite() && clearance > 0.0) {
             return out;
         }
-        let k = (clearance / self.cell).floor() as isize;
-        let r2 = (clearance / self.cell).powi(2);
-        let stamp: Vec<(isize, isize)> = (-k..=k)
-            .flat_map(|dj| (-k..=k).map(move |di| (di, dj)))
-            .filter(|(di, dj)| ((di * di + dj * dj) as f64) <= r2)
-            .collect();
+        let stamp = self.disk(clearance);
         let (nx, ny) = (self.nx as isize, self.ny as isize);
         for j in 0..ny {
             for i in 0..nx {
@@ -386,6 +410,25 @@ mod tests {
 
     fn map() -> CoarseMap {
         CoarseMap::new(Vector2::new(0.0, 0.0), Vector2::new(10.0, 5.0), 0.5).unwrap()
+    }
+
+    /// A disk of cells: the centres within r (cells of 0.5 m), clipped
+    /// at the map's edge.
+    #[test]
+    fn disks_of_cells() {
+        let m = map();
+        assert_eq!(m.disk(0.0), [(0, 0)]);
+        assert_eq!(m.disk(0.49).len(), 1);
+        assert_eq!(m.disk(0.5).len(), 5);
+        // The diagonal neighbours are 0.707 m away.
+        assert_eq!(m.disk(0.70).len(), 5);
+        assert_eq!(m.disk(0.71).len(), 9);
+        assert_eq!(m.disk(f64::NAN), [(0, 0)]);
+        let d = m.disk(0.71);
+        let corner: Vec<(usize, usize)> = m.around((0, 0), &d).collect();
+        assert_eq!(corner, [(0, 0), (1, 0), (0, 1), (1, 1)]);
+        assert_eq!(m.around((5, 5), &d).count(), 9);
+        assert_eq!(m.around((19, 9), &d).count(), 4);
     }
 
     #[test]
