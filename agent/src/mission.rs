@@ -101,10 +101,10 @@ struct Swarm {
     /// The two groups a merge made this group of, until the merge is
     /// checked (empty: no merge to check). A merge is decided by each
     /// group on its own: a group whose decision digests differed drops
-    /// it while the other applies it. So the merged group floods its
-    /// summary once more the next step ([`Agent::merge_test`]); a summary
-    /// of another group means that group did not merge. The check takes
-    /// that one step: kept when every member was present, else undone.
+    /// it while the other applies it. So in the next step the merged
+    /// group keeps the merge only when every member was present in its
+    /// rounds, else the two groups come back ([`Agent::merge_test`],
+    /// [`round_group`]); the check takes that one step.
     merged_from: Vec<BTreeSet<u32>>,
 }
 
@@ -1186,19 +1186,9 @@ impl Agent<'_> {
         // (the flood checks that), which is the group id unless that member
         // is missing this step.
         let own_id = members.first().map(|m| m.id).unwrap_or(cx.me);
-        // The side this agent's group is of: in a check, the half it came
-        // from (the other half is where the other group would be).
-        let side = if checking {
-            swarm
-                .merged_from
-                .iter()
-                .find(|g| g.contains(&cx.me))
-                .cloned()
-                .unwrap_or_else(|| cx.group.clone())
-        } else {
-            cx.group.clone()
-        };
-        let sees_other = self.sees_other_group(swarm, &side, members, prev);
+        // (A summary marked `checking` is never merge-tested, so its
+        // line of sight is not read.)
+        let sees_other = self.sees_other_group(swarm, &cx.group, members, prev);
         let own = GroupSummary {
             group: own_id,
             members: members.iter().map(|m| m.id).collect(),
