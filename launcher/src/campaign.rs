@@ -165,6 +165,18 @@ fn template(args: &CampaignArgs) -> Result<(config::Scenario, Style, String)> {
 /// the template with an empty world).
 fn check_sets(plan: &Plan) -> Result<()> {
     let params = plan.style.params();
+    // The keys set to one value in every world are applied together
+    // (`formation.shape=lattice` may be what lets `mission.uavs=24` fit);
+    // each key is then tried at both ends of its range on top of them.
+    let fixed: Vec<(String, String)> = plan
+        .sets
+        .iter()
+        .filter(|(k, _)| !k.starts_with("campaign."))
+        .filter_map(|(k, r)| match r {
+            Range::Value(v) => Some((k.clone(), v.clone())),
+            Range::Uniform { .. } => None,
+        })
+        .collect();
     let empty = worlds::empty_template(plan).map_err(|e| anyhow!("--template: {e}"))?;
     let try_set = |key: &str, range: &Range| -> Result<()> {
         let values = match range {
@@ -172,8 +184,10 @@ fn check_sets(plan: &Plan) -> Result<()> {
             r @ Range::Uniform { .. } => vec![r.value(0.0), r.value(1.0 - 1e-12)],
         };
         for v in values {
+            let mut sets = fixed.clone();
+            sets.push((key.to_string(), v.clone()));
             let mut s = empty.clone();
-            s.set(key, &v)
+            s.set_all(&sets)
                 .map_err(|e| anyhow!("--set {key}={v}: {e}"))?;
         }
         Ok(())
@@ -638,6 +652,11 @@ mod tests {
             .is_ok()
         );
         assert!(plan(&["safety.enabled=false", "campaign.clutter=0..2"]).is_ok());
+        // 24 UAVs fit as a lattice, not as a polygon: the keys set to one
+        // value are judged together, in either order.
+        assert!(plan(&["formation.shape=lattice", "mission.uavs=24"]).is_ok());
+        assert!(plan(&["mission.uavs=20..24", "formation.shape=lattice"]).is_ok());
+        assert!(plan(&["mission.uavs=24"]).is_err());
         let msg = |sets: &[&str]| format!("{:#}", plan(sets).unwrap_err());
         assert!(msg(&["campaign.buildings=4"]).contains("unknown key"));
         assert!(msg(&["campaign.nope=1..2"]).contains("campaign.trunks"));

@@ -120,38 +120,34 @@ fn prepare(args: &RunArgs) -> Result<Plan> {
         ),
     };
     let mut scenario = config::parse(&text, &origin).map_err(|e| anyhow::anyhow!("{e}"))?;
+    // Every override is applied, then the whole is validated once, so
+    // that `--uavs 24 --set formation.shape=lattice` is judged as a whole.
+    let mut sets: Vec<(String, String)> = Vec::new();
     if let Some(n) = args.uavs {
-        scenario
-            .set("mission.uavs", &n.to_string())
-            .map_err(|e| anyhow::anyhow!("--uavs: {e}"))?;
+        sets.push(("mission.uavs".into(), n.to_string()));
     }
     if let Some(s) = args.seed {
-        scenario
-            .set("mission.seed", &s.to_string())
-            .map_err(|e| anyhow::anyhow!("--seed: {e}"))?;
+        sets.push(("mission.seed".into(), s.to_string()));
     }
     if let Some(t) = &args.transport {
-        scenario
-            .set("comms.transport", &format!("\"{t}\""))
-            .map_err(|e| anyhow::anyhow!("--transport: {e}"))?;
+        sets.push(("comms.transport".into(), format!("\"{t}\"")));
     }
     if let Some(f) = &args.link_faults {
         // Parsed here for a message naming the flag, not the key.
         let f: consensus::LinkFaults = f
             .parse()
             .map_err(|e| anyhow::anyhow!("--link-faults {f}: {e}"))?;
-        scenario
-            .set("comms.link_faults", &format!("\"{f}\""))
-            .map_err(|e| anyhow::anyhow!("--link-faults: {e}"))?;
+        sets.push(("comms.link_faults".into(), format!("\"{f}\"")));
     }
     for kv in &args.set {
         let (key, value) = kv
             .split_once('=')
             .ok_or_else(|| anyhow::anyhow!("--set {kv}: expected KEY=VALUE"))?;
-        scenario
-            .set(key.trim(), value.trim())
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        sets.push((key.trim().into(), value.trim().into()));
     }
+    scenario
+        .set_all(&sets)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let mission_id = args
         .mission_id
         .clone()

@@ -335,10 +335,8 @@ pub fn draw(plan: &Plan, seed: u64) -> Result<World, String> {
     if length.is_nan() || length <= 0.0 {
         return Err(format!("campaign.length={length}: must be > 0"));
     }
-    let mut base = empty_world(plan, seed, length, num("mission.uavs")? as usize)?;
-    for (key, v) in &scenario_sets {
-        base.set(key, v).map_err(|e| e.to_string())?;
-    }
+    let uavs = num("mission.uavs")? as usize;
+    let mut base = empty_world(plan, seed, length, uavs, &scenario_sets)?;
     // Start and goal, kept the keep-clear radius inside the world.
     let keep = keep_radius(&base);
     let (x0, x1) = (base.world.min[0], base.world.max[0]);
@@ -407,12 +405,19 @@ pub fn empty_template(plan: &Plan) -> Result<Scenario, String> {
         .iter()
         .find(|p| p.key == "campaign.length")
         .map_or(30.0, |p| p.lo);
-    empty_world(plan, 0, length, plan.template.mission.uavs)
+    empty_world(plan, 0, length, plan.template.mission.uavs, &[])
 }
 
 /// The template with an empty world `length + 2 · END_MARGIN` long,
-/// start and goal on its centre line, `uavs` UAVs, named `<stem>-<seed>`.
-fn empty_world(plan: &Plan, seed: u64, length: f64, uavs: usize) -> Result<Scenario, String> {
+/// start and goal on its centre line, `uavs` UAVs, named `<stem>-<seed>`,
+/// the scenario keys `sets` applied (validated together with the rest).
+fn empty_world(
+    plan: &Plan,
+    seed: u64,
+    length: f64,
+    uavs: usize,
+    sets: &[(String, String)],
+) -> Result<Scenario, String> {
     let mut s = plan.template.clone();
     let w = &mut s.world;
     w.obstacles.clear();
@@ -425,7 +430,7 @@ fn empty_world(plan: &Plan, seed: u64, length: f64, uavs: usize) -> Result<Scena
     s.mission.uavs = uavs;
     s.mission.seed = seed;
     s.mission.name = format!("{}-{seed}", plan.stem);
-    s.validate().map_err(|e| e.to_string())?;
+    s.set_all(sets).map_err(|e| e.to_string())?;
     Ok(s)
 }
 
@@ -776,6 +781,24 @@ mod tests {
         p.sets = vec![("campaign.trunks".into(), Range::Value("20000".into()))];
         let e = draw(&p, 3).unwrap_err();
         assert!(e.contains("no valid world"), "{e}");
+    }
+
+    /// A team of 24 fits a drawn world as a lattice (4 columns), the
+    /// scenario key that makes it fit applied with the team size; as a
+    /// polygon it does not.
+    #[test]
+    fn a_big_lattice_team_is_drawn_with_its_shape() {
+        let mut p = plan(Style::Forest);
+        p.sets = vec![
+            ("mission.uavs".into(), Range::Value("24".into())),
+            ("formation.shape".into(), Range::Value("lattice".into())),
+        ];
+        let w = draw(&p, 5).unwrap();
+        assert_eq!(w.scenario.mission.uavs, 24);
+        assert_eq!(w.scenario.formation.shape, config::Shape::Lattice);
+        p.sets.pop();
+        let e = draw(&p, 5).unwrap_err();
+        assert!(e.contains("does not fit"), "{e}");
     }
 
     #[test]

@@ -140,6 +140,45 @@ fn open_field_48_uavs_in_the_lattice() {
     assert_efficient(&run, "configs/open-field-large.toml", 1.6);
 }
 
+/// Issue 16: 24 UAVs through a larger forest in the lattice, which for a
+/// team of more than 12 is a block of 4 columns × 6 rungs (checked from
+/// the start positions in trajectory.csv, not from the config). It reaches
+/// the goal with nobody dropped and no contact (margins recomputed from
+/// the files). It does not split: configs/forest-large.toml says why.
+#[test]
+fn forest_large_24_uavs_in_a_block() {
+    let run = launch("forest_large", "configs/forest-large.toml", &[]);
+    assert_safe_arrival(&run);
+    assert_eq!(run.summary["uavs"].as_u64(), Some(24));
+    assert_eq!(
+        run.summary["agents_lost"],
+        serde_json::json!([]),
+        "{}",
+        run.summary
+    );
+    let traj = std::fs::read_to_string(run.out.join("trajectory.csv")).unwrap();
+    let start: Vec<(f64, f64)> = traj
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|c| c[0].parse::<f64>().unwrap() == 0.0)
+        .map(|c| (c[2].parse().unwrap(), c[3].parse().unwrap()))
+        .collect();
+    assert_eq!(start.len(), 24);
+    // Heading +y: columns are distinct x, rungs distinct y (1.4 m apart).
+    let distinct = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.dedup_by(|a, b| (*a - *b).abs() < 0.05);
+        v
+    };
+    let xs = distinct(start.iter().map(|p| p.0).collect());
+    let ys = distinct(start.iter().map(|p| p.1).collect());
+    assert_eq!((xs.len(), ys.len()), (4, 6), "columns {xs:?}, rungs {ys:?}");
+    for w in xs.windows(2).chain(ys.windows(2)) {
+        assert!((w[1] - w[0] - 1.4).abs() < 0.01, "{xs:?} {ys:?}");
+    }
+}
+
 /// A 2.0 m gap that the hexagon passes only rotated (configs/README.md:
 /// θ ≥ 0.80 rad at s = 1.0): |rotation| ≥ 0.75 rad somewhere in steps.csv,
 /// on the thesis's planner (no filter, no turning term) and with the

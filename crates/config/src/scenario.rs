@@ -163,6 +163,29 @@ impl Scenario {
     /// string, so `formation.shape=lattice` works), and re-validates. On error
     /// the scenario is unchanged.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), ConfigError> {
+        self.set_all(&[(key, value)])
+    }
+
+    /// Sets every `(key, value)` in turn as [`Scenario::set`] does, then
+    /// validates once: keys that only make sense together
+    /// (`formation.shape=lattice` with a team whose polygon would not
+    /// fit) are judged together, whatever their order. On error the
+    /// scenario is unchanged.
+    pub fn set_all<K: AsRef<str>, V: AsRef<str>>(
+        &mut self,
+        sets: &[(K, V)],
+    ) -> Result<(), ConfigError> {
+        let mut new = self.clone();
+        for (key, value) in sets {
+            new = new.set_unchecked(key.as_ref(), value.as_ref())?;
+        }
+        new.validate()?;
+        *self = new;
+        Ok(())
+    }
+
+    /// One `key = value` on a copy of the scenario, not validated.
+    fn set_unchecked(&self, key: &str, value: &str) -> Result<Scenario, ConfigError> {
         let label = format!("--set {key}={value}");
         let origin = self.origin_with_overrides(Some((key, &label)));
         let schema_err = |message: String| {
@@ -177,7 +200,7 @@ impl Scenario {
             .ok()
             .and_then(|mut t| t.remove("v"))
             .unwrap_or_else(|| toml::Value::String(value.to_string()));
-        let mut root = toml::Value::try_from(&*self).map_err(|e| schema_err(e.to_string()))?;
+        let mut root = toml::Value::try_from(self).map_err(|e| schema_err(e.to_string()))?;
         let segments = source::segments(key);
         if segments.is_empty() {
             return Err(schema_err("empty key".into()));
@@ -207,9 +230,7 @@ impl Scenario {
             .map_err(|e: toml::de::Error| schema_err(e.message().trim().to_string()))?;
         new.source = self.source.clone();
         new.source.overridden.push((key.to_string(), label));
-        new.validate()?;
-        *self = new;
-        Ok(())
+        Ok(new)
     }
 
     /// A validation error for `(key, message)`, located in the source text

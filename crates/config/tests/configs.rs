@@ -141,6 +141,79 @@ fn forest_split_trunk_has_passages_for_both_triangles() {
     );
 }
 
+/// configs/forest-large.toml's claims: trunk sizes and spacing, 5.5 m clear
+/// around start and goal, the split tree wider than the block of 24 with
+/// 4.0 m passages, the lanes, the empty merge area, and entry and exit
+/// pairs the block passes at s_pref (4.2 m + 0.4 m of bodies).
+#[test]
+fn forest_large_split_tree_lanes_and_pairs() {
+    let s = scenario("forest-large.toml");
+    assert_eq!(s.mission.uavs, 24);
+    assert_eq!(s.formation.shape, config::Shape::Lattice);
+    let t = cylinders(&s);
+    assert!(t.len() >= 80);
+    let split_tree = [25.0, 21.0];
+    for (i, &(c, r, h)) in t.iter().enumerate() {
+        assert!(
+            (0.15..=0.4).contains(&r) || (dist(c, split_tree) < 1e-9 && r == 2.6),
+            "trunk {i} radius {r}"
+        );
+        assert_eq!(h, 8.0);
+        for p in [[25.0, 7.0], [25.0, 64.0]] {
+            assert!(dist(c, p) - r >= 5.5, "trunk {i} within 5.5 m of {p:?}");
+        }
+        for (j, &(cj, rj, _)) in t.iter().enumerate().skip(i + 1) {
+            assert!(dist(c, cj) - r - rj >= 1.0, "trunks {i} and {j}");
+        }
+    }
+    // The block of 24 at s_pref: 3 × 1.4 m between its outer columns.
+    let block = 3.0 * 1.4 + 2.0 * s.vehicle.radius;
+    // Lateral passage between the split tree's surface and the nearest
+    // trunk surface on each side, among trunks within ±2 m in y.
+    let near: Vec<_> = t
+        .iter()
+        .filter(|(q, _, _)| (q[1] - split_tree[1]).abs() <= 2.0 && *q != split_tree)
+        .collect();
+    let side = |left: bool| {
+        near.iter()
+            .filter(|(q, _, _)| (q[0] < split_tree[0]) == left)
+            .map(|(q, rq, _)| (q[0] - split_tree[0]).abs() - rq - 2.6)
+            .fold(f64::INFINITY, f64::min)
+    };
+    assert!(2.6 * 2.0 > block, "the split tree is wider than the block");
+    for (name, gap) in [("left", side(true)), ("right", side(false))] {
+        assert!((gap - 4.0).abs() < 1e-9, "{name} passage {gap}");
+    }
+    // Entry and exit pairs: the two trunks within 0.5 m of y on either
+    // side of the centre line, their surfaces ≥ 0.9 m wider apart than
+    // the block.
+    for (y, want) in [(12.0, 5.95), (56.0, 6.25)] {
+        let pair: Vec<_> = t
+            .iter()
+            .filter(|(c, _, _)| (c[1] - y).abs() <= 0.5 && (c[0] - 25.0).abs() < 5.0)
+            .collect();
+        assert_eq!(pair.len(), 2, "pair at y {y}");
+        let gap = (pair[1].0[0] - pair[0].0[0]).abs() - pair[0].1 - pair[1].1;
+        assert!(
+            (gap - want).abs() < 1e-9 && gap > block + 0.9,
+            "pair at y {y}: {gap} m"
+        );
+    }
+    // The lanes: centre-line trunks from y 27 to 33, nothing between the
+    // lanes from y 35 to 54.
+    let centre_line = t
+        .iter()
+        .filter(|(c, _, _)| (c[0] - 25.0).abs() < 0.5 && (27.0..=33.5).contains(&c[1]))
+        .count();
+    assert_eq!(centre_line, 2);
+    for (i, &(c, r, _)) in t.iter().enumerate() {
+        assert!(
+            rect_gap(c, r, 19.0, 31.0, 35.0, 54.0) > 0.0,
+            "trunk {i} in the merge area"
+        );
+    }
+}
+
 /// Distance from a disc surface to the rectangle [x0, x1] × [y0, y1].
 fn rect_gap(c: [f64; 2], r: f64, x0: f64, x1: f64, y0: f64, y1: f64) -> f64 {
     let dx = (x0 - c[0]).max(c[0] - x1).max(0.0);

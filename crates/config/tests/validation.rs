@@ -529,6 +529,38 @@ fn missing_file_is_an_io_error_naming_it() {
     );
 }
 
+/// Keys that only make sense together are judged together: 24 UAVs do not
+/// fit the forest's world as a polygon (refused alone), but do as a
+/// lattice, whichever key comes first; a refused whole leaves the scenario
+/// unchanged.
+#[test]
+fn set_all_judges_the_keys_together() {
+    let forest = || config::parse(config::FOREST_TOML, "forest.toml").unwrap();
+    let mut s = forest();
+    let e = s.set("mission.uavs", "24").unwrap_err();
+    assert!(e.to_string().contains("does not fit"), "{e}");
+    for order in [
+        [("mission.uavs", "24"), ("formation.shape", "lattice")],
+        [("formation.shape", "lattice"), ("mission.uavs", "24")],
+    ] {
+        let mut s = forest();
+        s.set_all(&order).unwrap();
+        assert_eq!(
+            (s.mission.uavs, s.formation.shape),
+            (24, config::Shape::Lattice)
+        );
+    }
+    let mut s = forest();
+    let before = s.clone();
+    let e = s
+        .set_all(&[("formation.shape", "lattice"), ("mission.uavs", "100")])
+        .unwrap_err();
+    assert!(e.to_string().contains("does not fit"), "{e}");
+    assert_eq!(s, before, "a refused set_all leaves the scenario unchanged");
+    assert!(s.set_all(&[("nope.key", "1")]).is_err());
+    assert_eq!(s, before);
+}
+
 #[test]
 fn set_overrides_and_revalidates() {
     let mut s = parse(BASE, "t.toml").unwrap();

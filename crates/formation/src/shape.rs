@@ -23,7 +23,8 @@ pub enum ShapeKind {
     /// Regular polygon on a circumscribed circle (eq. 3-1 … 3-3).
     Polygon,
     /// Ladder of squares: two columns along the heading, the last UAV of an
-    /// odd team on the centre line ahead of the last rung.
+    /// odd team on the centre line ahead of the last rung; more columns for
+    /// teams larger than [`LADDER_MAX`] ([`lattice_columns`]).
     Lattice,
 }
 
@@ -106,18 +107,50 @@ fn polygon_offsets(n: usize) -> Vec<Vector2<f64>> {
         .collect()
 }
 
-/// Ladder of unit squares: rung `k` holds `(−½, k)` and `(½, k)`; an odd
-/// last robot sits on the centre line at `k_last + √3/2` (unit distance to
-/// both ends of the last rung). Shifted so that the mean is the origin.
-fn lattice_offsets(n: usize) -> Vec<Vector2<f64>> {
-    let mut v = Vec::with_capacity(n);
-    for k in 0..n / 2 {
-        v.push(Vector2::new(0.5, k as f64));
-        v.push(Vector2::new(-0.5, k as f64));
+/// Columns of the lattice of `n` robots: the thesis's two-column ladder
+/// (§3.2, Fig. 3.10) up to [`LADDER_MAX`] robots; beyond, the fewest
+/// columns `c ≥ 3` whose rungs `⌈n / c⌉` number at most `2c`, so that a big
+/// team is a block rather than a column trailing far behind its centre
+/// (24 robots: 4 columns × 6 rungs instead of 2 × 12; 48: 5 × 10; 96:
+/// 7 × 14).
+pub fn lattice_columns(n: usize) -> usize {
+    if n <= LADDER_MAX {
+        return 2;
     }
-    if n % 2 == 1 {
-        let last = (n / 2) as f64 - 1.0;
-        v.push(Vector2::new(0.0, last + 3f64.sqrt() / 2.0));
+    (3..).find(|&c| n.div_ceil(c) <= 2 * c).unwrap_or(2)
+}
+
+/// The largest team flown in the thesis's two-column ladder (six rungs).
+pub const LADDER_MAX: usize = 12;
+
+/// The lattice of `n` robots, shifted so that the mean is the origin.
+///
+/// Two columns ([`lattice_columns`]): a ladder of unit squares, rung `k`
+/// holding `(−½, k)` and `(½, k)`; an odd last robot sits on the centre
+/// line at `k_last + √3/2` (unit distance to both ends of the last rung).
+///
+/// `c > 2` columns: rung `k` holds up to `c` robots at `a = j − (m − 1)/2`,
+/// `b = k` (`m` the rung's count, so a short last rung is centred); every
+/// neighbour along a rung or between rungs is at unit distance.
+fn lattice_offsets(n: usize) -> Vec<Vector2<f64>> {
+    let c = lattice_columns(n);
+    let mut v = Vec::with_capacity(n);
+    if c == 2 {
+        for k in 0..n / 2 {
+            v.push(Vector2::new(0.5, k as f64));
+            v.push(Vector2::new(-0.5, k as f64));
+        }
+        if n % 2 == 1 {
+            let last = (n / 2) as f64 - 1.0;
+            v.push(Vector2::new(0.0, last + 3f64.sqrt() / 2.0));
+        }
+    } else {
+        for k in 0..n.div_ceil(c) {
+            let m = c.min(n - k * c);
+            for j in 0..m {
+                v.push(Vector2::new(j as f64 - (m - 1) as f64 / 2.0, k as f64));
+            }
+        }
     }
     let mean = v.iter().sum::<Vector2<f64>>() / n as f64;
     v.iter().map(|p| p - mean).collect()
@@ -199,7 +232,7 @@ mod tests {
     #[test]
     fn every_shape_has_unit_spacing_and_zero_mean() {
         for kind in [ShapeKind::Polygon, ShapeKind::Lattice] {
-            for n in 2..=20 {
+            for n in (2..=30).chain([48, 96]) {
                 let v = offsets(kind, n);
                 assert_eq!(v.len(), n);
                 let mean: Vector2<f64> = v.iter().sum::<Vector2<f64>>() / n as f64;
@@ -226,6 +259,38 @@ mod tests {
                 "n = {n}"
             );
             assert!((width(ShapeKind::Lattice) - 1.0).abs() < 1e-12);
+        }
+    }
+
+    /// The ladder stays the thesis's up to 12; beyond, the block's rungs
+    /// are at most twice its columns and its columns at most its rungs, and
+    /// no rung but the last is short.
+    #[test]
+    fn big_lattices_are_blocks() {
+        for n in 2..=LADDER_MAX {
+            assert_eq!(lattice_columns(n), 2, "n = {n}");
+        }
+        assert_eq!(lattice_columns(24), 4);
+        assert_eq!(lattice_columns(48), 5);
+        assert_eq!(lattice_columns(96), 7);
+        for n in LADDER_MAX + 1..=200 {
+            let c = lattice_columns(n);
+            let rungs = n.div_ceil(c);
+            assert!(rungs <= 2 * c && c <= rungs, "n = {n}: {c} × {rungs}");
+            let v = offsets(ShapeKind::Lattice, n);
+            let width = |p: &[Vector2<f64>]| {
+                p.iter().map(|p| p.x).fold(f64::MIN, f64::max)
+                    - p.iter().map(|p| p.x).fold(f64::MAX, f64::min)
+            };
+            let length = v.iter().map(|p| p.y).fold(f64::MIN, f64::max)
+                - v.iter().map(|p| p.y).fold(f64::MAX, f64::min);
+            assert!((width(&v) - (c - 1) as f64).abs() < 1e-9, "n = {n}");
+            assert!((length - (rungs - 1) as f64).abs() < 1e-9, "n = {n}");
+            // Every robot but those of the last rung has c − 1 rung mates.
+            let full = v
+                .iter()
+                .filter(|p| v.iter().filter(|q| (q.y - p.y).abs() < 1e-9).count() == c);
+            assert!(full.count() >= n - c, "n = {n}");
         }
     }
 }
