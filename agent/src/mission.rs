@@ -1198,6 +1198,7 @@ impl Agent<'_> {
             sees_other,
             lattice: prev.map_or(self.p.preferred, |f| f.kind) == ShapeKind::Lattice,
             checking,
+            passing: dir.passing,
         };
         let all: BTreeMap<u32, [f64; 3]> = swarm
             .positions
@@ -1252,6 +1253,7 @@ impl Agent<'_> {
             center: Vector2::new(s.center[0], s.center[1]),
             heading: s.heading,
             sees_other: s.sees_other,
+            passing: s.passing,
         };
         let total: f64 = g.iter().map(|s| s.members.len() as f64).sum();
         let overall = g.iter().fold(Vector2::zeros(), |c, s| {
@@ -1908,6 +1910,7 @@ mod tests {
             best: Vec::new(),
             ids: (0..6).collect(),
             split: None,
+            passing: Default::default(),
         };
         let fits = |region: &Polytope<3>| {
             let fd = step::formation_step(&group, &dir, region, None, true, &p);

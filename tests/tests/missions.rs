@@ -142,12 +142,17 @@ fn open_field_48_uavs_in_the_lattice() {
 
 /// Issue 16: 24 UAVs through a larger forest in the lattice, which for a
 /// team of more than 12 is a block of 4 columns × 6 rungs (checked from
-/// the start positions in trajectory.csv, not from the config). It reaches
-/// the goal with nobody dropped and no contact (margins recomputed from
-/// the files). It does not split: configs/forest-large.toml says why.
+/// the start positions in trajectory.csv, not from the config). The block
+/// splits before the old tree on its centre line (its rear rungs, out of
+/// view of the tree, abstain from eq. 3-8), the halves pass it on both
+/// sides (UAVs on both sides of the tree at once, recomputed from
+/// trajectory.csv), merge again and reach the goal with nobody dropped, no
+/// contact (margins recomputed from the files), within 1.5 × the ideal
+/// time and 1.15 × the straight path.
 #[test]
-fn forest_large_24_uavs_in_a_block() {
-    let run = launch("forest_large", "configs/forest-large.toml", &[]);
+fn forest_large_24_uavs_split_around_the_old_tree_and_merge() {
+    let cfg = "configs/forest-large.toml";
+    let run = launch("forest_large", cfg, &[]);
     assert_safe_arrival(&run);
     assert_eq!(run.summary["uavs"].as_u64(), Some(24));
     assert_eq!(
@@ -156,14 +161,28 @@ fn forest_large_24_uavs_in_a_block() {
         "{}",
         run.summary
     );
+    assert!(f(&run, "splits") >= 1.0, "{}", run.summary);
+    assert!(f(&run, "merges") >= 1.0, "{}", run.summary);
+    let d = straight(cfg);
+    let t = f(&run, "mission_time_s");
+    assert!(t <= 1.5 * d / 1.6, "mission time {t} s for {d} m");
+    for p in run.summary["path_length_m"].as_array().unwrap() {
+        let p = p.as_f64().unwrap();
+        assert!(p <= 1.15 * d, "path {p} m for straight {d} m");
+    }
+    // trajectory.csv: t, uav, x, y, …, one sample per UAV and time.
     let traj = std::fs::read_to_string(run.out.join("trajectory.csv")).unwrap();
-    let start: Vec<(f64, f64)> = traj
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').collect::<Vec<_>>())
-        .filter(|c| c[0].parse::<f64>().unwrap() == 0.0)
-        .map(|c| (c[2].parse().unwrap(), c[3].parse().unwrap()))
-        .collect();
+    let mut at: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();
+    for l in traj.lines().skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        at.entry(c[0].to_string())
+            .or_default()
+            .push((c[2].parse().unwrap(), c[3].parse().unwrap()));
+    }
+    let start = &at[at
+        .keys()
+        .find(|k| k.parse::<f64>().unwrap() == 0.0)
+        .unwrap()];
     assert_eq!(start.len(), 24);
     // Heading +y: columns are distinct x, rungs distinct y (1.4 m apart).
     let distinct = |mut v: Vec<f64>| {
@@ -177,6 +196,17 @@ fn forest_large_24_uavs_in_a_block() {
     for w in xs.windows(2).chain(ys.windows(2)) {
         assert!((w[1] - w[0] - 1.4).abs() < 0.01, "{xs:?} {ys:?}");
     }
+    // The old tree: radius 2.6 at (25, 21). Some moment has UAVs level
+    // with it on both sides at once.
+    let beside = at.values().any(|p| {
+        let level: Vec<f64> = p
+            .iter()
+            .filter(|q| (q.1 - 21.0).abs() < 1.0)
+            .map(|q| q.0)
+            .collect();
+        level.iter().any(|&x| x < 22.4) && level.iter().any(|&x| x > 27.6)
+    });
+    assert!(beside, "nobody passed the old tree on both sides at once");
 }
 
 /// A 2.0 m gap that the hexagon passes only rotated (configs/README.md:

@@ -7,7 +7,7 @@
 
 use bus::wire::{self, MAX_ENCODED_LEN};
 use bus::{CommandMsg, SenseMsg};
-use consensus::{CostRow, Envelope, GroupSummary, PROTOCOL_VERSION, Payload, Phase};
+use consensus::{CostRow, Envelope, GroupSummary, PROTOCOL_VERSION, Passing, Payload, Phase};
 use proptest::prelude::*;
 
 fn sample(k: u8) -> Envelope {
@@ -32,6 +32,10 @@ fn sample(k: u8) -> Envelope {
             sees_other: k.is_multiple_of(2),
             lattice: k.is_multiple_of(3),
             checking: k.is_multiple_of(5),
+            passing: Passing {
+                left: k.is_multiple_of(7),
+                right: k.is_multiple_of(11),
+            },
         }),
         6 => Payload::Lost(vec![3, 4]),
         _ => Payload::Part {

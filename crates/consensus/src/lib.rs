@@ -35,6 +35,7 @@ pub mod wire;
 
 pub use clock::{Clock, SystemClock, TickClock};
 pub use digest::{DigestFlood, Fnv1a, Tally, digest_f64s, tally};
+pub use formation::split_merge::Passing;
 pub use graph::CommGraph;
 pub use groups::SummaryFlood;
 pub use impair::{Impaired, LinkFaults};

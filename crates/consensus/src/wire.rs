@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Bumped on every incompatible change of [`Envelope`] or [`Payload`].
-pub const PROTOCOL_VERSION: u16 = 5;
+pub const PROTOCOL_VERSION: u16 = 6;
 
 /// Which exchange of a planning step a message belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -70,6 +70,10 @@ pub struct GroupSummary {
     /// one (a group the other half did not join comes apart again): the
     /// other group does not merge with it this step.
     pub checking: bool,
+    /// The sides its members in view would pass an obstacle on
+    /// (`formation::split_merge::passing`): a group still passing one on
+    /// its far side does not merge.
+    pub passing: formation::split_merge::Passing,
 }
 
 /// The payload of one envelope.

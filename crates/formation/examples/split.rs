@@ -57,11 +57,13 @@ fn main() {
                 center: Vector2::new(-d / 2.0, 0.0),
                 heading: Some(80f64.to_radians()),
                 sees_other: true,
+                passing: Default::default(),
             },
             GroupState {
                 center: Vector2::new(d / 2.0, 0.0),
                 heading: Some(100f64.to_radians()),
                 sees_other: true,
+                passing: Default::default(),
             },
         ];
         let merge = merge_decision(

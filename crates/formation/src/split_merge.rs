@@ -81,13 +81,40 @@ pub struct Split {
 /// `None` (no split) when `n < 2`, `best.len() ≠ n`, some `best[i]` is
 /// `None` or the condition fails for some robot, the goal coincides with the
 /// centre (within 1e-9 m), an input is not finite, or a side would be empty.
+///
+/// Every robot is taken to have an obstacle in view; see
+/// [`split_decision_in_view`] for robots that have none.
 pub fn split_decision(
     positions: &[Vector2<f64>],
     goal: &Vector2<f64>,
     best: &[Option<f64>],
 ) -> Option<Split> {
+    split_decision_in_view(positions, goal, best, &vec![true; positions.len()])
+}
+
+/// Alg. 3.2 for a team some of whose robots have their own way to the goal
+/// free (`in_view[i]` false: no obstacle within `R_det` along `α`, so that
+/// `θ*_i = α` says nothing of a side). Such a robot abstains: eq. (3-8) is
+/// asked of the robots with an obstacle in view only, and an abstaining
+/// robot goes to the side of its `σ` (to the smaller side on the line, as
+/// above). At least one robot in view on each side must satisfy eq. (3-8),
+/// so that a single robot's obstacle never splits a team whose other side
+/// sees nothing.
+///
+/// A departure from the thesis (docs/design-notes.md, "Robots whose way is
+/// free abstain from a split"): its hexagon is small beside `R_det`, so
+/// every member sees the trunk the team meets; a block of 24 is 5–7 m long
+/// and its rear rungs see nothing of a tree its front rung is at, so the
+/// thesis's unanimity would never split it. With every robot in view this
+/// is exactly [`split_decision`].
+pub fn split_decision_in_view(
+    positions: &[Vector2<f64>],
+    goal: &Vector2<f64>,
+    best: &[Option<f64>],
+    in_view: &[bool],
+) -> Option<Split> {
     let n = positions.len();
-    if n < 2 || best.len() != n {
+    if n < 2 || best.len() != n || in_view.len() != n {
         return None;
     }
     let center = positions.iter().sum::<Vector2<f64>>() / n as f64;
@@ -98,27 +125,40 @@ pub fn split_decision(
     let mut left = Vec::new();
     let mut right = Vec::new();
     let mut on_line = Vec::new();
-    for (i, (p, b)) in positions.iter().zip(best).enumerate() {
+    // Robots in view on each side (all of which satisfy eq. 3-8 here).
+    let (mut left_in_view, mut right_in_view) = (false, false);
+    for (i, ((p, b), &seen)) in positions.iter().zip(best).zip(in_view).enumerate() {
         let s = sigma(&center, goal, p);
-        if !split_condition(s, (*b)?, alpha) {
+        if !s.is_finite() {
+            return None;
+        }
+        if seen && !split_condition(s, (*b)?, alpha) {
             return None;
         }
         if s.abs() <= ZERO {
             on_line.push(i);
         } else if s > 0.0 {
             left.push(i);
+            left_in_view |= seen;
         } else {
             right.push(i);
+            right_in_view |= seen;
         }
     }
     for i in on_line {
         if left.len() < right.len() {
             left.push(i);
+            left_in_view |= in_view[i];
         } else {
             right.push(i);
+            right_in_view |= in_view[i];
         }
     }
     if left.is_empty() || right.is_empty() {
+        return None;
+    }
+    // (With every robot in view, both hold whenever both sides are filled.)
+    if !(left_in_view && right_in_view) {
         return None;
     }
     left.sort_unstable();
@@ -248,6 +288,53 @@ pub fn sees_group(
 
 /// One group as seen by the merge test: centre (XY, m), agreed heading
 /// `θ*_G` (rad; `None` when the group holds) and whether it sees the other
+/// The sides on which the members of a group that have an obstacle on
+/// their way would pass it, each by its own best heading (eq. 3-6):
+/// `left` when some member in view turns left of the goal direction `α`
+/// from the group's centre (`θ*_i − α > 0` on the circle), `right` when
+/// some turns right.
+///
+/// The merge test's counterpart of [`split_decision_in_view`] (a
+/// departure, docs/design-notes.md): a group whose members still turn away
+/// from the other group to pass an obstacle has not passed what split
+/// them, and does not merge ([`merge_decision`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Passing {
+    /// Some member in view passes on the left.
+    pub left: bool,
+    /// Some member in view passes on the right.
+    pub right: bool,
+}
+
+/// [`Passing`] of a group: `positions` (XY, m) give its centre, `best` and
+/// `in_view` are per member as for [`split_decision_in_view`]. Members out
+/// of view, with no best heading or non-finite input count for no side.
+pub fn passing(
+    positions: &[Vector2<f64>],
+    goal: &Vector2<f64>,
+    best: &[Option<f64>],
+    in_view: &[bool],
+) -> Passing {
+    let mut out = Passing::default();
+    if positions.is_empty() {
+        return out;
+    }
+    let center = positions.iter().sum::<Vector2<f64>>() / positions.len() as f64;
+    let alpha = (goal.y - center.y).atan2(goal.x - center.x);
+    if !alpha.is_finite() || (goal - center).norm() <= 1e-9 {
+        return out;
+    }
+    for (b, &seen) in best.iter().zip(in_view) {
+        let Some(b) = b.filter(|b| b.is_finite() && seen) else {
+            continue;
+        };
+        let turn = wrap_angle(b - alpha);
+        out.left |= turn > 0.0;
+        out.right |= turn < 0.0;
+    }
+    out
+}
+
 /// group through free space ([`sees_group`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GroupState {
@@ -257,6 +344,8 @@ pub struct GroupState {
     pub heading: Option<f64>,
     /// The group sees the other one, not an obstacle, towards it.
     pub sees_other: bool,
+    /// The sides its members in view would pass an obstacle on.
+    pub passing: Passing,
 }
 
 /// Alg. 3.3 for two groups: `d_G = ‖X_c1 − X_c2‖` (eq. 3-9), `σ_Gk` of each
@@ -264,7 +353,9 @@ pub struct GroupState {
 /// and `merge = merge_G1 ∧ merge_G2` (eq. 3-10) with the threshold
 /// `merge_distance` (m, see [`merge_range`]), each group also seeing the
 /// other ([`GroupState::sees_other`]). False when a group holds, or when
-/// the goal coincides with the overall centre (within 1e-9 m).
+/// the goal coincides with the overall centre (within 1e-9 m), or when a
+/// group's members in view still pass an obstacle on its far side (the
+/// left group passing left, the right one right: [`Passing`]).
 pub fn merge_decision(
     groups: &[GroupState; 2],
     overall_center: &Vector2<f64>,
@@ -277,16 +368,12 @@ pub fn merge_decision(
     let alpha = (goal.y - overall_center.y).atan2(goal.x - overall_center.x);
     let d_g = (groups[0].center - groups[1].center).norm();
     groups.iter().all(|g| {
+        let s = sigma(overall_center, goal, &g.center);
+        let turning_away = (s > ZERO && g.passing.left) || (s < -ZERO && g.passing.right);
         g.sees_other
-            && g.heading.is_some_and(|h| {
-                merge_condition(
-                    sigma(overall_center, goal, &g.center),
-                    h,
-                    alpha,
-                    d_g,
-                    merge_distance,
-                )
-            })
+            && !turning_away
+            && g.heading
+                .is_some_and(|h| merge_condition(s, h, alpha, d_g, merge_distance))
     })
 }
 
@@ -527,11 +614,13 @@ mod tests {
                 center: v(-d / 2.0, 0.0),
                 heading: deg(80.0),
                 sees_other: true,
+                passing: Default::default(),
             },
             GroupState {
                 center: v(d / 2.0, 0.0),
                 heading: deg(100.0),
                 sees_other: true,
+                passing: Default::default(),
             },
         ];
         assert!(merge_decision(&groups, &center, &goal, t));
@@ -601,11 +690,13 @@ mod tests {
                 center: v(17.50, 40.0),
                 heading: deg(95.0),
                 sees_other: true,
+                passing: Default::default(),
             },
             GroupState {
                 center: v(16.10, 38.15),
                 heading: deg(70.0),
                 sees_other: true,
+                passing: Default::default(),
             },
         ];
         let overall = (groups[0].center + groups[1].center) / 2.0;
@@ -752,5 +843,123 @@ mod tests {
         assert!(!merge_condition(5.0, 80f64.to_radians(), a, 2.0, 2.0));
         assert!(!merge_condition(0.0, 80f64.to_radians(), a, 1.0, 2.0));
         assert!(!merge_condition(5.0, 80f64.to_radians(), a, f64::NAN, 2.0));
+    }
+
+    /// A block of 4 × 6 heading +y with a tree ahead: the two front rungs
+    /// see it and want to pass it outwards, the rear rungs' way is free.
+    /// Under the thesis's unanimity (every robot in view, θ* = α behind)
+    /// the block never splits; with the rear abstaining it splits by side.
+    #[test]
+    fn robots_that_see_nothing_abstain() {
+        let f = Frame::from_heading(std::f64::consts::FRAC_PI_2);
+        let p: Vec<Vector2<f64>> =
+            vertices(ShapeKind::Lattice, 24, &Vector3::zeros(), 1.0, 0.0, &f)
+                .iter()
+                .map(|x| x.xy())
+                .collect();
+        let goal = v(0.0, 30.0);
+        let front = |q: &Vector2<f64>| q.y > 1.0;
+        let best: Vec<Option<f64>> = p
+            .iter()
+            .map(|q| match (front(q), q.x < 0.0) {
+                (false, _) => deg(90.0),
+                (true, true) => deg(120.0),
+                (true, false) => deg(60.0),
+            })
+            .collect();
+        let in_view: Vec<bool> = p.iter().map(front).collect();
+        assert_eq!(split_decision(&p, &goal, &best), None);
+        let split = split_decision_in_view(&p, &goal, &best, &in_view).unwrap();
+        assert_eq!(split.left.len(), 12);
+        for (i, q) in p.iter().enumerate() {
+            assert_eq!(split.left.contains(&i), q.x < 0.0, "{i}: {q:?}");
+        }
+        // A robot in view that turns inwards still vetoes.
+        let mut inward = best.clone();
+        let i = (0..24).find(|&i| front(&p[i]) && p[i].x < 0.0).unwrap();
+        inward[i] = deg(80.0);
+        assert_eq!(split_decision_in_view(&p, &goal, &inward, &in_view), None);
+        // Only one side in view: no split, however the other side abstains.
+        let one_side: Vec<bool> = p.iter().map(|q| front(q) && q.x < 0.0).collect();
+        assert_eq!(split_decision_in_view(&p, &goal, &best, &one_side), None);
+        // Nobody in view: no split.
+        assert_eq!(split_decision_in_view(&p, &goal, &best, &[false; 24]), None);
+        // Everyone in view: the thesis's rule.
+        let (q, g, b) = table_3_2_data();
+        assert_eq!(
+            split_decision_in_view(&q, &g, &b, &[true; 6]),
+            split_decision(&q, &g, &b)
+        );
+        assert_eq!(split_decision_in_view(&q, &g, &b, &[true; 5]), None);
+    }
+
+    /// `passing` reads the members in view only, each by its own turn
+    /// from the goal direction of the group's centre.
+    #[test]
+    fn passing_sides_of_the_members_in_view() {
+        let p = [v(-1.0, 0.0), v(1.0, 0.0), v(0.0, -1.0)];
+        let goal = v(0.0, 10.0);
+        let best = [deg(120.0), deg(60.0), deg(90.0)];
+        let both = passing(&p, &goal, &best, &[true, true, true]);
+        assert_eq!(
+            both,
+            Passing {
+                left: true,
+                right: true
+            }
+        );
+        let left = passing(&p, &goal, &best, &[true, false, true]);
+        assert_eq!(
+            left,
+            Passing {
+                left: true,
+                right: false
+            }
+        );
+        assert_eq!(passing(&p, &goal, &best, &[false; 3]), Passing::default());
+        // Straight on is no side; a blocked member (None) is no side.
+        let straight = passing(&p, &goal, &[deg(90.0), None, deg(90.0)], &[true; 3]);
+        assert_eq!(straight, Passing::default());
+        assert_eq!(passing(&[], &goal, &[], &[]), Passing::default());
+        assert_eq!(
+            passing(&p, &v(f64::NAN, 1.0), &best, &[true; 3]),
+            Passing::default()
+        );
+    }
+
+    /// Two groups that merge by eq. (3-10) do not while one still passes an
+    /// obstacle on its far side; passing on its near side does not stop it.
+    #[test]
+    fn a_group_still_passing_on_its_far_side_does_not_merge() {
+        let groups = [
+            GroupState {
+                center: v(-1.5, 0.0),
+                heading: deg(80.0),
+                sees_other: true,
+                passing: Passing::default(),
+            },
+            GroupState {
+                center: v(1.5, 0.0),
+                heading: deg(100.0),
+                sees_other: true,
+                passing: Passing::default(),
+            },
+        ];
+        let (center, goal, d) = (v(0.0, 0.0), v(0.0, 10.0), 5.0);
+        assert!(merge_decision(&groups, &center, &goal, d));
+        let far = |g: usize, left: bool| {
+            let mut gs = groups;
+            gs[g].passing = Passing { left, right: !left };
+            merge_decision(&gs, &center, &goal, d)
+        };
+        // Group 0 is on the left (σ > 0 for x < 0 with the goal ahead).
+        assert!(sigma(&center, &goal, &groups[0].center) > 0.0);
+        assert!(!far(0, true), "left group passing left");
+        assert!(
+            far(0, false),
+            "left group passing right (towards the other)"
+        );
+        assert!(!far(1, false), "right group passing right");
+        assert!(far(1, true), "right group passing left (towards the other)");
     }
 }

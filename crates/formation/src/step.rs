@@ -284,6 +284,10 @@ pub struct DirectionDecision {
     pub ids: Vec<u32>,
     /// Alg. 3.2 result by member id: `(left, right)`, when the group splits.
     pub split: Option<(Vec<u32>, Vec<u32>)>,
+    /// The sides the members in view would pass an obstacle on (the merge
+    /// test's guard, [`split_merge::Passing`]).
+    #[serde(default)]
+    pub passing: split_merge::Passing,
 }
 
 fn sorted(members: &[Member]) -> Vec<&Member> {
@@ -372,9 +376,25 @@ pub fn direction_step(
         .map(|r| direction::best_heading(r, &p.headings, alpha).map(|j| p.headings[j]))
         .collect();
     let ids: Vec<u32> = ms.iter().map(|m| m.id).collect();
+    let pos: Vec<Vector2<f64>> = ms.iter().map(|m| m.position.xy()).collect();
+    // A member whose own way to the goal is free within R_det (no obstacle
+    // cost at the heading nearest α) is out of view: it abstains from a
+    // split and counts for no side of `passing` (departures, see
+    // `split_merge::split_decision_in_view`).
+    let ahead = (0..p.headings.len()).min_by(|&i, &j| {
+        direction::angular_distance(alpha, p.headings[i])
+            .total_cmp(&direction::angular_distance(alpha, p.headings[j]))
+    });
+    let in_view: Vec<bool> = ms
+        .iter()
+        .map(|m| {
+            ahead
+                .and_then(|j| m.obstacle.get(j))
+                .is_none_or(|&o| o != 0.0)
+        })
+        .collect();
     let split = if split_allowed && p.split_merge && ms.len() >= 2 {
-        let pos: Vec<Vector2<f64>> = ms.iter().map(|m| m.position.xy()).collect();
-        split_merge::split_decision(&pos, &p.goal.xy(), &best).map(|s: Split| {
+        split_merge::split_decision_in_view(&pos, &p.goal.xy(), &best, &in_view).map(|s: Split| {
             (
                 s.left.iter().map(|&i| ids[i]).collect(),
                 s.right.iter().map(|&i| ids[i]).collect(),
@@ -383,6 +403,7 @@ pub fn direction_step(
     } else {
         None
     };
+    let passing = split_merge::passing(&pos, &p.goal.xy(), &best, &in_view);
     DirectionDecision {
         center,
         alpha,
@@ -391,6 +412,7 @@ pub fn direction_step(
         best,
         ids,
         split,
+        passing,
     }
 }
 
@@ -922,6 +944,7 @@ mod tests {
             best: Vec::new(),
             ids: Vec::new(),
             split: None,
+            passing: Default::default(),
         };
         let w = Vector3::new(1.0, 2.0, 1.5);
         let ball = IrisSeed::at(w);
@@ -1032,6 +1055,104 @@ mod tests {
             force_reassign: true,
             prev_heading: None,
         }
+    }
+
+    /// A block of 24 (4 × 6 at s = 1, heading +y) meets a tree 5.2 m wide
+    /// on its centre line: the front rungs have it on their way within
+    /// R_det and want to pass it outwards, the rear rungs' way is free.
+    /// Alg. 3.2 with the rear abstaining splits the block by side, and each
+    /// side's members in view pass on that side only (`passing`), so
+    /// neither half merges back while they do.
+    #[test]
+    fn a_block_splits_at_a_tree_its_rear_does_not_see() {
+        let p = params();
+        let c = Vector3::new(0.0, 0.0, 1.5);
+        let f = Frame::towards(&c, &p.goal).unwrap();
+        let pos = shape::vertices(ShapeKind::Lattice, 24, &c, 1.0, 0.0, &f);
+        // The tree: points on a circle of radius 2.6 around (0, 7.5).
+        let tree: Vec<Vector3<f64>> = (0..720)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 720.0;
+                Vector3::new(2.6 * a.cos(), 7.5 + 2.6 * a.sin(), 1.5)
+            })
+            .collect();
+        let members: Vec<Member> = pos
+            .iter()
+            .enumerate()
+            .map(|(i, q)| Member {
+                id: i as u32,
+                position: *q,
+                obstacle: direction::obstacle_costs(
+                    &direction::ranges(&tree, q, &p.headings, &p.direction),
+                    &p.direction,
+                ),
+                passage: None,
+                velocity: Vector3::zeros(),
+            })
+            .collect();
+        // The rear rungs (y ≤ 0.5) are more than R_det = 4 m from the
+        // tree's surface straight ahead (y = 4.9).
+        assert!(pos.iter().any(|q| q.y < 0.0));
+        let d = direction_step(&members, true, None, false, &p);
+        let (left, right) = d.split.clone().expect("the block splits");
+        assert_eq!((left.len(), right.len()), (12, 12));
+        for id in &left {
+            assert!(pos[*id as usize].x < 0.0, "{id} on the left");
+        }
+        // The whole block's members in view pass on both sides; each half's
+        // on its own side.
+        assert_eq!(
+            d.passing,
+            split_merge::Passing {
+                left: true,
+                right: true
+            }
+        );
+        let half = |ids: &[u32]| -> Vec<Member> {
+            members
+                .iter()
+                .filter(|m| ids.contains(&m.id))
+                .cloned()
+                .collect()
+        };
+        let l = direction_step(&half(&left), false, None, false, &p);
+        let r = direction_step(&half(&right), false, None, false, &p);
+        assert_eq!(
+            l.passing,
+            split_merge::Passing {
+                left: true,
+                right: false
+            }
+        );
+        assert_eq!(
+            r.passing,
+            split_merge::Passing {
+                left: false,
+                right: true
+            }
+        );
+        // Far from the tree nobody is in view: nothing to pass, no split.
+        let away: Vec<Member> = members
+            .iter()
+            .map(|m| Member {
+                position: m.position - Vector3::new(0.0, 10.0, 0.0),
+                obstacle: direction::obstacle_costs(
+                    &direction::ranges(
+                        &tree,
+                        &(m.position - Vector3::new(0.0, 10.0, 0.0)),
+                        &p.headings,
+                        &p.direction,
+                    ),
+                    &p.direction,
+                ),
+                ..m.clone()
+            })
+            .collect();
+        let d = direction_step(&away, true, None, false, &p);
+        assert_eq!(
+            (d.split, d.passing),
+            (None, split_merge::Passing::default())
+        );
     }
 
     /// Heading continuity: the group's members hold the same agreed rows in
