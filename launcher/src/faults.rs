@@ -103,11 +103,10 @@ impl Fault {
                 bail!("{name} {spec}: only agents are throttled")
             }
             "worldsim" => Target::Worldsim,
-            _ => match id.parse::<u32>() {
-                Ok(i) if (i as usize) < uavs => Target::Agent(i),
-                Ok(i) => bail!("{name} {spec}: agent {i} does not exist ({uavs} UAVs)"),
-                Err(_) => bail!("{name} {spec}: '{id}' is neither an agent id nor worldsim"),
-            },
+            _ => Target::Agent(
+                agent_id(id, uavs)
+                    .map_err(|e| anyhow::anyhow!("{name} {spec}: {e} (nor worldsim)"))?,
+            ),
         };
         let mut parts = when.split(':');
         let kind = parts.next().unwrap_or_default();
@@ -198,13 +197,19 @@ pub fn parse_diverge(specs: &[String], uavs: usize) -> Result<BTreeSet<u32>> {
         let Some((id, "merge")) = spec.split_once('@') else {
             bail!("--diverge {spec}: expected ID@merge");
         };
-        match id.parse::<u32>() {
-            Ok(i) if (i as usize) < uavs => out.insert(i),
-            Ok(i) => bail!("--diverge {spec}: agent {i} does not exist ({uavs} UAVs)"),
-            Err(_) => bail!("--diverge {spec}: '{id}' is not an agent id"),
-        };
+        out.insert(agent_id(id, uavs).map_err(|e| anyhow::anyhow!("--diverge {spec}: {e}"))?);
     }
     Ok(out)
+}
+
+/// The agent id `id` of a mission of `uavs` agents (`0 … uavs − 1`), or
+/// why it is none; shared by every fault flag.
+fn agent_id(id: &str, uavs: usize) -> Result<u32, String> {
+    match id.parse::<u32>() {
+        Ok(i) if (i as usize) < uavs => Ok(i),
+        Ok(i) => Err(format!("agent {i} does not exist ({uavs} UAVs)")),
+        Err(_) => Err(format!("'{id}' is not an agent id")),
+    }
 }
 
 /// What kind of hostile sample the flood sends next (round robin).
@@ -385,6 +390,17 @@ mod tests {
             let e = d(&[bad]).unwrap_err().to_string();
             assert!(e.starts_with(&format!("--diverge {bad}: ")), "{e}");
         }
+        // The agent id is judged as for every fault flag.
+        let e = d(&["6@merge"]).unwrap_err().to_string();
+        assert!(e.ends_with("agent 6 does not exist (6 UAVs)"), "{e}");
+        let k = Fault::parse("6@step:1", Flag::Kill, 6)
+            .unwrap_err()
+            .to_string();
+        assert!(k.contains("agent 6 does not exist (6 UAVs)"), "{k}");
+        let k = Fault::parse("x@step:1", Flag::Kill, 6)
+            .unwrap_err()
+            .to_string();
+        assert!(k.ends_with("'x' is not an agent id (nor worldsim)"), "{k}");
     }
 
     #[test]
