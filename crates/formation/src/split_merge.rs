@@ -101,7 +101,7 @@ pub fn split_decision(
 /// so that a single robot's obstacle never splits a team whose other side
 /// sees nothing.
 ///
-/// A departure from the thesis (docs/design-notes.md, "Robots whose way is
+/// A departure from the thesis (docs/design-notes.md, "Members whose way is
 /// free abstain from a split"): its hexagon is small beside `R_det`, so
 /// every member sees the trunk the team meets; a block of 24 is 5–7 m long
 /// and its rear rungs see nothing of a tree its front rung is at, so the
