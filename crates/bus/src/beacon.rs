@@ -99,7 +99,7 @@ impl BeaconLink {
         let own = self.outbox.id();
         let (id, mission) = (self.id, self.mission);
         let rejected = &mut self.rejected;
-        self.inbox.recv_with(timeout, |_, sample| {
+        self.inbox.recv_with(timeout, 1, |_, sample| {
             if sample.origin() == own {
                 return None;
             }

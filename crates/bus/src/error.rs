@@ -14,6 +14,15 @@ pub enum OpenError {
     /// The [`crate::ServiceSettings`] are inconsistent (the reason).
     #[error("invalid service settings: {0}")]
     Settings(String),
+    /// The doorbell file of a service could not be opened or mapped
+    /// ([`crate::doorbell`]).
+    #[error("doorbell {path}: {reason}")]
+    Doorbell {
+        /// Its shared-memory name.
+        path: String,
+        /// What failed.
+        reason: String,
+    },
     /// A name (node, service) was rejected by iceoryx2.
     #[error("invalid iceoryx2 name {name:?}: {reason}")]
     Name {

@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod beacon;
+pub mod doorbell;
 pub mod error;
 pub mod impair;
 pub mod liveness;

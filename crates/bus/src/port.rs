@@ -31,6 +31,7 @@
 //! created sparse on tmpfs (ftruncate); resident use was not measured.
 
 use std::cell::Cell;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use iceoryx2::identifiers::UniquePublisherId;
@@ -41,6 +42,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 
+use crate::doorbell::{Bell, Doorbell};
 use crate::error::{OpenError, RecvError, SendError};
 use crate::mission::MissionId;
 use crate::role::Role;
@@ -53,6 +55,9 @@ type PubSubFactory = iceoryx2::service::port_factory::publish_subscribe::PortFac
 
 /// A received sample of raw bytes.
 pub(crate) type RawSample = Sample<Svc, [u8], ()>;
+
+/// A publisher of raw bytes.
+type RawPublisher = Publisher<Svc, [u8], ()>;
 
 /// Largest number of agents a mission may have (DESIGN §8: `uavs` 1 ..= 128).
 pub const MAX_AGENTS: usize = 128;
@@ -399,6 +404,42 @@ impl MissionNode {
         event_tail: &str,
         spec: &ChannelSpec,
     ) -> Result<Outbox, OpenError> {
+        let (_, publisher) = self.publisher(tail, spec)?;
+        let (event_service, event) = self.event(event_tail, spec)?;
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(OpenError::port("notifier", &event_service))?;
+        Ok(Outbox {
+            publisher,
+            wake: Ring::Notifier(Box::new(notifier)),
+            max_len: spec.slice_len,
+        })
+    }
+
+    /// A publisher on `tail` that rings the [`Doorbell`] of `tail` instead
+    /// of notifying an event service; `own` is the sender's own slot (not
+    /// rung), if it has one.
+    pub(crate) fn rung_outbox(
+        &self,
+        tail: &str,
+        spec: &ChannelSpec,
+        own: Option<usize>,
+    ) -> Result<Outbox, OpenError> {
+        let (_, publisher) = self.publisher(tail, spec)?;
+        let bell = Doorbell::open(&self.mission, tail, self.settings.participants())?;
+        Ok(Outbox {
+            publisher,
+            wake: Ring::Doorbell(bell, own),
+            max_len: spec.slice_len,
+        })
+    }
+
+    fn publisher(
+        &self,
+        tail: &str,
+        spec: &ChannelSpec,
+    ) -> Result<(String, RawPublisher), OpenError> {
         let (service, factory) = self.pubsub(tail, spec)?;
         let publisher = factory
             .publisher_builder()
@@ -407,16 +448,7 @@ impl MissionNode {
             .max_loaned_samples(PUBLISHER_LOANED)
             .create()
             .map_err(OpenError::port("publisher", &service))?;
-        let (event_service, event) = self.event(event_tail, spec)?;
-        let notifier = event
-            .notifier_builder()
-            .create()
-            .map_err(OpenError::port("notifier", &event_service))?;
-        Ok(Outbox {
-            publisher,
-            notifier,
-            max_len: spec.slice_len,
-        })
+        Ok((service, publisher))
     }
 
     /// Subscribers on every service of `tails` plus one listener on the
@@ -427,16 +459,7 @@ impl MissionNode {
         event_tail: &str,
         spec: &ChannelSpec,
     ) -> Result<Inbox, OpenError> {
-        let mut subscribers = Vec::with_capacity(tails.len());
-        for tail in tails {
-            let (service, factory) = self.pubsub(tail, spec)?;
-            subscribers.push(
-                factory
-                    .subscriber_builder()
-                    .create()
-                    .map_err(OpenError::port("subscriber", &service))?,
-            );
-        }
+        let subscribers = self.subscribers(tails, spec)?;
         let (event_service, event) = self.event(event_tail, spec)?;
         let listener = event
             .listener_builder()
@@ -447,10 +470,44 @@ impl MissionNode {
         let fd = unsafe { listener.file_descriptor().native_handle() };
         Ok(Inbox {
             subscribers,
-            listener,
-            fd,
+            wake: Wake::Listener(Box::new(listener), fd),
             next: Cell::new(0),
         })
+    }
+
+    /// A subscriber on `tail` woken by slot `slot` of the [`Doorbell`] of
+    /// `tail` (see [`MissionNode::rung_outbox`]).
+    pub(crate) fn rung_inbox(
+        &self,
+        tail: &str,
+        spec: &ChannelSpec,
+        slot: usize,
+    ) -> Result<Inbox, OpenError> {
+        let subscribers = self.subscribers(&[tail.to_owned()], spec)?;
+        let bell = Doorbell::open(&self.mission, tail, self.settings.participants())?;
+        Ok(Inbox {
+            subscribers,
+            wake: Wake::Doorbell(bell.receiver(slot)?),
+            next: Cell::new(0),
+        })
+    }
+
+    fn subscribers(
+        &self,
+        tails: &[String],
+        spec: &ChannelSpec,
+    ) -> Result<Vec<Subscriber<Svc, [u8], ()>>, OpenError> {
+        let mut subscribers = Vec::with_capacity(tails.len());
+        for tail in tails {
+            let (service, factory) = self.pubsub(tail, spec)?;
+            subscribers.push(
+                factory
+                    .subscriber_builder()
+                    .create()
+                    .map_err(OpenError::port("subscriber", &service))?,
+            );
+        }
+        Ok(subscribers)
     }
 }
 
@@ -458,9 +515,18 @@ impl MissionNode {
 /// receivers after each sample.
 #[derive(Debug)]
 pub(crate) struct Outbox {
-    publisher: Publisher<Svc, [u8], ()>,
-    notifier: Notifier<Svc>,
+    publisher: RawPublisher,
+    wake: Ring,
     max_len: usize,
+}
+
+/// How an [`Outbox`] wakes the receivers after a send.
+#[derive(Debug)]
+enum Ring {
+    /// iceoryx2's event service: one datagram per listener.
+    Notifier(Box<Notifier<Svc>>),
+    /// A [`Doorbell`], all slots but the sender's own.
+    Doorbell(Arc<Doorbell>, Option<usize>),
 }
 
 impl Outbox {
@@ -490,9 +556,12 @@ impl Outbox {
             .write_from_slice(bytes)
             .send()
             .map_err(|e| SendError::Deliver(e.to_string()))?;
-        self.notifier
-            .notify()
-            .map_err(|e| SendError::Notify(e.to_string()))?;
+        match &self.wake {
+            Ring::Notifier(n) => {
+                n.notify().map_err(|e| SendError::Notify(e.to_string()))?;
+            }
+            Ring::Doorbell(bell, own) => bell.ring_all(*own),
+        }
         Ok(())
     }
 }
@@ -504,11 +573,18 @@ impl Outbox {
 #[derive(Debug)]
 pub(crate) struct Inbox {
     subscribers: Vec<Subscriber<Svc, [u8], ()>>,
-    listener: Listener<Svc>,
-    /// The listener's Unix datagram socket (readable while a notification
-    /// is pending).
-    fd: i32,
+    wake: Wake,
     next: Cell<usize>,
+}
+
+/// What an [`Inbox`] sleeps on.
+#[derive(Debug)]
+enum Wake {
+    /// iceoryx2's listener and its Unix datagram socket (readable while a
+    /// notification is pending).
+    Listener(Box<Listener<Svc>>, i32),
+    /// A slot of a [`Doorbell`].
+    Doorbell(Bell),
 }
 
 impl Inbox {
@@ -530,32 +606,45 @@ impl Inbox {
     }
 
     /// Offers samples to `accept` (subscriber index, sample) until it
-    /// returns `Some`, blocking on the listener while there is nothing to
-    /// read; `None` once `timeout` has passed.
+    /// returns `Some`, blocking while there is nothing to read; `None`
+    /// once `timeout` has passed. `awaited` (≥ 1) is a lower bound on the
+    /// samples the caller needs before it can make progress: an inbox on
+    /// a [`Doorbell`] sleeps until that many have been sent (or the
+    /// timeout), one on a listener wakes for each.
     ///
-    /// Pending samples are taken without any system call; only when none
-    /// is left are the pending events cleared (`try_wait`), the
-    /// subscribers looked at once more, and the listener's socket polled.
-    /// Lost wake-ups cannot happen: a sample that arrives after that last
-    /// look leaves its event pending and the poll returns at once.
+    /// Pending samples are taken without any system call. On a listener,
+    /// only when none is left are the pending events cleared
+    /// (`try_wait`), the subscribers looked at once more, and the
+    /// listener's socket polled; on a doorbell, the ring count is read
+    /// before the subscribers are looked at and the wait counts from it.
+    /// Lost wake-ups cannot happen either way: a sample sent after the
+    /// last look leaves its event pending (the poll returns at once) or
+    /// has moved the ring count (the futex wait returns at once).
     pub(crate) fn recv_with<T>(
         &self,
         timeout: Duration,
+        awaited: u32,
         mut accept: impl FnMut(usize, &RawSample) -> Option<T>,
     ) -> Result<Option<T>, RecvError> {
         let deadline = Instant::now().checked_add(timeout);
         loop {
+            let mark = match &self.wake {
+                Wake::Doorbell(bell) => bell.mark(),
+                Wake::Listener(..) => 0,
+            };
             while let Some((i, sample)) = self.take()? {
                 if let Some(v) = accept(i, &sample) {
                     return Ok(Some(v));
                 }
             }
-            self.listener
-                .try_wait(|_| {})
-                .map_err(|e| RecvError::Wait(e.to_string()))?;
-            while let Some((i, sample)) = self.take()? {
-                if let Some(v) = accept(i, &sample) {
-                    return Ok(Some(v));
+            if let Wake::Listener(listener, _) = &self.wake {
+                listener
+                    .try_wait(|_| {})
+                    .map_err(|e| RecvError::Wait(e.to_string()))?;
+                while let Some((i, sample)) = self.take()? {
+                    if let Some(v) = accept(i, &sample) {
+                        return Ok(Some(v));
+                    }
                 }
             }
             let remaining = match deadline {
@@ -568,34 +657,37 @@ impl Inbox {
                     Some(d - now)
                 }
             };
-            self.wait_readable(remaining)?;
-        }
-    }
-
-    /// Blocks until the listener's socket is readable (a notification is
-    /// pending) or `timeout` passes (`None`: no limit); a signal ends the
-    /// wait early (the caller looks again).
-    fn wait_readable(&self, timeout: Option<Duration>) -> Result<(), RecvError> {
-        let mut fds = [libc::pollfd {
-            fd: self.fd,
-            events: libc::POLLIN,
-            revents: 0,
-        }];
-        let ts = timeout.map(|t| libc::timespec {
-            tv_sec: t.as_secs().min(i32::MAX as u64) as libc::time_t,
-            tv_nsec: libc::c_long::from(t.subsec_nanos() as i32),
-        });
-        let tsp = ts.as_ref().map_or(std::ptr::null(), |t| t as *const _);
-        // SAFETY: one valid pollfd, a valid (or null) timespec, no sigmask.
-        let r = unsafe { libc::ppoll(fds.as_mut_ptr(), 1, tsp, std::ptr::null()) };
-        if r < 0 {
-            let e = std::io::Error::last_os_error();
-            if e.kind() != std::io::ErrorKind::Interrupted {
-                return Err(RecvError::Wait(format!("ppoll: {e}")));
+            match &self.wake {
+                Wake::Listener(_, fd) => wait_readable(*fd, remaining)?,
+                Wake::Doorbell(bell) => bell.wait(mark, awaited, remaining)?,
             }
         }
-        Ok(())
     }
+}
+
+/// Blocks until the listener's socket `fd` is readable (a notification is
+/// pending) or `timeout` passes (`None`: no limit); a signal ends the
+/// wait early (the caller looks again).
+fn wait_readable(fd: i32, timeout: Option<Duration>) -> Result<(), RecvError> {
+    let mut fds = [libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    }];
+    let ts = timeout.map(|t| libc::timespec {
+        tv_sec: t.as_secs().min(i32::MAX as u64) as libc::time_t,
+        tv_nsec: libc::c_long::from(t.subsec_nanos() as i32),
+    });
+    let tsp = ts.as_ref().map_or(std::ptr::null(), |t| t as *const _);
+    // SAFETY: one valid pollfd, a valid (or null) timespec, no sigmask.
+    let r = unsafe { libc::ppoll(fds.as_mut_ptr(), 1, tsp, std::ptr::null()) };
+    if r < 0 {
+        let e = std::io::Error::last_os_error();
+        if e.kind() != std::io::ErrorKind::Interrupted {
+            return Err(RecvError::Wait(format!("ppoll: {e}")));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

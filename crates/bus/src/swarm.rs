@@ -85,9 +85,11 @@ impl SwarmLink {
     pub fn with_node(node: &MissionNode, agent_id: u32) -> Result<Self, OpenError> {
         let spec = node.settings().swarm();
         // Subscribe before publishing, so the first send already reaches
-        // every peer that opened earlier.
-        let inbox = node.inbox(&[SWARM_SERVICE.to_owned()], SWARM_SERVICE, &spec)?;
-        let outbox = node.outbox(SWARM_SERVICE, SWARM_SERVICE, &spec)?;
+        // every peer that opened earlier. Receivers are woken by the
+        // doorbell of the service, slot = agent id (`crate::doorbell`).
+        let slot = agent_id as usize;
+        let inbox = node.rung_inbox(SWARM_SERVICE, &spec, slot)?;
+        let outbox = node.rung_outbox(SWARM_SERVICE, &spec, Some(slot))?;
         Ok(Self {
             inbox,
             outbox,
@@ -124,11 +126,22 @@ impl SwarmLink {
     /// The next valid envelope from another agent, or `None` after
     /// `timeout`; invalid samples are dropped and counted on the way.
     pub fn recv_envelope(&mut self, timeout: Duration) -> Result<Option<Envelope>, RecvError> {
+        self.recv_envelope_awaiting(timeout, 1)
+    }
+
+    /// [`SwarmLink::recv_envelope`] by a caller that cannot make progress
+    /// before `awaited` more envelopes have been sent to it: it sleeps
+    /// through the ones before (`crate::doorbell`).
+    pub fn recv_envelope_awaiting(
+        &mut self,
+        timeout: Duration,
+        awaited: u32,
+    ) -> Result<Option<Envelope>, RecvError> {
         let own = self.outbox.id();
         let max_len = self.outbox.max_len();
         let (agent_id, mission) = (self.agent_id, self.mission);
         let rejected = &mut self.rejected;
-        self.inbox.recv_with(timeout, |_, sample| {
+        self.inbox.recv_with(timeout, awaited, |_, sample| {
             if sample.origin() == own {
                 rejected.own += 1;
                 return None;
@@ -202,6 +215,22 @@ impl Link for SwarmLink {
             .map_err(|e| LinkError::Transport(e.to_string()))
     }
 
+    fn recv_awaiting(
+        &mut self,
+        timeout: Duration,
+        awaited: usize,
+    ) -> Result<Option<Envelope>, LinkError> {
+        // Sleep through half of what the round still awaits: the round
+        // wakes about log₂ n times instead of n − 1, and absorbs the
+        // first half while the second is on its way, so that little is
+        // left to do after the last envelope (at n = 6 and 24: round and
+        // latency medians below both waking for each envelope and waking
+        // only for the last, BENCHMARKS.md 2026-12-24).
+        let awaited = u32::try_from(awaited.div_ceil(2)).unwrap_or(u32::MAX);
+        self.recv_envelope_awaiting(timeout, awaited)
+            .map_err(|e| LinkError::Transport(e.to_string()))
+    }
+
     /// The swarm slice limit minus [`HEADER_SLACK`].
     fn max_message_len(&self) -> usize {
         self.outbox.max_len() - HEADER_SLACK
@@ -244,9 +273,7 @@ mod tests {
                 MissionNode::open(&mission, Role::Other("raw".into()), settings.clone()).unwrap();
             let mut spec = settings.swarm();
             spec.slice_len *= 2;
-            let raw = raw_node
-                .outbox(SWARM_SERVICE, SWARM_SERVICE, &spec)
-                .unwrap();
+            let raw = raw_node.rung_outbox(SWARM_SERVICE, &spec, None).unwrap();
 
             let valid = [envelope(&mission, 1, 10), envelope(&mission, 2, 11)];
             let good = wire::encode(&valid[0]).unwrap();
@@ -303,7 +330,9 @@ mod tests {
             assert_eq!(r.oversized, 1);
             assert_eq!(r.own, 2);
         }
-        assert_eq!(crate::remove_mission_files(&mission).unwrap(), 1);
+        // What outlives the processes: iceoryx2's management segment of
+        // the prefix and the swarm bus's doorbell.
+        assert_eq!(crate::remove_mission_files(&mission).unwrap(), 2);
         assert_eq!(
             crate::mission_files(&mission).unwrap(),
             Vec::<std::path::PathBuf>::new()
@@ -318,7 +347,9 @@ mod tests {
             assert_eq!(link.recv_envelope(Duration::from_millis(30)).unwrap(), None);
             assert_eq!(link.rejected().total(), 0);
         }
-        assert_eq!(crate::remove_mission_files(&mission).unwrap(), 1);
+        // What outlives the processes: iceoryx2's management segment of
+        // the prefix and the swarm bus's doorbell.
+        assert_eq!(crate::remove_mission_files(&mission).unwrap(), 2);
         assert!(crate::mission_files(&mission).unwrap().is_empty());
     }
 
@@ -335,7 +366,9 @@ mod tests {
                 Err(SendError::TooLarge { .. })
             ));
         }
-        assert_eq!(crate::remove_mission_files(&mission).unwrap(), 1);
+        // What outlives the processes: iceoryx2's management segment of
+        // the prefix and the swarm bus's doorbell.
+        assert_eq!(crate::remove_mission_files(&mission).unwrap(), 2);
         assert!(crate::mission_files(&mission).unwrap().is_empty());
     }
 }

@@ -101,6 +101,13 @@ impl Link for Box<dyn SwarmPort> {
     fn recv(&mut self, timeout: Duration) -> Result<Option<Envelope>, LinkError> {
         (**self).recv(timeout)
     }
+    fn recv_awaiting(
+        &mut self,
+        timeout: Duration,
+        awaited: usize,
+    ) -> Result<Option<Envelope>, LinkError> {
+        (**self).recv_awaiting(timeout, awaited)
+    }
     fn max_message_len(&self) -> usize {
         (**self).max_message_len()
     }

@@ -153,7 +153,7 @@ impl SenseSubscriber {
     pub fn recv(&mut self, timeout: Duration) -> Result<Option<SenseMsg>, RecvError> {
         let id = self.id;
         let rejected = &mut self.rejected;
-        self.inbox.recv_with(timeout, |_, s| {
+        self.inbox.recv_with(timeout, 1, |_, s| {
             let m = accept_sense(s.payload(), id);
             *rejected += u64::from(m.is_none());
             m
@@ -215,7 +215,7 @@ impl CommandSubscriber {
     pub fn recv(&mut self, timeout: Duration) -> Result<Option<CommandMsg>, RecvError> {
         let ids = &self.ids;
         let rejected = &mut self.rejected;
-        self.inbox.recv_with(timeout, |i, s| {
+        self.inbox.recv_with(timeout, 1, |i, s| {
             let m = accept_command(s.payload(), ids[i]);
             *rejected += u64::from(m.is_none());
             m

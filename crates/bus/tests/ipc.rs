@@ -60,12 +60,15 @@ fn peer_command(role: &str, mission: &str, id: u32, n: u32) -> Command {
 }
 
 /// After every process of the mission is gone only iceoryx2's per-prefix
-/// management segment may be left; it is removed and nothing else remains.
+/// management segment and the swarm bus's doorbell may be left; they are
+/// removed and nothing else remains.
 fn assert_no_leftovers(mission: &str) {
     let left = mission_files(mission).unwrap();
     assert!(
-        left.iter()
-            .all(|p| p.to_string_lossy().ends_with(".global_mgmt")),
+        left.iter().all(|p| {
+            let p = p.to_string_lossy();
+            p.ends_with(".global_mgmt") || p.ends_with(".doorbell.swarm")
+        }),
         "{left:?}"
     );
     remove_mission_files(mission).unwrap();

@@ -73,6 +73,19 @@ pub trait Link {
     fn send(&mut self, env: &Envelope) -> Result<(), LinkError>;
     /// The next envelope from another agent, or `None` after `timeout`.
     fn recv(&mut self, timeout: Duration) -> Result<Option<Envelope>, LinkError>;
+    /// [`Link::recv`] for a caller that cannot make progress before
+    /// `awaited` more envelopes have reached it (a round waiting for
+    /// `awaited` neighbours): a link may sleep through the ones before,
+    /// but never past the `awaited`-th nor past `timeout`. The default
+    /// wakes for each, as `recv`.
+    fn recv_awaiting(
+        &mut self,
+        timeout: Duration,
+        awaited: usize,
+    ) -> Result<Option<Envelope>, LinkError> {
+        let _ = awaited;
+        self.recv(timeout)
+    }
     /// Largest encoded envelope the link can carry (bytes); protocols
     /// split their payload into several envelopes above it.
     fn max_message_len(&self) -> usize {

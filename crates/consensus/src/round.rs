@@ -515,20 +515,21 @@ pub fn resend_previous<L: Link>(link: &mut L, inbox: &Inbox) -> Result<usize, Co
     Ok(sent)
 }
 
-/// Whether every neighbour's parts of the current round are in.
-fn all_in(ctx: &RoundCtx<'_>, parts: &BTreeMap<u32, Parts>) -> bool {
-    ctx.neighbours
-        .iter()
-        .all(|j| parts.get(j).is_some_and(Parts::complete))
-}
-
-/// The neighbours whose parts of the current round are not all in.
-fn silent_neighbours(ctx: &RoundCtx<'_>, parts: &BTreeMap<u32, Parts>) -> BTreeSet<u32> {
+/// The neighbours whose parts of the current round are not all in,
+/// increasing.
+fn incomplete<'p>(
+    ctx: &'p RoundCtx<'_>,
+    parts: &'p BTreeMap<u32, Parts>,
+) -> impl Iterator<Item = u32> + 'p {
     ctx.neighbours
         .iter()
         .copied()
         .filter(|j| !parts.get(j).is_some_and(Parts::complete))
-        .collect()
+}
+
+/// The neighbours whose parts of the current round are not all in.
+fn silent_neighbours(ctx: &RoundCtx<'_>, parts: &BTreeMap<u32, Parts>) -> BTreeSet<u32> {
+    incomplete(ctx, parts).collect()
 }
 
 /// What receiving in a round works on.
@@ -561,12 +562,18 @@ impl<L: Link, M: Protocol> RoundIo<'_, L, M> {
         parts: &mut BTreeMap<u32, Parts>,
         until: u64,
     ) -> Result<(), ConsensusError> {
-        while !all_in(ctx, parts) {
+        // Every neighbour whose parts are not all in sends at least one
+        // more envelope before the round can end.
+        let mut awaited = incomplete(ctx, parts).count();
+        while awaited > 0 {
             let now = ctx.clock.now_us();
             if now >= until {
                 break;
             }
-            match self.link.recv(Duration::from_micros(until - now))? {
+            match self
+                .link
+                .recv_awaiting(Duration::from_micros(until - now), awaited)?
+            {
                 None => break,
                 Some(env) => {
                     let from = env.sender;
@@ -580,7 +587,11 @@ impl<L: Link, M: Protocol> RoundIo<'_, L, M> {
                         self.inbox,
                         self.report,
                     );
-                    if !before && parts.get(&from).is_some_and(Parts::complete) {
+                    if !before
+                        && ctx.neighbours.contains(&from)
+                        && parts.get(&from).is_some_and(Parts::complete)
+                    {
+                        awaited -= 1;
                         let waited = ctx.clock.now_us().saturating_sub(t0);
                         self.report.slowest_us = self.report.slowest_us.max(waited);
                     }

@@ -633,6 +633,21 @@ fn next_round_message_before_this_round_is_kept_and_used() {
 }
 
 #[test]
+fn a_round_awaits_the_neighbours_still_silent() {
+    // Agent 1 hears 0 and 2 in each of its two rounds; a duplicate of 0's
+    // round 1 and a message of round 2 that comes early do not complete
+    // anybody of the round it waits in.
+    let [a1, b1, a2, b2] = genuine();
+    let (m, r, link) = run_middle(vec![a1.clone(), a1, a2, b1, b2], &mut Inbox::default());
+    assert!(r.missing.is_empty());
+    assert_eq!(m.rows().len(), 3);
+    // Round 1: both silent (2); after a1, only 2 (1), through the
+    // duplicate and the early a2; b1 ends it. Round 2: a2 is held, so it
+    // begins awaiting 2 alone (1) and b2 ends it.
+    assert_eq!(link.awaited, vec![2, 1, 1, 1, 1]);
+}
+
+#[test]
 fn hostile_payloads_are_dropped_and_counted_result_unchanged() {
     let [a1, b1, a2, b2] = genuine();
     let mut nan = row_at(0);

@@ -16,6 +16,8 @@ pub struct ScriptLink {
     pub sent: Vec<Envelope>,
     /// Reported [`Link::max_message_len`] (`usize::MAX` when 0).
     pub max_message_len: usize,
+    /// What each [`Link::recv_awaiting`] was told it awaits, in order.
+    pub awaited: Vec<usize>,
 }
 
 impl ScriptLink {
@@ -25,6 +27,7 @@ impl ScriptLink {
             incoming: incoming.into_iter().collect(),
             sent: Vec::new(),
             max_message_len: 0,
+            awaited: Vec::new(),
         }
     }
 }
@@ -37,6 +40,15 @@ impl Link for ScriptLink {
 
     fn recv(&mut self, _timeout: Duration) -> Result<Option<Envelope>, LinkError> {
         Ok(self.incoming.pop_front())
+    }
+
+    fn recv_awaiting(
+        &mut self,
+        timeout: Duration,
+        awaited: usize,
+    ) -> Result<Option<Envelope>, LinkError> {
+        self.awaited.push(awaited);
+        self.recv(timeout)
     }
 
     fn max_message_len(&self) -> usize {
