@@ -1,6 +1,10 @@
 //! One Alg. 3.1 exchange (m = 360 headings, Delta and Full) among n agents
 //! on threads over the in-process hub, complete graph (d = 1) and a line
 //! (d = n − 1). Measures protocol + channel cost, not iceoryx2.
+//!
+//! And the round context every agent builds before each exchange
+//! (`RoundCtx::new`: the §3.1.7 graph, its neighbours and the diameter
+//! `d`) for a one-hop group and a 1 m hexagonal lattice at r_com 1.05 m.
 
 use std::time::Duration;
 
@@ -74,6 +78,41 @@ fn bench(c: &mut Criterion) {
         }
     }
     g.finish();
+
+    let mut g = c.benchmark_group("round_ctx");
+    let clock = SystemClock::new();
+    for n in [6u32, 24, 96] {
+        for (name, spacing, r_com) in [("one_hop", 1.0, 1000.0), ("lattice", 1.0, 1.05)] {
+            let membership = Membership::new(lattice(n, spacing));
+            let header = Header {
+                mission: 1,
+                step: 1,
+                phase: Phase::Costs,
+                me: n / 2,
+                group: 0,
+                position: [0.0; 3],
+            };
+            g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
+                b.iter(|| {
+                    RoundCtx::new(header, &membership, r_com, Duration::from_secs(5), &clock)
+                        .unwrap()
+                        .rounds
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+/// `n` agents on a hexagonal lattice of `spacing` m, rows of 10.
+fn lattice(n: u32, spacing: f64) -> Vec<(u32, [f64; 3])> {
+    (0..n)
+        .map(|i| {
+            let (r, c) = (f64::from(i / 10), f64::from(i % 10));
+            let x = (c + 0.5 * (r % 2.0)) * spacing;
+            (i, [x, r * spacing * 0.75f64.sqrt(), 0.0])
+        })
+        .collect()
 }
 
 criterion_group!(benches, bench);

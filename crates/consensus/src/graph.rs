@@ -17,6 +17,9 @@ pub struct CommGraph {
     ids: Vec<u32>,
     /// Neighbours of `ids[k]` as indices into `ids`, increasing.
     adj: Vec<Vec<usize>>,
+    /// The same as bit sets: bit `j` of `bits[k]` (word `j / 64`) is set
+    /// iff `j` is a neighbour of `k`.
+    bits: Vec<Vec<u64>>,
 }
 
 impl CommGraph {
@@ -29,7 +32,9 @@ impl CommGraph {
         let ids: Vec<u32> = by_id.keys().copied().collect();
         let pos: Vec<[f64; 3]> = by_id.values().copied().collect();
         let n = ids.len();
+        let words = n.div_ceil(64);
         let mut adj = vec![Vec::new(); n];
+        let mut bits = vec![vec![0u64; words]; n];
         for i in 0..n {
             for j in (i + 1)..n {
                 let d2: f64 = (0..3).map(|k| (pos[i][k] - pos[j][k]).powi(2)).sum();
@@ -37,10 +42,12 @@ impl CommGraph {
                 if r_com >= 0.0 && d2 <= r_com * r_com {
                     adj[i].push(j);
                     adj[j].push(i);
+                    bits[i][j / 64] |= 1 << (j % 64);
+                    bits[j][i / 64] |= 1 << (i % 64);
                 }
             }
         }
-        Self { ids, adj }
+        Self { ids, adj, bits }
     }
 
     /// Member ids, increasing.
@@ -89,19 +96,67 @@ impl CommGraph {
     /// runs; each component of a disconnected group is handled separately.
     pub fn component_diameter(&self, id: u32) -> Option<u32> {
         let k = self.index(id)?;
-        let members: Vec<usize> = self
-            .bfs(k)
-            .iter()
-            .enumerate()
-            .filter_map(|(j, d)| d.map(|_| j))
-            .collect();
+        let mut search = Search::new(self.ids.len());
+        let component = self.levels(k, &mut search).0;
+        let size = component.iter().map(|w| w.count_ones()).sum::<u32>() as usize;
+        if size == 1 {
+            return Some(0);
+        }
+        let members = || {
+            component.iter().enumerate().flat_map(|(w, &word)| {
+                (0..64)
+                    .filter(move |b| word & (1 << b) != 0)
+                    .map(move |b| w * 64 + b)
+            })
+        };
+        // Every member next to every other (a one-hop group): d = 1.
+        if members().all(|j| self.adj[j].len() == size - 1) {
+            return Some(1);
+        }
         Some(
-            members
-                .iter()
-                .map(|&j| self.eccentricity(j))
+            members()
+                .map(|j| self.levels(j, &mut search).1)
                 .max()
                 .unwrap_or(0),
         )
+    }
+
+    /// Breadth-first search from index `start` over the bit sets: the
+    /// members reached (its component) and the number of levels below
+    /// `start`, i.e. its eccentricity. Each level ORs the neighbour sets
+    /// of its frontier: `O(n² / 64)` word operations per search, where a
+    /// search over lists costs `O(n + edges)`, `O(n²)` for the one-hop
+    /// groups a swarm usually is.
+    fn levels(&self, start: usize, s: &mut Search) -> (Vec<u64>, u32) {
+        s.seen.iter_mut().for_each(|w| *w = 0);
+        s.frontier.iter_mut().for_each(|w| *w = 0);
+        s.seen[start / 64] |= 1 << (start % 64);
+        s.frontier[start / 64] |= 1 << (start % 64);
+        let mut depth = 0;
+        loop {
+            s.next.iter_mut().for_each(|w| *w = 0);
+            for (w, &word) in s.frontier.iter().enumerate() {
+                let mut rest = word;
+                while rest != 0 {
+                    let u = w * 64 + rest.trailing_zeros() as usize;
+                    rest &= rest - 1;
+                    for (x, &b) in s.next.iter_mut().zip(&self.bits[u]) {
+                        *x |= b;
+                    }
+                }
+            }
+            let mut any = false;
+            for (x, seen) in s.next.iter_mut().zip(s.seen.iter_mut()) {
+                *x &= !*seen;
+                *seen |= *x;
+                any |= *x != 0;
+            }
+            if !any {
+                return (s.seen.clone(), depth);
+            }
+            depth += 1;
+            std::mem::swap(&mut s.frontier, &mut s.next);
+        }
     }
 
     /// Diameter of the whole graph, `None` when it is disconnected (then use
@@ -110,9 +165,10 @@ impl CommGraph {
         if !self.is_connected() {
             return None;
         }
+        let mut search = Search::new(self.ids.len());
         Some(
             (0..self.ids.len())
-                .map(|k| self.eccentricity(k))
+                .map(|k| self.levels(k, &mut search).1)
                 .max()
                 .unwrap_or(0),
         )
@@ -128,6 +184,9 @@ impl CommGraph {
         self.ids.binary_search(&id).ok()
     }
 
+    /// Eccentricity of index `k` by the list search (the reference of the
+    /// bit-set search in the tests).
+    #[cfg(test)]
     fn eccentricity(&self, k: usize) -> u32 {
         self.bfs(k).into_iter().flatten().max().unwrap_or(0)
     }
@@ -147,6 +206,25 @@ impl CommGraph {
             }
         }
         dist
+    }
+}
+
+/// The bit sets a breadth-first search over [`CommGraph`] works in, reused
+/// from one search to the next.
+struct Search {
+    seen: Vec<u64>,
+    frontier: Vec<u64>,
+    next: Vec<u64>,
+}
+
+impl Search {
+    fn new(n: usize) -> Self {
+        let words = n.div_ceil(64);
+        Self {
+            seen: vec![0; words],
+            frontier: vec![0; words],
+            next: vec![0; words],
+        }
     }
 }
 
@@ -237,6 +315,47 @@ mod tests {
         assert_eq!(g.component_diameter(11), Some(1));
         assert_eq!(g.component_diameter(5), None);
         assert_eq!(g.hops(0, 10), None);
+    }
+
+    #[test]
+    fn bit_set_search_matches_the_list_search_on_random_graphs() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0D1A_3E7E);
+        let mut seen_d = std::collections::BTreeSet::new();
+        for case in 0..150 {
+            let n = rng.random_range(1..=150u32);
+            let side = rng.random_range(1.0..30.0);
+            let members: Vec<(u32, [f64; 3])> = (0..n)
+                .map(|i| {
+                    let p = [0, 1, 2].map(|_| rng.random_range(0.0..side));
+                    (i * 3 + 1, p)
+                })
+                .collect();
+            let r = rng.random_range(0.5..12.0);
+            let g = CommGraph::new(members.clone(), r);
+            for (k, &(id, _)) in members.iter().enumerate() {
+                // The reference: list searches from every member reached.
+                let want = g
+                    .bfs(k)
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, d)| d.is_some())
+                    .map(|(j, _)| g.eccentricity(j))
+                    .max();
+                assert_eq!(g.component_diameter(id), want, "case {case}, id {id}");
+                seen_d.insert(want.unwrap_or(0));
+                let reached = g.bfs(k).iter().filter(|d| d.is_some()).count() as u32;
+                let bits: u32 = g
+                    .levels(k, &mut Search::new(g.ids.len()))
+                    .0
+                    .iter()
+                    .map(|w| w.count_ones())
+                    .sum();
+                assert_eq!(bits, reached, "case {case}, id {id}");
+            }
+        }
+        // The cases cover one-hop groups, long chains and isolated members.
+        assert!(seen_d.contains(&0) && seen_d.contains(&1) && seen_d.iter().any(|&d| d >= 6));
     }
 
     #[test]
