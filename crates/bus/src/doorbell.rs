@@ -221,10 +221,14 @@ impl Bell {
             if seen.wrapping_sub(mark) >= k {
                 break Ok(());
             }
+            // Without a limit (or one beyond the clock's range) the wait
+            // is one of at most a second: a futex wait without a timeout
+            // is restarted after a signal handler (SA_RESTART), one with a
+            // timeout ends with EINTR, as `ppoll` does.
             let left = match deadline {
-                None => None, // no limit, or one beyond the clock's range
+                None => NO_LIMIT_SLICE,
                 Some(d) => match d.checked_duration_since(Instant::now()) {
-                    Some(l) if !l.is_zero() => Some(l),
+                    Some(l) if !l.is_zero() => l,
                     _ => break Ok(()),
                 },
             };
@@ -239,16 +243,20 @@ impl Bell {
     }
 }
 
+/// The longest single futex wait of a wait without a limit.
+const NO_LIMIT_SLICE: Duration = Duration::from_secs(1);
+
 /// `FUTEX_WAIT` on a shared word: returns when woken, when `*word !=
-/// seen` (EAGAIN) or after `timeout` (ETIMEDOUT), all `Ok`.
-fn futex_wait(word: &AtomicU32, seen: u32, timeout: Option<Duration>) -> std::io::Result<()> {
-    let ts = timeout.map(|t| libc::timespec {
-        tv_sec: t.as_secs().min(i32::MAX as u64) as libc::time_t,
-        tv_nsec: libc::c_long::from(t.subsec_nanos() as i32),
-    });
-    let tsp = ts.as_ref().map_or(std::ptr::null(), |t| t as *const _);
-    // SAFETY: a valid, aligned futex word in shared memory; a valid or
-    // null timespec.
+/// seen` (EAGAIN) or after `timeout` (ETIMEDOUT), all `Ok`; a signal
+/// handler's interruption is `Err(Interrupted)`.
+fn futex_wait(word: &AtomicU32, seen: u32, timeout: Duration) -> std::io::Result<()> {
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs().min(i32::MAX as u64) as libc::time_t,
+        tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+    };
+    let tsp: *const libc::timespec = &ts;
+    // SAFETY: a valid, aligned futex word in shared memory; a valid
+    // timespec.
     let r = unsafe {
         libc::syscall(
             libc::SYS_futex,
@@ -371,6 +379,36 @@ mod tests {
             );
         }
         drop((bell, rx, ringer));
+        remove(&m);
+    }
+
+    #[test]
+    fn a_signal_handler_ends_a_wait_early() {
+        use std::os::unix::thread::JoinHandleExt;
+        // A handler installed as the agents install theirs (signal-hook:
+        // SA_RESTART), and a wait without a limit that only the signal
+        // ends (a futex wait without a timeout would be restarted).
+        let flag = Arc::new(AtomicBool::new(false));
+        signal_hook::flag::register(libc::SIGUSR2, Arc::clone(&flag)).unwrap();
+        let m = mission("signal");
+        let bell = Doorbell::open(&m, "t", 1).unwrap();
+        let rx = bell.receiver(0).unwrap();
+        let h = std::thread::spawn(move || rx.wait(rx.mark(), 1, None).unwrap());
+        while bell.slot(0).sleepers.load(SeqCst) == 0 {
+            std::thread::yield_now();
+        }
+        // Signal until the waiter has returned (one may arrive just
+        // before it enters the futex wait), for at most 30 s.
+        let t = Instant::now();
+        while !h.is_finished() && t.elapsed() < Duration::from_secs(30) {
+            // SAFETY: the thread is alive (not joined yet).
+            unsafe { libc::pthread_kill(h.as_pthread_t(), libc::SIGUSR2) };
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(h.is_finished(), "the wait outlived 30 s of signals");
+        h.join().unwrap();
+        assert!(flag.load(SeqCst));
+        drop(bell);
         remove(&m);
     }
 
