@@ -355,9 +355,10 @@ impl SetpointLoop {
             } else {
                 left
             };
+            // Every peer still awaited sends at least one more beacon.
             match self
                 .beacons
-                .recv(wait)
+                .recv_awaiting(wait, waiting.len().max(1))
                 .map_err(|e| anyhow!("beacon: {e}"))?
             {
                 Some(b) => {

@@ -78,8 +78,11 @@ impl BeaconLink {
     /// Opens the mission's beacon service for agent `id`.
     pub fn open(node: &MissionNode, id: u32) -> Result<Self, OpenError> {
         let spec = node.settings().beacon();
-        let inbox = node.inbox(&[BEACON_SERVICE.to_owned()], BEACON_SERVICE, &spec)?;
-        let outbox = node.outbox(BEACON_SERVICE, BEACON_SERVICE, &spec)?;
+        // Woken by the doorbell of the service, slot = agent id, as the
+        // swarm bus (`crate::doorbell`).
+        let slot = id as usize;
+        let inbox = node.rung_inbox(BEACON_SERVICE, &spec, slot)?;
+        let outbox = node.rung_outbox(BEACON_SERVICE, &spec, Some(slot))?;
         Ok(Self {
             inbox,
             outbox,
@@ -96,10 +99,21 @@ impl BeaconLink {
 
     /// The next valid beacon of another agent, or `None` after `timeout`.
     pub fn recv(&mut self, timeout: Duration) -> Result<Option<BeaconMsg>, RecvError> {
+        self.recv_awaiting(timeout, 1)
+    }
+
+    /// [`BeaconLink::recv`] by a caller that waits for the beacons of
+    /// `awaited` peers: it sleeps until that many have been sent (or the
+    /// timeout), not for each (`crate::doorbell`).
+    pub fn recv_awaiting(
+        &mut self,
+        timeout: Duration,
+        awaited: u32,
+    ) -> Result<Option<BeaconMsg>, RecvError> {
         let own = self.outbox.id();
         let (id, mission) = (self.id, self.mission);
         let rejected = &mut self.rejected;
-        self.inbox.recv_with(timeout, 1, |_, sample| {
+        self.inbox.recv_with(timeout, awaited, |_, sample| {
             if sample.origin() == own {
                 return None;
             }

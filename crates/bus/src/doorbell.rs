@@ -36,7 +36,8 @@
 //! ([`consensus::Link::recv_awaiting`]), a lower bound on the envelopes it
 //! needs, so it sleeps through the ones before.
 //!
-//! The file is `/dev/shm/<mission file prefix>doorbell.<service>`, so it
+//! Used by the swarm bus and the beacons (each waits for a known number
+//! of peers). The file is `/dev/shm/<mission file prefix>doorbell.<service>`, so it
 //! is listed and removed with the mission's iceoryx2 files
 //! ([`crate::mission_files`], [`crate::remove_mission_files`]). A
 //! process killed while it slept leaves `sleepers` raised: ringers then

@@ -152,6 +152,18 @@ pub trait BeaconPort {
     fn send(&self, msg: &BeaconMsg) -> Result<(), SendError>;
     /// The next valid beacon of another agent, or `None` after `timeout`.
     fn recv(&mut self, timeout: Duration) -> Result<Option<BeaconMsg>, RecvError>;
+    /// [`BeaconPort::recv`] for a caller that waits for the beacons of
+    /// `awaited` peers (each sends at least one more): a port may sleep
+    /// until that many have been sent, never longer nor past `timeout`.
+    /// The default wakes for each, as `recv`.
+    fn recv_awaiting(
+        &mut self,
+        timeout: Duration,
+        awaited: usize,
+    ) -> Result<Option<BeaconMsg>, RecvError> {
+        let _ = awaited;
+        self.recv(timeout)
+    }
     /// Dropped beacons (undecodable, foreign, forged own id, non-finite).
     fn rejected(&self) -> u64;
 }
@@ -400,6 +412,14 @@ impl BeaconPort for BeaconLink {
     }
     fn recv(&mut self, timeout: Duration) -> Result<Option<BeaconMsg>, RecvError> {
         BeaconLink::recv(self, timeout)
+    }
+    fn recv_awaiting(
+        &mut self,
+        timeout: Duration,
+        awaited: usize,
+    ) -> Result<Option<BeaconMsg>, RecvError> {
+        let awaited = u32::try_from(awaited).unwrap_or(u32::MAX);
+        BeaconLink::recv_awaiting(self, timeout, awaited)
     }
     fn rejected(&self) -> u64 {
         BeaconLink::rejected(self)

@@ -60,14 +60,14 @@ fn peer_command(role: &str, mission: &str, id: u32, n: u32) -> Command {
 }
 
 /// After every process of the mission is gone only iceoryx2's per-prefix
-/// management segment and the swarm bus's doorbell may be left; they are
+/// management segment and the doorbells (swarm bus, beacons) may be left; they are
 /// removed and nothing else remains.
 fn assert_no_leftovers(mission: &str) {
     let left = mission_files(mission).unwrap();
     assert!(
         left.iter().all(|p| {
             let p = p.to_string_lossy();
-            p.ends_with(".global_mgmt") || p.ends_with(".doorbell.swarm")
+            p.ends_with(".global_mgmt") || p.contains(".doorbell.")
         }),
         "{left:?}"
     );
