@@ -10,7 +10,9 @@
 //!                                cgroup v2: cpu.max = "quota period")
 //! ```
 //!
-//! and a period of 100 ms. Lifting it moves the process back into the
+//! and a period of 100 ms, longer below 1 % (the kernel's quota is at
+//! least 1 ms: 0.5 % is 1 ms every 200 ms, up to a period of 1 s, i.e.
+//! down to 0.1 %). Lifting it moves the process back into the
 //! cgroup it came from and removes the directory; [`CpuLimit`]'s `Drop`
 //! does the same on every exit path, so no cgroup outlives the mission.
 //! Needs root and a CPU controller; [`CpuController::find`] says which is
@@ -19,8 +21,14 @@
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 
-/// CFS period of the limit (µs).
+/// CFS period of the limit (µs) at 1 % and more.
 const PERIOD_US: u64 = 100_000;
+
+/// The longest CFS period the kernel takes (µs).
+const MAX_PERIOD_US: u64 = 1_000_000;
+
+/// The kernel's smallest CFS quota (µs).
+const MIN_QUOTA_US: u64 = 1_000;
 
 /// Where the CPU controller is mounted, and which interface it has.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -63,10 +71,13 @@ impl CpuController {
     }
 }
 
-/// The CFS quota (µs per [`PERIOD_US`]) of a CPU share in (0, 1]; at
-/// least 1 ms (the kernel's floor).
-pub fn quota_us(share: f64) -> u64 {
-    ((share * PERIOD_US as f64).round() as u64).clamp(1_000, PERIOD_US)
+/// The CFS `(quota, period)` (µs) of a CPU share in (0, 1]: a period of
+/// [`PERIOD_US`], longer where the quota would be below the kernel's 1 ms
+/// floor (up to 1 s), and a quota of at least 1 ms.
+pub fn limits_us(share: f64) -> (u64, u64) {
+    let period = ((MIN_QUOTA_US as f64 / share).round() as u64).clamp(PERIOD_US, MAX_PERIOD_US);
+    let quota = ((share * period as f64).round() as u64).clamp(MIN_QUOTA_US, period);
+    (quota, period)
 }
 
 /// A process limited to a share of one core; lifted on drop.
@@ -99,14 +110,14 @@ impl CpuLimit {
             pid,
             lifted: false,
         };
-        let q = quota_us(share);
+        let (q, period) = limits_us(share);
         match ctl {
             CpuController::V1(_) => {
-                write(&limit.dir.join("cpu.cfs_period_us"), &PERIOD_US.to_string())?;
+                write(&limit.dir.join("cpu.cfs_period_us"), &period.to_string())?;
                 write(&limit.dir.join("cpu.cfs_quota_us"), &q.to_string())?;
             }
             CpuController::V2(_) => {
-                write(&limit.dir.join("cpu.max"), &format!("{q} {PERIOD_US}"))?;
+                write(&limit.dir.join("cpu.max"), &format!("{q} {period}"))?;
             }
         }
         write(&limit.dir.join("cgroup.procs"), &pid.to_string())?;
@@ -167,10 +178,16 @@ mod tests {
 
     #[test]
     fn quota_follows_the_share_within_the_kernels_bounds() {
-        assert_eq!(quota_us(0.05), 5_000);
-        assert_eq!(quota_us(0.5), 50_000);
-        assert_eq!(quota_us(1.0), PERIOD_US);
-        assert_eq!(quota_us(0.001), 1_000, "the kernel's 1 ms floor");
+        assert_eq!(limits_us(0.05), (5_000, 100_000));
+        assert_eq!(limits_us(0.5), (50_000, 100_000));
+        assert_eq!(limits_us(1.0), (100_000, 100_000));
+        assert_eq!(limits_us(0.01), (1_000, 100_000));
+        // Below 1 %: the 1 ms floor over a longer period.
+        assert_eq!(limits_us(0.005), (1_000, 200_000));
+        assert_eq!(limits_us(0.003), (1_000, 333_333));
+        assert_eq!(limits_us(0.001), (1_000, 1_000_000));
+        // Below 0.1 % the period cannot grow further: 0.1 % is the least.
+        assert_eq!(limits_us(0.0001), (1_000, 1_000_000), "the kernel's bounds");
     }
 
     /// A real cgroup on this host (root only): a busy child limited to 5 %

@@ -396,8 +396,10 @@ fn forest_under_delay_jitter_and_loss() {
 }
 
 /// Slow is not dead (issues 15 and 16): under the same link faults two
-/// agents in turn get 1 % of a core for 15 s of wall time (a cgroup CPU
-/// quota, `--throttle`): they keep running, only late. Nobody is dropped,
+/// agents in turn get 0.5 % of a core for 15 s of wall time (a cgroup CPU
+/// quota, `--throttle`: 1 ms every 200 ms; at 1 % a step's few ms of CPU
+/// no longer made it twice as slow once the bus woke agents less often):
+/// they keep running, only late. Nobody is dropped,
 /// the goal is reached without contact (recomputed from the files), every
 /// decision flown was the same on every member that flew it (a member
 /// whose digest differed held), and the slowness was real (the throttled
@@ -418,9 +420,9 @@ fn slow_agents_under_loss_are_waited_for_not_dropped() {
             faults,
             "--no-mcap",
             "--throttle",
-            "3@step:8:cpu=1%:for=15",
+            "3@step:8:cpu=0.5%:for=15",
             "--throttle",
-            "5@step:30:cpu=1%:for=15",
+            "5@step:30:cpu=0.5%:for=15",
         ],
     );
     let s = &run.summary;
@@ -483,7 +485,8 @@ fn slow_agents_under_loss_are_waited_for_not_dropped() {
 }
 
 /// Slow is not dead in real time either (issue 16): with worldsim on the
-/// wall clock (twice real time), agent 2 gets 1 % of a core for 3 s from
+/// wall clock (twice real time), agent 2 gets 0.2 % of a core (1 ms every
+/// 500 ms: at 1 % its step no longer outlasted a planning period) for 3 s from
 /// step 6. The swarm's steps then take longer than a planning period of
 /// wall time, so every agent finds the simulator ticks ahead. Each skips
 /// to the newest state instead of leaving, and a UAV whose agent is
@@ -508,7 +511,7 @@ fn a_slow_agent_in_real_time_is_caught_up_not_dropped() {
             "run.realtime_factor=2",
             "--no-mcap",
             "--throttle",
-            "2@step:6:cpu=1%:for=3",
+            "2@step:6:cpu=0.2%:for=3",
         ],
     );
     let s = &run.summary;

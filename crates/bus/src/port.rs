@@ -484,10 +484,18 @@ impl MissionNode {
         slot: usize,
     ) -> Result<Inbox, OpenError> {
         let subscribers = self.subscribers(&[tail.to_owned()], spec)?;
-        let bell = Doorbell::open(&self.mission, tail, self.settings.participants())?;
+        let slots = self.settings.participants();
+        let bell = Doorbell::open(&self.mission, tail, slots)?;
+        // An id beyond the mission's participants (a fault injector's
+        // forged sender) has no slot: it looks every millisecond.
+        let wake = if slot < slots {
+            Wake::Doorbell(bell.receiver(slot)?)
+        } else {
+            Wake::Poll
+        };
         Ok(Inbox {
             subscribers,
-            wake: Wake::Doorbell(bell.receiver(slot)?),
+            wake,
             next: Cell::new(0),
         })
     }
@@ -585,7 +593,12 @@ enum Wake {
     Listener(Box<Listener<Svc>>, i32),
     /// A slot of a [`Doorbell`].
     Doorbell(Bell),
+    /// No slot: a look every [`POLL_PERIOD`].
+    Poll,
 }
+
+/// How often an inbox without a doorbell slot looks for samples.
+const POLL_PERIOD: Duration = Duration::from_millis(1);
 
 impl Inbox {
     /// Takes one sample from any subscriber (round robin), if there is one.
@@ -630,7 +643,7 @@ impl Inbox {
         loop {
             let mark = match &self.wake {
                 Wake::Doorbell(bell) => bell.mark(),
-                Wake::Listener(..) => 0,
+                Wake::Listener(..) | Wake::Poll => 0,
             };
             while let Some((i, sample)) = self.take()? {
                 if let Some(v) = accept(i, &sample) {
@@ -660,6 +673,9 @@ impl Inbox {
             match &self.wake {
                 Wake::Listener(_, fd) => wait_readable(*fd, remaining)?,
                 Wake::Doorbell(bell) => bell.wait(mark, awaited, remaining)?,
+                Wake::Poll => {
+                    std::thread::sleep(remaining.map_or(POLL_PERIOD, |r| r.min(POLL_PERIOD)))
+                }
             }
         }
     }

@@ -340,6 +340,31 @@ mod tests {
     }
 
     #[test]
+    fn an_id_beyond_the_participants_still_sends_and_receives() {
+        // A fault injector forges sender 100 000: no doorbell slot.
+        let mission = unique("forged");
+        let settings = ServiceSettings::for_agents(2);
+        {
+            let mut agent = SwarmLink::open(&mission, 0, settings.clone()).unwrap();
+            let mut forged = SwarmLink::open(&mission, 100_000, settings).unwrap();
+            let from_forged = envelope(&mission, 100_000, 1);
+            forged.send_envelope(&from_forged).unwrap();
+            let got = agent.recv_envelope(Duration::from_secs(5)).unwrap();
+            assert_eq!(got.as_ref(), Some(&from_forged));
+            let from_agent = envelope(&mission, 0, 2);
+            agent.send_envelope(&from_agent).unwrap();
+            let got = forged.recv_envelope(Duration::from_secs(5)).unwrap();
+            assert_eq!(got.as_ref(), Some(&from_agent));
+            assert_eq!(
+                forged.recv_envelope(Duration::from_millis(5)).unwrap(),
+                None
+            );
+        }
+        crate::remove_mission_files(&mission).unwrap();
+        assert!(crate::mission_files(&mission).unwrap().is_empty());
+    }
+
+    #[test]
     fn recv_without_sender_times_out() {
         let mission = unique("timeout");
         {
