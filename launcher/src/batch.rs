@@ -1,13 +1,22 @@
 //! Many missions flown `parallel` at a time, each a `launcher run` child
 //! process of this binary on its own scenario file, output directory, log
 //! and mission id (`launcher sweep`, `launcher campaign`).
+//!
+//! A SIGINT (Ctrl-C) or SIGTERM stops the batch: the runs in flight get a
+//! SIGTERM (each cleans up its mission as on its own Ctrl-C), no further
+//! run starts, and [`fly`] says it was interrupted. Before, Ctrl-C on a
+//! terminal interrupted the runs in flight and the batch went on with the
+//! next, and a SIGTERM to the batch alone left its runs behind.
 
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
+
+/// How often a run in flight is checked for its end or a stop request.
+const WATCH: Duration = Duration::from_millis(50);
 
 /// One planned mission.
 #[derive(Clone, Debug)]
@@ -38,14 +47,17 @@ pub struct Done {
 /// Flies `jobs`, `parallel` at a time, with `extra` arguments for every
 /// `launcher run` (`bin_dir`: `--bin-dir`); `each` is called in this
 /// thread with the number finished so far and each mission as it ends.
+/// `Ok(false)` when a stop signal ended the batch early (module docs):
+/// then only the jobs `each` saw were flown to their end.
 pub fn fly(
     jobs: &[Job],
     parallel: usize,
     bin_dir: Option<&Path>,
     extra: &[&str],
     mut each: impl FnMut(usize, &Done),
-) -> Result<()> {
+) -> Result<bool> {
     let exe = std::env::current_exe().context("locating the launcher binary")?;
+    bus::signals::install().context("installing the signal handlers")?;
     let next = AtomicUsize::new(0);
     let (tx, rx) = mpsc::channel::<Done>();
     std::thread::scope(|scope| {
@@ -54,10 +66,17 @@ pub fn fly(
             let (next, exe) = (&next, &exe);
             scope.spawn(move || {
                 loop {
+                    if bus::signals::stop_requested() {
+                        break;
+                    }
                     let index = next.fetch_add(1, Ordering::SeqCst);
                     let Some(job) = jobs.get(index) else { break };
                     let t0 = Instant::now();
                     let code = run_one(exe, job, bin_dir, extra);
+                    if bus::signals::stop_requested() {
+                        // Cut short: not a result.
+                        break;
+                    }
                     let done = Done {
                         index,
                         code,
@@ -74,7 +93,7 @@ pub fn fly(
             each(k + 1, &done);
         }
     });
-    Ok(())
+    Ok(!bus::signals::stop_requested())
 }
 
 fn run_one(exe: &Path, job: &Job, bin_dir: Option<&Path>, extra: &[&str]) -> std::io::Result<i32> {
@@ -93,7 +112,19 @@ fn run_one(exe: &Path, job: &Job, bin_dir: Option<&Path>, extra: &[&str]) -> std
     if let Some(b) = bin_dir {
         cmd.arg("--bin-dir").arg(b);
     }
-    Ok(cmd.status()?.code().unwrap_or(-1))
+    let mut child = cmd.spawn()?;
+    let mut told = false;
+    loop {
+        if let Some(status) = child.try_wait()? {
+            return Ok(status.code().unwrap_or(-1));
+        }
+        if !told && bus::signals::stop_requested() {
+            // SAFETY: our own child, not yet reaped.
+            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+            told = true;
+        }
+        std::thread::sleep(WATCH);
+    }
 }
 
 /// The options of every batch command (`launcher sweep`, `launcher

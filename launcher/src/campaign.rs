@@ -360,13 +360,15 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
     let tty = std::io::stderr().is_terminal();
     let total = jobs.len();
     let mut arrived = 0;
-    batch::fly(
+    let mut finished = std::collections::BTreeSet::new();
+    let completed = batch::fly(
         &jobs,
         args.batch.jobs,
         args.batch.bin_dir.as_deref(),
         &["--no-mcap"],
         |done, d| {
             let seed = flown[d.index];
+            finished.insert(seed.seed);
             let status = match (&d.code, Facts::load(&jobs[d.index].out)) {
                 (_, Ok(f)) => {
                     if f.outcome_word() == rc::ARRIVED {
@@ -394,7 +396,20 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
     if tty && total > 0 {
         eprintln!();
     }
-    let rows: Vec<CampaignRow> = planned.iter().map(|s| row(&out, s)).collect();
+    // Interrupted: the worlds flown to their end (and those without a
+    // valid world) are the campaign's result; the others were not flown.
+    let rows: Vec<CampaignRow> = planned
+        .iter()
+        .filter(|s| completed || s.world.is_err() || finished.contains(&s.seed))
+        .map(|s| row(&out, s))
+        .collect();
+    if !completed {
+        eprintln!(
+            "launcher: campaign interrupted: {} of {total} worlds flown; their results are in {}",
+            finished.len(),
+            out.display()
+        );
+    }
     let title = format!("{} template, seeds {}", args.template, args.seeds);
     std::fs::write(out.join("campaign.csv"), rc::csv(&rows)).context("writing campaign.csv")?;
     std::fs::write(
@@ -418,7 +433,7 @@ pub fn run(args: &CampaignArgs) -> Result<ExitCode> {
             .join(", "),
         out.display()
     );
-    Ok(if f.arrived == f.worlds {
+    Ok(if completed && f.arrived == f.worlds {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

@@ -96,7 +96,7 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode> {
         }
     };
     let (key, out, jobs) = plan;
-    let rows = fly(args, &jobs)?;
+    let (rows, completed) = fly(args, &jobs)?;
     let text = sweep::text(&key, &rows);
     print!("{text}");
     std::fs::write(out.join("sweep.csv"), sweep::csv(&key, &rows)).context("writing sweep.csv")?;
@@ -111,7 +111,10 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode> {
         rows.len(),
         out.display()
     );
-    Ok(if rows.iter().all(|r| r.reached_goal) {
+    if !completed {
+        eprintln!("launcher: sweep interrupted: the runs not flown have no summary");
+    }
+    Ok(if completed && rows.iter().all(|r| r.reached_goal) {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
@@ -157,12 +160,14 @@ fn prepare(args: &SweepArgs) -> Result<(String, PathBuf, Vec<Job>)> {
 
 /// Flies the jobs, `--jobs` at a time, printing one progress line per
 /// finished run; returns the rows in value order.
-fn fly(args: &SweepArgs, jobs: &[Job]) -> Result<Vec<SweepRow>> {
+/// The rows of every run, and whether the batch ran to its end (not
+/// stopped by a signal: then the runs not flown have no summary).
+fn fly(args: &SweepArgs, jobs: &[Job]) -> Result<(Vec<SweepRow>, bool)> {
     let total = jobs.len();
     let started = Instant::now();
     eprintln!("{} 0/{total} sweep of {}", bar(0, total), args.set);
     let runs: Vec<batch::Job> = jobs.iter().map(|j| j.run.clone()).collect();
-    batch::fly(
+    let completed = batch::fly(
         &runs,
         args.batch.jobs,
         args.batch.bin_dir.as_deref(),
@@ -183,13 +188,14 @@ fn fly(args: &SweepArgs, jobs: &[Job]) -> Result<Vec<SweepRow>> {
             );
         },
     )?;
-    Ok(jobs
+    let rows = jobs
         .iter()
         .map(|j| {
             let summary = read_summary(&j.run.out);
             SweepRow::new(&j.value, j.run.out.clone(), summary.as_ref())
         })
-        .collect())
+        .collect();
+    Ok((rows, completed))
 }
 
 /// The run's summary; `None` (said on stderr unless the file is missing)

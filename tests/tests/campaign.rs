@@ -432,6 +432,80 @@ fn a_failed_world_is_listed_with_its_command_and_exits_1() {
     assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stderr));
 }
 
+/// A SIGTERM to the campaign alone (not its process group) stops it: the
+/// runs in flight are ended and clean up, no further world is flown, the
+/// result lists only the worlds flown to their end, and it exits 1.
+/// Before, the campaign died and its runs flew on as orphans; and Ctrl-C
+/// on a terminal ended the runs in flight but the campaign flew the next.
+#[test]
+fn a_terminated_campaign_ends_its_runs_and_starts_no_more() {
+    let _turn = FLIGHTS.lock().unwrap_or_else(|e| e.into_inner());
+    let prefix = format!("t-campaign-term-{}", std::process::id());
+    let out = OutDir(std::env::temp_dir().join(format!("formation-e2e-{prefix}")));
+    let _ = std::fs::remove_dir_all(&out.0);
+    // Link faults make each flight last tens of seconds of wall time.
+    let mut child = Command::new(bin_dir().join("launcher"))
+        .args([
+            "campaign",
+            "--template",
+            "forest",
+            "--seeds",
+            "1..6",
+            "--jobs",
+            "2",
+        ])
+        .args(["--set", "comms.link_faults=delay=20ms,jitter=5ms,loss=2%"])
+        .args(["--mission-prefix", &prefix, "--out"])
+        .arg(&out.0)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("launcher starts");
+    // Wait until both first worlds have agents flying.
+    let started = std::time::Instant::now();
+    let flying = |seed: u32| {
+        swarm_tests::mission_processes(&format!("{prefix}-{seed}"))
+            .iter()
+            .any(|c| c.contains("agent"))
+    };
+    while !(flying(1) && flying(2)) {
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(120),
+            "the campaign's first runs never flew"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the campaign ended early"
+        );
+        // A look at the process table every 50 ms, not a fixed wait.
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("campaign interrupted: 0 of 6 worlds flown"),
+        "{stderr}"
+    );
+    for seed in 1..=6 {
+        assert_no_leftovers(&format!("{prefix}-{seed}"));
+    }
+    // Seeds 3..=6 never started; the csv holds no world (none ended).
+    for seed in 3..=6 {
+        assert!(
+            !out.0.join("runs").join(format!("seed-{seed}")).exists(),
+            "seed {seed} was flown after the stop"
+        );
+    }
+    let csv = read(&out.0.join("campaign.csv"));
+    assert_eq!(csv_rows(&csv).len(), 0, "{csv}");
+}
+
 #[test]
 fn bad_input_exits_2_with_a_message() {
     for (line, says) in [
