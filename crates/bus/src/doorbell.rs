@@ -384,6 +384,60 @@ mod tests {
     }
 
     #[test]
+    fn no_wake_up_is_lost_in_many_rounds_of_racing_ringers() {
+        // Rounds as a consensus round has them: four ringers (separate
+        // mappings, as separate processes have) ring once each, the
+        // receiver waits for all four (and in every other round for the
+        // first two only) from a mark read before the round. A lost
+        // wake-up would leave it asleep for the 10 s timeout.
+        use std::sync::Barrier;
+        let m = mission("race");
+        let rx_bell = Doorbell::open(&m, "t", 6).unwrap();
+        let rx = rx_bell.receiver(5).unwrap();
+        let ringers = 4;
+        let rounds = 3000;
+        let start = Arc::new(Barrier::new(ringers + 1));
+        let hs: Vec<_> = (0..ringers)
+            .map(|i| {
+                let bell = Doorbell::open(&m, "t", 6).unwrap();
+                let start = Arc::clone(&start);
+                std::thread::spawn(move || {
+                    for r in 0..rounds {
+                        start.wait();
+                        if (r + i) % 3 == 0 {
+                            std::thread::yield_now();
+                        }
+                        bell.ring_all(Some(i));
+                    }
+                })
+            })
+            .collect();
+        let mut slowest = Duration::ZERO;
+        for r in 0..rounds {
+            let mark = rx.mark();
+            start.wait();
+            let k = if r % 2 == 0 { 4 } else { 2 };
+            let t = Instant::now();
+            rx.wait(mark, k, Some(Duration::from_secs(10))).unwrap();
+            slowest = slowest.max(t.elapsed());
+            assert!(rx.mark().wrapping_sub(mark) >= k, "round {r}: woke early");
+            // The rest of the round's rings before the next mark.
+            while rx.mark().wrapping_sub(mark) < 4 {
+                std::thread::yield_now();
+            }
+        }
+        for h in hs {
+            h.join().unwrap();
+        }
+        assert!(
+            slowest < Duration::from_secs(5),
+            "a wait lasted {slowest:?}"
+        );
+        drop((rx_bell, rx));
+        remove(&m);
+    }
+
+    #[test]
     fn a_signal_handler_ends_a_wait_early() {
         use std::os::unix::thread::JoinHandleExt;
         // A handler installed as the agents install theirs (signal-hook:
