@@ -5,7 +5,10 @@
 //!   sized `initial_max_slice_len`, history 0;
 //! * an event service of the same name whose notifier fires after each
 //!   send, and whose listener's socket is polled for a blocking receive
-//!   with timeout (no busy spin).
+//!   with timeout (no busy spin); or, for the services whose receivers
+//!   wait for a known number of senders (the swarm bus, the beacons), a
+//!   [`Doorbell`] rung after each send instead
+//!   ([`MissionNode::rung_outbox`], [`MissionNode::rung_inbox`]).
 //!
 //! All limits come from one [`ServiceSettings`] (defaults defined once, in
 //! its `Default`), turned into one [`ChannelSpec`] per service kind, so

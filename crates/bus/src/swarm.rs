@@ -1,9 +1,10 @@
 //! The swarm bus: [`SwarmLink`], the iceoryx2 implementation of
 //! [`consensus::Link`] (DESIGN §3, §6).
 //!
-//! One publish-subscribe service `fc/<mission>/swarm` and its event
-//! service: every agent publishes its envelopes there and subscribes to
-//! everyone's. Each received sample is checked in this order and dropped
+//! One publish-subscribe service `fc/<mission>/swarm` and its doorbell
+//! ([`crate::doorbell`]): every agent publishes its envelopes there,
+//! subscribes to everyone's, and is woken by its slot (its id) of the
+//! doorbell. Each received sample is checked in this order and dropped
 //! (and counted in [`RejectCounts`]) if it is
 //! 1. from the agent's own publisher, or names the agent as sender (`own`);
 //! 2. longer than the service's slice limit (`oversized`);
