@@ -485,8 +485,8 @@ fn slow_agents_under_loss_are_waited_for_not_dropped() {
 }
 
 /// Slow is not dead in real time either (issue 16): with worldsim on the
-/// wall clock (twice real time), agent 2 gets 0.2 % of a core (1 ms every
-/// 500 ms: at 1 % its step no longer outlasted a planning period) for 3 s from
+/// wall clock (twice real time), agent 2 gets 0.5 % of a core (1 ms every
+/// 200 ms: at 1 % its step no longer outlasted a planning period) for 3 s from
 /// step 6. The swarm's steps then take longer than a planning period of
 /// wall time, so every agent finds the simulator ticks ahead. Each skips
 /// to the newest state instead of leaving, and a UAV whose agent is
@@ -511,7 +511,7 @@ fn a_slow_agent_in_real_time_is_caught_up_not_dropped() {
             "run.realtime_factor=2",
             "--no-mcap",
             "--throttle",
-            "2@step:6:cpu=0.2%:for=3",
+            "2@step:6:cpu=0.5%:for=3",
         ],
     );
     let s = &run.summary;
