@@ -1302,9 +1302,21 @@ fn lossy_exchanges(r_com: f64) {
             }
         }
         finished.fetch_add(1, Ordering::SeqCst);
+        // Resend every 10 ms while the others finish, as an agent waiting
+        // for its simulator does every round timeout: resending after
+        // every receipt made the finished agents answer each other's
+        // resends at once, and in one CI run (2 cores, other tests beside)
+        // a laggard drowned in 1.3 million stale envelopes past its 20 s
+        // patience.
+        let every = Duration::from_millis(10);
+        let mut last: Option<std::time::Instant> = None;
         while finished.load(Ordering::SeqCst) < 6 {
-            crate::round::resend_previous(&mut link, &inbox).unwrap();
-            let _ = link.recv(Duration::from_millis(10));
+            if last.is_none_or(|t| t.elapsed() >= every) {
+                crate::round::resend_previous(&mut link, &inbox).unwrap();
+                last = Some(std::time::Instant::now());
+            }
+            let left = every.saturating_sub(last.map_or(every, |t| t.elapsed()));
+            let _ = link.recv(left.max(Duration::from_millis(1)));
         }
         (out, link.counts().dropped())
     };
