@@ -407,7 +407,7 @@ impl MissionNode {
         event_tail: &str,
         spec: &ChannelSpec,
     ) -> Result<Outbox, OpenError> {
-        let (_, publisher) = self.publisher(tail, spec)?;
+        let publisher = self.publisher(tail, spec)?;
         let (event_service, event) = self.event(event_tail, spec)?;
         let notifier = event
             .notifier_builder()
@@ -429,7 +429,7 @@ impl MissionNode {
         spec: &ChannelSpec,
         own: Option<usize>,
     ) -> Result<Outbox, OpenError> {
-        let (_, publisher) = self.publisher(tail, spec)?;
+        let publisher = self.publisher(tail, spec)?;
         let bell = Doorbell::open(&self.mission, tail, self.settings.participants())?;
         Ok(Outbox {
             publisher,
@@ -438,11 +438,7 @@ impl MissionNode {
         })
     }
 
-    fn publisher(
-        &self,
-        tail: &str,
-        spec: &ChannelSpec,
-    ) -> Result<(String, RawPublisher), OpenError> {
+    fn publisher(&self, tail: &str, spec: &ChannelSpec) -> Result<RawPublisher, OpenError> {
         let (service, factory) = self.pubsub(tail, spec)?;
         let publisher = factory
             .publisher_builder()
@@ -451,7 +447,7 @@ impl MissionNode {
             .max_loaned_samples(PUBLISHER_LOANED)
             .create()
             .map_err(OpenError::port("publisher", &service))?;
-        Ok((service, publisher))
+        Ok(publisher)
     }
 
     /// Subscribers on every service of `tails` plus one listener on the
@@ -488,11 +484,10 @@ impl MissionNode {
     ) -> Result<Inbox, OpenError> {
         let subscribers = self.subscribers(&[tail.to_owned()], spec)?;
         let slots = self.settings.participants();
-        let bell = Doorbell::open(&self.mission, tail, slots)?;
         // An id beyond the mission's participants (a fault injector's
         // forged sender) has no slot: it looks every millisecond.
         let wake = if slot < slots {
-            Wake::Doorbell(bell.receiver(slot)?)
+            Wake::Doorbell(Doorbell::open(&self.mission, tail, slots)?.receiver(slot)?)
         } else {
             Wake::Poll
         };
