@@ -334,15 +334,34 @@ pub fn peak_rss_kib() -> Option<u64> {
         .and_then(|v| v.parse().ok())
 }
 
-/// Digest of an agreed cost matrix (robot, position, bins).
-fn digest_rows(h: Fnv1a, rows: &BTreeMap<u32, CostRow>) -> Fnv1a {
-    rows.values().fold(h, |h, r| {
-        let mut h = h.u64(u64::from(r.robot)).f64s(&r.position);
-        for &(b, c) in &r.bins {
-            h = h.u64(u64::from(b)).f64(c);
-        }
-        h
-    })
+/// The agreement check of a run: a hash of every step's agreed cost
+/// matrix and union, compared across agents. FNV-1a's step applied to
+/// 64-bit words rather than bytes (`h ← (h ⊕ w) · prime`): an agent hashes
+/// ~7,000 words a step at n = 24 between two exchanges, on cores the other
+/// agents' rounds share, and the bytewise [`Fnv1a`] took about as much CPU
+/// as the exchanges measured (so it slowed everyone's next round). Not
+/// the decision digest of the protocol (`consensus::digest`).
+#[derive(Clone, Copy)]
+struct Check(u64);
+
+impl Check {
+    fn word(self, w: u64) -> Self {
+        Self((self.0 ^ w).wrapping_mul(0x0000_0100_0000_01b3))
+    }
+
+    fn f64s(self, xs: &[f64]) -> Self {
+        xs.iter().fold(self, |h, x| h.word(x.to_bits()))
+    }
+
+    /// An agreed cost matrix (robot, position, bins).
+    fn cost_rows(self, rows: &BTreeMap<u32, CostRow>) -> Self {
+        rows.values().fold(self, |h, r| {
+            let h = h.word(u64::from(r.robot)).f64s(&r.position);
+            r.bins
+                .iter()
+                .fold(h, |h, &(b, c)| h.word(u64::from(b)).word(c.to_bits()))
+        })
+    }
 }
 
 /// What one run (transport × dissemination) measured on this agent.
@@ -390,7 +409,7 @@ fn run_steps<L: Link>(
         digest: 0,
         rounds_per_step: 0,
     };
-    let mut digest = Fnv1a::new();
+    let mut digest = Check(Fnv1a::new().finish());
     let timeout = Duration::from_millis(a.round_timeout_ms);
     let max_rows = (a.planes_max + WORLD_ROWS) * n as usize;
     for s in 1..=WARMUP + a.steps {
@@ -436,7 +455,7 @@ fn run_steps<L: Link>(
         };
         let (elapsed, cpu) = (t0.elapsed(), cpu_us() - cpu0);
         let lost = !mm.missing().is_empty() || !rc.missing.is_empty() || !rr.missing.is_empty();
-        digest = digest_rows(digest.u64(s), mm.rows());
+        digest = digest.word(s).cost_rows(mm.rows());
         for r in hu.rows() {
             digest = digest.f64s(r);
         }
@@ -455,7 +474,7 @@ fn run_steps<L: Link>(
             st.rounds_per_step = rc.rounds + rr.rounds;
         }
     }
-    st.digest = digest.finish();
+    st.digest = digest.0;
     Ok(st)
 }
 

@@ -5,13 +5,18 @@
 //! And the round context every agent builds before each exchange
 //! (`RoundCtx::new`: the §3.1.7 graph, its neighbours and the diameter
 //! `d`) for a one-hop group and a 1 m hexagonal lattice at r_com 1.05 m.
+//!
+//! And one agent's Alg. 3.4 union in a one-hop exchange (`union_absorb`):
+//! its own rows, then every other agent's payload of 20–60 random planes
+//! and the six world bounds, then the round's end, as `launcher bench
+//! consensus` feeds it (the protocol's CPU, without a link).
 
 use std::time::Duration;
 
 use consensus::testing::Hub;
 use consensus::{
-    CostRow, Dissemination, Header, Inbox, MaxMerge, Membership, Phase, RoundCtx, SystemClock,
-    run_exchange,
+    CostRow, Dissemination, Header, HyperplaneUnion, Inbox, MaxMerge, Membership, Payload, Phase,
+    Protocol, RoundCtx, RowCap, SystemClock, run_exchange,
 };
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 
@@ -102,6 +107,74 @@ fn bench(c: &mut Criterion) {
         }
     }
     g.finish();
+
+    let mut g = c.benchmark_group("union_absorb");
+    for n in [24u32, 96] {
+        let own: Vec<Vec<[f64; 4]>> = (0..n)
+            .map(|i| planes(i, 20 + (i as usize * 7) % 41))
+            .collect();
+        let cap = RowCap {
+            max_rows: 66 * n as usize,
+            reference: [0.0; 3],
+        };
+        g.bench_with_input(BenchmarkId::new("one_hop", n), &n, |b, _| {
+            b.iter(|| {
+                let mut u = HyperplaneUnion::new(&own[0], Dissemination::Delta, 0.0, cap).unwrap();
+                for rows in &own[1..] {
+                    u.absorb(1, &Payload::Region(rows.clone())).unwrap();
+                }
+                u.end_round(1);
+                u.rows().len()
+            })
+        });
+    }
+    g.finish();
+}
+
+/// Agent `i`'s `k` planes 1–3 m around a point of its own, by a small
+/// deterministic generator, and the six world bounds every agent shares,
+/// sorted as the union sends them.
+fn planes(i: u32, k: usize) -> Vec<[f64; 4]> {
+    let mut s = 0x9E37_79B9_7F4A_7C15u64 ^ u64::from(i);
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let c = [f64::from(i), 0.5 * f64::from(i % 7), 1.0];
+    let mut rows: Vec<[f64; 4]> = (0..k)
+        .map(|_| {
+            let z = 2.0 * next() - 1.0;
+            let phi = std::f64::consts::TAU * next();
+            let r = (1.0 - z * z).sqrt();
+            let a = [r * phi.cos(), r * phi.sin(), z];
+            let b = a[0] * c[0] + a[1] * c[1] + a[2] * c[2] + 1.0 + 2.0 * next();
+            [a[0], a[1], a[2], b]
+        })
+        .collect();
+    for (axis, sign, b) in [
+        (0, 1.0, 200.0),
+        (0, -1.0, 10.0),
+        (1, 1.0, 200.0),
+        (1, -1.0, 10.0),
+        (2, 1.0, 8.0),
+        (2, -1.0, 0.0),
+    ] {
+        let mut r = [0.0; 4];
+        r[axis] = sign;
+        r[3] = b;
+        rows.push(r);
+    }
+    // As a sender sends them: in the union's canonical order.
+    rows.sort_by(|p, q| {
+        p.iter()
+            .zip(q)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    rows
 }
 
 /// `n` agents on a hexagonal lattice of `spacing` m, rows of 10.

@@ -77,6 +77,13 @@ pub trait Protocol {
     /// element is rejected as a whole and leaves the state unchanged.
     fn absorb(&mut self, from: u32, payload: &Payload) -> Result<(), Reject>;
 
+    /// Round `round`'s collection is over (complete or timed out): a
+    /// machine that defers merging what it absorbed (e.g. to sort once)
+    /// finishes it here, so that the round's time includes it. Called by
+    /// the driver after every round, before the next round's
+    /// [`outgoing`](Self::outgoing). Default: nothing.
+    fn end_round(&mut self, _round: u32) {}
+
     /// Largest payload a single indivisible item can need (bytes); the
     /// driver refuses links whose budget is smaller.
     fn min_payload_len(&self) -> usize;

@@ -475,6 +475,7 @@ pub fn run_exchange<L: Link, M: Protocol>(
             wait_us = wait_us.saturating_mul(2).min(timeout_us.saturating_mul(16));
             deadline = now.saturating_add(wait_us).min(hard);
         }
+        machine.end_round(round);
         let silent = silent_neighbours(ctx, &parts);
         if silent.is_empty()
             && let Some(now) = ctx.clock.wall_us()

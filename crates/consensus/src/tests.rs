@@ -341,7 +341,7 @@ fn alg_3_4_ring_union_over_the_cap_keeps_the_same_nearest_rows_everywhere() {
     };
     for mode in [Dissemination::Full, Dissemination::Delta] {
         let links = Hub::endpoints(&ids(&members), usize::MAX);
-        let out = run_group(
+        let mut out = run_group(
             &members,
             r_com,
             Phase::Region,
@@ -350,7 +350,7 @@ fn alg_3_4_ring_union_over_the_cap_keeps_the_same_nearest_rows_everywhere() {
             links,
             |id, _| HyperplaneUnion::new(&own((id - 3) / 10), mode, 1e-9, cap).unwrap(),
         );
-        for (id, (u, report)) in &out {
+        for (id, (u, report)) in &mut out {
             assert_eq!(u.rows(), expected.as_slice(), "agent {id}, {mode:?}");
             assert!(u.dropped() >= 1, "agent {id}, {mode:?}");
             assert_eq!(u.region_rows().len(), 9 + 6);
@@ -371,7 +371,7 @@ fn alg_3_4_ring_union_is_the_same_canonical_set_everywhere() {
     assert_eq!(expected.len(), 6 + 6);
     for mode in [Dissemination::Full, Dissemination::Delta] {
         let links = Hub::endpoints(&ids(&members), usize::MAX);
-        let out = run_group(
+        let mut out = run_group(
             &members,
             r_com,
             Phase::Region,
@@ -380,7 +380,7 @@ fn alg_3_4_ring_union_is_the_same_canonical_set_everywhere() {
             links,
             |id, _| HyperplaneUnion::new(&region_rows((id - 3) / 10, n), mode, 1e-9, CAP).unwrap(),
         );
-        for (id, (u, report)) in &out {
+        for (id, (u, report)) in &mut out {
             assert_eq!(u.rows(), expected.as_slice(), "agent {id}, {mode:?}");
             assert!(report.missing.is_empty());
             assert!(
@@ -430,16 +430,16 @@ fn alg_3_4_near_duplicates_leave_every_member_the_same_rows() {
             |id, _| HyperplaneUnion::new(&own(id), Dissemination::Delta, tol, CAP).unwrap(),
         )
     };
-    let out = run(crate::union::DEFAULT_TOL);
-    let first = out.values().next().unwrap().0.rows().to_vec();
+    let mut out = run(crate::union::DEFAULT_TOL);
+    let first = out.values_mut().next().unwrap().0.rows().to_vec();
     assert!(first.contains(&base) && first.contains(&near));
-    for (id, (u, report)) in &out {
+    for (id, (u, report)) in &mut out {
         assert_eq!(u.rows(), first.as_slice(), "agent {id}");
         assert!(report.missing.is_empty());
     }
-    let out = run(1e-9);
+    let mut out = run(1e-9);
     let kept: Vec<bool> = out
-        .values()
+        .values_mut()
         .map(|(u, _)| u.rows().contains(&base))
         .collect();
     assert!(
@@ -493,7 +493,7 @@ fn reordered_duplicated_delayed_deliveries_give_the_same_result() {
         .enumerate()
         .map(|(k, l)| Adversary::new(l, hostile_plan(100 + k as u64)))
         .collect();
-    let out = run_group(
+    let mut out = run_group(
         &members,
         r_com,
         Phase::Region,
@@ -510,7 +510,7 @@ fn reordered_duplicated_delayed_deliveries_give_the_same_result() {
             .unwrap()
         },
     );
-    for (u, _) in out.values() {
+    for (u, _) in out.values_mut() {
         assert_eq!(u.rows(), expected_union(n).as_slice());
     }
 }

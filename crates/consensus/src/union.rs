@@ -66,6 +66,9 @@ pub struct HyperplaneUnion {
     /// Rows dropped at the cap (canonical order), so that one heard again
     /// is neither added nor counted twice.
     evicted: Vec<Row3>,
+    /// With `tol = 0`: valid rows heard since the last [`Self::settle`],
+    /// unsorted and possibly repeated (merged at the round's end).
+    pending: Vec<Row3>,
     mode: Dissemination,
     tol: f64,
     cap: RowCap,
@@ -105,26 +108,32 @@ impl HyperplaneUnion {
             known: Vec::with_capacity(room),
             fresh: Vec::with_capacity(room.min(1 << 10)),
             evicted: Vec::new(),
+            pending: Vec::new(),
             mode,
             tol,
             cap,
         };
         s.add(own);
+        s.settle();
         Ok(s)
     }
 
-    /// Step 8: the known rows `[A | b]`, canonical order.
-    pub fn rows(&self) -> &[Row3] {
+    /// Step 8: the known rows `[A | b]`, canonical order (every row heard
+    /// so far: what is pending is merged first).
+    pub fn rows(&mut self) -> &[Row3] {
+        self.settle();
         &self.known
     }
 
     /// The known rows `[A | b]`, canonical order.
-    pub fn into_rows(self) -> Vec<Row3> {
+    pub fn into_rows(mut self) -> Vec<Row3> {
+        self.settle();
         self.known
     }
 
     /// Distinct rows dropped at the cap so far (0 while under it).
-    pub fn dropped(&self) -> usize {
+    pub fn dropped(&mut self) -> usize {
+        self.settle();
         self.evicted.len()
     }
 
@@ -134,7 +143,8 @@ impl HyperplaneUnion {
     /// the union of every row heard. At the cap even when nothing was
     /// dropped yet, so that agents holding the same rows use the same
     /// region.
-    pub fn region_rows(&self) -> Vec<Row3> {
+    pub fn region_rows(&mut self) -> Vec<Row3> {
+        self.settle();
         let mut rows = self.known.clone();
         if self.known.len() >= self.cap.max_rows {
             let c = self.cap.reference;
@@ -164,7 +174,23 @@ impl HyperplaneUnion {
     /// `known` per row, nor `union_rows`' sortedness check of the whole
     /// set per call). Beyond the cap the least constraining rows are
     /// evicted ([`Self::trim`]).
+    ///
+    /// With `tol = 0` (exact duplicates, the agents' setting) the rows only
+    /// join `pending` (a `−0` component made `+0`, so that equal rows are
+    /// equal bits and `same_row`'s `−0 = +0` holds); [`Self::settle`]
+    /// merges them.
     fn add(&mut self, rows: &[Row3]) {
+        if self.tol == 0.0 {
+            self.pending.extend(
+                rows.iter()
+                    .map(|r| r.map(|v| if v == 0.0 { 0.0 } else { v })),
+            );
+            // Bounded memory whatever the peers send between two settles.
+            if self.pending.len() > 2 * self.cap.max_rows.max(1024) {
+                self.settle();
+            }
+            return;
+        }
         // The new rows (sorted) and each one's place in `known`, which
         // does not change until the merge.
         let mut batch: Vec<Row3> = Vec::with_capacity(rows.len());
@@ -180,6 +206,49 @@ impl HyperplaneUnion {
             }
         }
         merge_into(&mut self.known, &batch, &place);
+        if self.known.len() > self.cap.max_rows {
+            self.trim();
+        }
+    }
+
+    /// Merges `pending` (`tol = 0`): one sort of the rows heard since the
+    /// last settle, their duplicates dropped, then one pass merging the
+    /// rows new to `known` (not evicted either) into it; they are also
+    /// `fresh`, in canonical order. The same rows as adding them one by
+    /// one (for `tol = 0` the first to arrive of equal rows is any of them),
+    /// and the same as one trim at the end instead of one per payload: the
+    /// cap keeps the `max_rows` best of a total order (module docs). A
+    /// payload's cost is a share of one sort instead of a search per row and
+    /// a move of `known`.
+    fn settle(&mut self) {
+        if self.pending.is_empty() {
+            return;
+        }
+        let mut heard = std::mem::take(&mut self.pending);
+        heard.sort_unstable_by(lex);
+        heard.dedup();
+        let evicted = &self.evicted;
+        let was_evicted =
+            |r: &Row3| !evicted.is_empty() && evicted.binary_search_by(|e| lex(e, r)).is_ok();
+        let mut merged = Vec::with_capacity(self.known.len() + heard.len());
+        let (mut k, known) = (0, &self.known);
+        for r in &heard {
+            while k < known.len() && lex(&known[k], r).is_lt() {
+                merged.push(known[k]);
+                k += 1;
+            }
+            if k < known.len() && known[k] == *r {
+                continue;
+            }
+            if !was_evicted(r) {
+                merged.push(*r);
+                self.fresh.push(*r);
+            }
+        }
+        merged.extend_from_slice(&known[k..]);
+        self.known = merged;
+        heard.clear();
+        self.pending = heard;
         if self.known.len() > self.cap.max_rows {
             self.trim();
         }
@@ -277,6 +346,7 @@ impl Protocol for HyperplaneUnion {
     /// Step 4: `Full` broadcasts every known row, `Delta` the rows added
     /// since the previous round.
     fn outgoing(&mut self, _round: u32, max_payload_len: usize) -> Vec<Payload> {
+        self.settle();
         let rows = match self.mode {
             Dissemination::Full => self.known.clone(),
             Dissemination::Delta => self.fresh.clone(),
@@ -299,6 +369,11 @@ impl Protocol for HyperplaneUnion {
         rows.iter().try_for_each(validate_plane)?;
         self.add(rows);
         Ok(())
+    }
+
+    /// The rows heard in the round are merged now ([`Self::settle`]).
+    fn end_round(&mut self, _round: u32) {
+        self.settle();
     }
 
     fn min_payload_len(&self) -> usize {
@@ -389,7 +464,7 @@ mod tests {
         }
         // Under the cap: no box, nothing dropped.
         let rows = random_rows(&mut rng, 12);
-        let u = HyperplaneUnion::new(&rows[..11], Dissemination::Delta, 0.0, cap).unwrap();
+        let mut u = HyperplaneUnion::new(&rows[..11], Dissemination::Delta, 0.0, cap).unwrap();
         assert_eq!((u.dropped(), u.region_rows().len()), (0, 11));
     }
 
@@ -471,6 +546,89 @@ mod tests {
                 let kept = most_constraining(&reference, max_rows);
                 fresh.retain(|r| kept.contains(r));
                 assert_eq!(u.outgoing(1, usize::MAX), vec![Payload::Region(fresh)]);
+            }
+        }
+    }
+
+    #[test]
+    fn exact_union_settled_per_round_is_union_rows_whatever_the_order() {
+        // tol = 0 (the agents'): rows are merged at the round's end. Few
+        // normals (some with a -0 component, equal to +0 for `same_row`)
+        // and few offsets: many exact duplicates, within and across
+        // payloads and rounds.
+        let mut rng = ChaCha8Rng::seed_from_u64(77);
+        let normals = [
+            [1.0, 0.0, 0.0],
+            [1.0, -0.0, 0.0],
+            [-0.0, 1.0, -0.0],
+            [0.0, 1.0, 0.0],
+            [0.6, 0.8, 0.0],
+            [0.6, 0.8, -0.0],
+            [0.0, -0.6, 0.8],
+        ];
+        let zero = |r: &Row3| r.map(|v| if v == 0.0 { 0.0 } else { v });
+        for _ in 0..200 {
+            let rows: Vec<Row3> = (0..80)
+                .map(|_| {
+                    let a = normals[rng.random_range(0..normals.len())];
+                    let b = f64::from(rng.random_range(0..5u8)) * 0.5;
+                    [a[0], a[1], a[2], b]
+                })
+                .collect();
+            for max_rows in [1000, 8] {
+                let cap = RowCap {
+                    max_rows,
+                    reference: C,
+                };
+                // The reference: `union_rows` row by row (its first
+                // arrival of ±0 twins made +0), then the cap's selection.
+                let mut reference: Vec<Row3> = Vec::new();
+                for r in &rows {
+                    union_rows(&mut reference, std::slice::from_ref(r), 0.0);
+                }
+                let reference: Vec<Row3> = {
+                    let mut v: Vec<Row3> = reference.iter().map(zero).collect();
+                    v.sort_by(lex);
+                    v
+                };
+                let kept = most_constraining(&reference, max_rows);
+                let mut seen: Vec<Vec<Row3>> = Vec::new();
+                for order in 0..3 {
+                    let mut heard = rows.clone();
+                    if order == 1 {
+                        heard.reverse();
+                    } else if order == 2 {
+                        heard.rotate_left(rng.random_range(0..80));
+                    }
+                    let mut u =
+                        HyperplaneUnion::new(&heard[..5], Dissemination::Delta, 0.0, cap).unwrap();
+                    let mut sent: Vec<Row3> = match &u.outgoing(1, usize::MAX)[..] {
+                        [Payload::Region(r)] => r.clone(),
+                        other => panic!("{other:?}"),
+                    };
+                    // Rounds of three payloads of 5 rows, settled at each
+                    // round's end.
+                    for (k, round) in heard[5..].chunks(15).enumerate() {
+                        for p in round.chunks(5) {
+                            u.absorb(1, &Payload::Region(p.to_vec())).unwrap();
+                        }
+                        u.end_round(k as u32 + 1);
+                        if let [Payload::Region(r)] = &u.outgoing(k as u32 + 2, usize::MAX)[..] {
+                            sent.extend_from_slice(r);
+                        }
+                    }
+                    assert_eq!(u.rows(), kept.as_slice(), "order {order}, cap {max_rows}");
+                    assert_eq!(u.dropped(), reference.len() - kept.len());
+                    // Every kept row was sent once; a sent row was new.
+                    let mut s = sent.clone();
+                    s.sort_by(lex);
+                    s.dedup();
+                    assert_eq!(s.len(), sent.len(), "a row sent twice");
+                    assert!(kept.iter().all(|r| s.contains(r)));
+                    assert!(s.iter().all(|r| reference.contains(r)));
+                    seen.push(u.region_rows());
+                }
+                assert!(seen.windows(2).all(|w| w[0] == w[1]));
             }
         }
     }
