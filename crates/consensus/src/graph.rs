@@ -8,18 +8,19 @@
 //! shared positions), and members are sorted by id, so every member builds
 //! the same graph and the same `d`.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::VecDeque;
 
 /// Undirected communication graph over a group's members.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CommGraph {
     /// Member ids, increasing.
     ids: Vec<u32>,
-    /// Neighbours of `ids[k]` as indices into `ids`, increasing.
-    adj: Vec<Vec<usize>>,
-    /// The same as bit sets: bit `j` of `bits[k]` (word `j / 64`) is set
-    /// iff `j` is a neighbour of `k`.
-    bits: Vec<Vec<u64>>,
+    /// Words per member in `bits`: `⌈n / 64⌉`.
+    words: usize,
+    /// The neighbours of `ids[k]` as a bit set in
+    /// `bits[k · words .. (k + 1) · words]`: bit `j` (word `j / 64`) is set
+    /// iff `ids[j]` is a neighbour. One allocation for the whole graph.
+    bits: Vec<u64>,
 }
 
 impl CommGraph {
@@ -28,26 +29,61 @@ impl CommGraph {
     /// non-finite / negative `r_com`, has no edges (the comparison is false),
     /// so it forms its own component. Duplicate ids keep the last position.
     pub fn new(members: impl IntoIterator<Item = (u32, [f64; 3])>, r_com: f64) -> Self {
-        let by_id: BTreeMap<u32, [f64; 3]> = members.into_iter().collect();
-        let ids: Vec<u32> = by_id.keys().copied().collect();
-        let pos: Vec<[f64; 3]> = by_id.values().copied().collect();
-        let n = ids.len();
+        let mut by_id: Vec<(u32, [f64; 3])> = members.into_iter().collect();
+        // Stable, so that of equal ids the last comes last; already sorted
+        // (a `Membership`'s) costs one pass.
+        by_id.sort_by_key(|m| m.0);
+        let mut members: Vec<(u32, [f64; 3])> = Vec::with_capacity(by_id.len());
+        for m in by_id {
+            match members.last_mut() {
+                Some(last) if last.0 == m.0 => *last = m,
+                _ => members.push(m),
+            }
+        }
+        let n = members.len();
         let words = n.div_ceil(64);
-        let mut adj = vec![Vec::new(); n];
-        let mut bits = vec![vec![0u64; words]; n];
+        let mut bits = vec![0u64; n * words];
         for i in 0..n {
+            let p = members[i].1;
             for j in (i + 1)..n {
-                let d2: f64 = (0..3).map(|k| (pos[i][k] - pos[j][k]).powi(2)).sum();
+                let q = members[j].1;
+                let d2: f64 = (0..3).map(|k| (p[k] - q[k]).powi(2)).sum();
                 // `d ≤ r` as `d² ≤ r²` for r ≥ 0; NaN compares false.
                 if r_com >= 0.0 && d2 <= r_com * r_com {
-                    adj[i].push(j);
-                    adj[j].push(i);
-                    bits[i][j / 64] |= 1 << (j % 64);
-                    bits[j][i / 64] |= 1 << (i % 64);
+                    bits[i * words + j / 64] |= 1 << (j % 64);
+                    bits[j * words + i / 64] |= 1 << (i % 64);
                 }
             }
         }
-        Self { ids, adj, bits }
+        Self {
+            ids: members.into_iter().map(|m| m.0).collect(),
+            words,
+            bits,
+        }
+    }
+
+    /// The neighbour set of index `k`.
+    fn row(&self, k: usize) -> &[u64] {
+        &self.bits[k * self.words..(k + 1) * self.words]
+    }
+
+    /// The neighbours of index `k` as indices, increasing.
+    fn adjacent(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+        self.row(k).iter().enumerate().flat_map(|(w, &word)| {
+            let mut rest = word;
+            std::iter::from_fn(move || {
+                (rest != 0).then(|| {
+                    let b = rest.trailing_zeros() as usize;
+                    rest &= rest - 1;
+                    w * 64 + b
+                })
+            })
+        })
+    }
+
+    /// Number of neighbours of index `k`.
+    fn degree(&self, k: usize) -> usize {
+        self.row(k).iter().map(|w| w.count_ones() as usize).sum()
     }
 
     /// Member ids, increasing.
@@ -58,7 +94,7 @@ impl CommGraph {
     /// `M_i`: the neighbours of `id`, increasing (empty for an unknown id).
     pub fn neighbours(&self, id: u32) -> Vec<u32> {
         match self.index(id) {
-            Some(k) => self.adj[k].iter().map(|&j| self.ids[j]).collect(),
+            Some(k) => self.adjacent(k).map(|j| self.ids[j]).collect(),
             None => Vec::new(),
         }
     }
@@ -110,7 +146,7 @@ impl CommGraph {
             })
         };
         // Every member next to every other (a one-hop group): d = 1.
-        if members().all(|j| self.adj[j].len() == size - 1) {
+        if members().all(|j| self.degree(j) == size - 1) {
             return Some(1);
         }
         Some(
@@ -140,7 +176,7 @@ impl CommGraph {
                 while rest != 0 {
                     let u = w * 64 + rest.trailing_zeros() as usize;
                     rest &= rest - 1;
-                    for (x, &b) in s.next.iter_mut().zip(&self.bits[u]) {
+                    for (x, &b) in s.next.iter_mut().zip(self.row(u)) {
                         *x |= b;
                     }
                 }
@@ -184,8 +220,8 @@ impl CommGraph {
         self.ids.binary_search(&id).ok()
     }
 
-    /// Eccentricity of index `k` by the list search (the reference of the
-    /// bit-set search in the tests).
+    /// Eccentricity of index `k` by the queue search (the reference of the
+    /// level-by-level bit-set search in the tests).
     #[cfg(test)]
     fn eccentricity(&self, k: usize) -> u32 {
         self.bfs(k).into_iter().flatten().max().unwrap_or(0)
@@ -198,7 +234,7 @@ impl CommGraph {
         let mut queue = VecDeque::from([start]);
         while let Some(u) = queue.pop_front() {
             let du = dist[u].unwrap_or(0);
-            for &v in &self.adj[u] {
+            for v in self.adjacent(u) {
                 if dist[v].is_none() {
                     dist[v] = Some(du + 1);
                     queue.push_back(v);
@@ -332,9 +368,23 @@ mod tests {
                 })
                 .collect();
             let r = rng.random_range(0.5..12.0);
-            let g = CommGraph::new(members.clone(), r);
-            for (k, &(id, _)) in members.iter().enumerate() {
-                // The reference: list searches from every member reached.
+            // Listed out of order, with a stale position before the last
+            // one of the first member: the last position counts.
+            let mut listed = members.clone();
+            listed.reverse();
+            listed.insert(0, (members[0].0, [1e9; 3]));
+            let g = CommGraph::new(listed, r);
+            for (k, &(id, p)) in members.iter().enumerate() {
+                // The edges: ‖X_i − X_j‖ ≤ r, from the positions directly.
+                let near: Vec<u32> = members
+                    .iter()
+                    .filter(|&&(j, q)| {
+                        j != id && (0..3).map(|a| (p[a] - q[a]).powi(2)).sum::<f64>().sqrt() <= r
+                    })
+                    .map(|m| m.0)
+                    .collect();
+                assert_eq!(g.neighbours(id), near, "case {case}, id {id}");
+                // The reference: queue searches from every member reached.
                 let want = g
                     .bfs(k)
                     .iter()
