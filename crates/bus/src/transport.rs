@@ -14,8 +14,9 @@
 //! another mission or UAV, or is longer than the service's limit is dropped
 //! and counted, never returned and never an error.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use consensus::{Envelope, Link, LinkError};
@@ -172,8 +173,9 @@ pub trait BeaconPort {
 /// states, or Zenoh liveliness tokens. Cheap to clone.
 #[derive(Debug, Clone)]
 pub enum Presence {
-    /// iceoryx2: the node files of this mission.
-    Iceoryx2(MissionId),
+    /// iceoryx2: the node files of this mission, and the processes of the
+    /// agents seen alive in them (see [`Presence::alive_agents`]).
+    Iceoryx2(MissionId, Arc<Mutex<BTreeMap<u32, ProcessMark>>>),
     /// Zenoh: the liveliness tokens this session has seen.
     #[cfg(feature = "zenoh")]
     Zenoh(std::sync::Arc<crate::zenoh_port::ZenohPresence>),
@@ -185,7 +187,7 @@ impl Presence {
     /// Zenoh cannot tell these apart) is `Dead`; one never seen is absent.
     pub fn list_nodes(&self) -> Result<Vec<NodeInfo>, LivenessError> {
         match self {
-            Presence::Iceoryx2(m) => crate::liveness::list_nodes(m.as_str()),
+            Presence::Iceoryx2(m, _) => crate::liveness::list_nodes(m.as_str()),
             #[cfg(feature = "zenoh")]
             Presence::Zenoh(p) => Ok(p.list()),
         }
@@ -193,6 +195,15 @@ impl Presence {
 }
 
 impl Presence {
+    /// iceoryx2: the agents' processes seen alive so far.
+    fn seen(&self) -> Option<&Mutex<BTreeMap<u32, ProcessMark>>> {
+        match self {
+            Presence::Iceoryx2(_, seen) => Some(seen),
+            #[cfg(feature = "zenoh")]
+            Presence::Zenoh(_) => None,
+        }
+    }
+
     /// Of the agents `ids`, those that may be alive; `None` when the
     /// transport cannot tell (never give up on a peer for that).
     ///
@@ -201,14 +212,50 @@ impl Presence {
     /// agents whose token has not been withdrawn — a token not seen yet
     /// (its link still coming up, or its declaration behind the peer's
     /// first messages) is not taken for a death.
+    ///
+    /// On iceoryx2 a listing reads every node's files (at 96 agents, with
+    /// nearly every setpoint tick of every agent asking, 45 % of the
+    /// agents' CPU): an agent once listed alive is asked about by its
+    /// process instead (`/proc/<pid>/stat`: present, not a zombie, the
+    /// same start time; a process that exited, was killed or whose pid was
+    /// taken again is dead, as its node is). The nodes are listed only
+    /// for an agent not seen alive yet, or whose process cannot be read.
     pub fn alive_agents(&self, ids: &BTreeSet<u32>) -> Option<BTreeSet<u32>> {
+        if let Some(seen) = self.seen() {
+            let seen = seen.lock().ok()?;
+            let mut alive = BTreeSet::new();
+            let asked = ids
+                .iter()
+                .all(|i| match seen.get(i).and_then(ProcessMark::alive) {
+                    Some(true) => {
+                        alive.insert(*i);
+                        true
+                    }
+                    Some(false) => true,
+                    None => false,
+                });
+            if asked {
+                return Some(alive);
+            }
+        }
         let nodes = self.list_nodes().ok()?;
+        if let Some(seen) = self.seen()
+            && let Ok(mut seen) = seen.lock()
+        {
+            for n in nodes.iter().filter(|n| n.state == NodeLiveness::Alive) {
+                if let (Some(Role::Agent(i)), Some(pid)) = (&n.role, n.pid)
+                    && let Some(mark) = ProcessMark::of(pid)
+                {
+                    seen.insert(*i, mark);
+                }
+            }
+        }
         let agent = |n: &NodeInfo| match n.role {
             Some(Role::Agent(i)) => Some(i),
             _ => None,
         };
         Some(match self {
-            Presence::Iceoryx2(_) => nodes
+            Presence::Iceoryx2(..) => nodes
                 .iter()
                 .filter(|n| n.state == NodeLiveness::Alive)
                 .filter_map(agent)
@@ -355,7 +402,7 @@ impl Bus {
     /// Who is alive in the mission.
     pub fn presence(&self) -> Presence {
         match self {
-            Bus::Iceoryx2(n) => Presence::Iceoryx2(n.mission().clone()),
+            Bus::Iceoryx2(n) => Presence::Iceoryx2(n.mission().clone(), Arc::default()),
             #[cfg(feature = "zenoh")]
             Bus::Zenoh(n) => Presence::Zenoh(n.presence()),
         }
@@ -449,5 +496,85 @@ mod tests {
         let e = Bus::open("no-zenoh", Role::Agent(0), &opts).unwrap_err();
         assert!(matches!(e, OpenError::Unavailable(Transport::Zenoh)));
         assert!(e.to_string().contains("--features"), "{e}");
+    }
+}
+
+/// A process as `/proc` shows it: its pid and its start time (clock ticks
+/// after boot, field 22 of `/proc/<pid>/stat`), which tells it from a
+/// later process given the same pid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ProcessMark {
+    pid: i32,
+    start: u64,
+}
+
+impl ProcessMark {
+    /// The process `pid` now, if it runs (not a zombie).
+    fn of(pid: i32) -> Option<Self> {
+        let (state, start) = proc_stat(pid)?;
+        (!matches!(state, 'Z' | 'X' | 'x')).then_some(Self { pid, start })
+    }
+
+    /// Whether the process still runs: `Some(false)` when it is gone, a
+    /// zombie or another process; `None` when `/proc` cannot tell.
+    fn alive(&self) -> Option<bool> {
+        match std::fs::metadata(format!("/proc/{}", self.pid)) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Some(false),
+            Err(_) => return None,
+            Ok(_) => {}
+        }
+        match proc_stat(self.pid) {
+            Some((state, start)) => Some(start == self.start && !matches!(state, 'Z' | 'X' | 'x')),
+            // Gone between the two reads.
+            None => Some(false),
+        }
+    }
+}
+
+/// State letter and start time of `/proc/<pid>/stat` (the fields after
+/// the command name, which is in parentheses and may hold spaces).
+fn proc_stat(pid: i32) -> Option<(char, u64)> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let rest = &s[s.rfind(')')? + 1..];
+    let mut f = rest.split_whitespace();
+    let state = f.next()?.chars().next()?;
+    // Fields 3.. follow; the start time is field 22, the 20th after `)`.
+    let start = f.nth(18)?.parse().ok()?;
+    Some((state, start))
+}
+
+#[cfg(test)]
+mod process_tests {
+    use super::*;
+
+    #[test]
+    fn a_process_is_alive_until_killed_and_its_pid_is_its_own() {
+        let mut child = std::process::Command::new("sleep")
+            .arg("30")
+            .spawn()
+            .unwrap();
+        let pid = child.id() as i32;
+        let mark = ProcessMark::of(pid).unwrap();
+        assert_eq!(mark.alive(), Some(true));
+        // The same pid with another start time is another process.
+        let other = ProcessMark {
+            start: mark.start + 1,
+            ..mark
+        };
+        assert_eq!(other.alive(), Some(false));
+        child.kill().unwrap();
+        // Killed, not reaped: a zombie until `wait`, dead either way.
+        let deadline = std::time::Instant::now() + Duration::from_secs(5);
+        while mark.alive() != Some(false) {
+            assert!(std::time::Instant::now() < deadline, "still alive");
+            std::thread::yield_now();
+        }
+        assert_eq!(ProcessMark::of(pid), None);
+        child.wait().unwrap();
+        assert_eq!(mark.alive(), Some(false));
+        assert_eq!(ProcessMark::of(pid), None);
+        // This process: its own mark is alive.
+        let me = ProcessMark::of(std::process::id() as i32).unwrap();
+        assert_eq!(me.alive(), Some(true));
     }
 }

@@ -520,9 +520,27 @@ fn killed_peer_is_dead_and_cleaned_up() {
         assert_eq!(nodes[0].pid, Some(pid));
         assert_eq!(nodes[0].state, NodeLiveness::Alive);
         assert_eq!(cleanup_stale(&m).unwrap().cleaned, 0);
+        // Who is alive, as an agent asks: 7 (listed, then by its process
+        // the second time); 9 never opened the mission.
+        let presence =
+            bus::Presence::Iceoryx2(bus::MissionId::new(&m).unwrap(), Default::default());
+        let asked = BTreeSet::from([7, 9]);
+        assert_eq!(presence.alive_agents(&asked), Some(BTreeSet::from([7])));
+        assert_eq!(presence.alive_agents(&asked), Some(BTreeSet::from([7])));
+        assert_eq!(
+            presence.alive_agents(&BTreeSet::from([7])),
+            Some(BTreeSet::from([7]))
+        );
 
         peers.0[0].kill().unwrap(); // SIGKILL
+        // Killed, not yet reaped (a zombie): dead by its process.
+        let dead = Instant::now() + Duration::from_secs(5);
+        while presence.alive_agents(&BTreeSet::from([7])) != Some(BTreeSet::new()) {
+            assert!(Instant::now() < dead, "a killed peer still alive");
+            std::thread::yield_now();
+        }
         peers.0[0].wait().unwrap();
+        assert_eq!(presence.alive_agents(&asked), Some(BTreeSet::new()));
         let nodes = list_nodes(&m).unwrap();
         assert_eq!(nodes.len(), 1, "{nodes:?}");
         assert_eq!(nodes[0].state, NodeLiveness::Dead);
