@@ -239,21 +239,21 @@ impl Presence {
             }
         }
         let nodes = self.list_nodes().ok()?;
-        if let Some(seen) = self.seen()
-            && let Ok(mut seen) = seen.lock()
-        {
-            for n in nodes.iter().filter(|n| n.state == NodeLiveness::Alive) {
-                if let (Some(Role::Agent(i)), Some(pid)) = (&n.role, n.pid)
-                    && let Some(mark) = ProcessMark::of(pid)
-                {
-                    seen.insert(*i, mark);
-                }
-            }
-        }
         let agent = |n: &NodeInfo| match n.role {
             Some(Role::Agent(i)) => Some(i),
             _ => None,
         };
+        if let Some(seen) = self.seen()
+            && let Ok(mut seen) = seen.lock()
+        {
+            for n in nodes.iter().filter(|n| n.state == NodeLiveness::Alive) {
+                if let (Some(i), Some(pid)) = (agent(n), n.pid)
+                    && let Some(mark) = ProcessMark::of(pid)
+                {
+                    seen.insert(i, mark);
+                }
+            }
+        }
         Some(match self {
             Presence::Iceoryx2(..) => nodes
                 .iter()
@@ -518,23 +518,31 @@ impl ProcessMark {
     /// Whether the process still runs: `Some(false)` when it is gone, a
     /// zombie or another process; `None` when `/proc` cannot tell.
     fn alive(&self) -> Option<bool> {
-        match std::fs::metadata(format!("/proc/{}", self.pid)) {
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Some(false),
-            Err(_) => return None,
-            Ok(_) => {}
-        }
-        match proc_stat(self.pid) {
-            Some((state, start)) => Some(start == self.start && !matches!(state, 'Z' | 'X' | 'x')),
-            // Gone between the two reads.
-            None => Some(false),
+        match read_proc_stat(self.pid) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Some(false),
+            Err(_) => None,
+            Ok(s) => {
+                let (state, start) = parse_proc_stat(&s)?;
+                Some(start == self.start && !matches!(state, 'Z' | 'X' | 'x'))
+            }
         }
     }
 }
 
-/// State letter and start time of `/proc/<pid>/stat` (the fields after
-/// the command name, which is in parentheses and may hold spaces).
+/// `/proc/<pid>/stat`, one read (NotFound: no such process).
+fn read_proc_stat(pid: i32) -> std::io::Result<String> {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+}
+
+/// State letter and start time of `/proc/<pid>/stat`.
 fn proc_stat(pid: i32) -> Option<(char, u64)> {
-    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    parse_proc_stat(&read_proc_stat(pid).ok()?)
+}
+
+/// State letter and start time from the text of `/proc/<pid>/stat` (the
+/// fields after the command name, which is in parentheses and may hold
+/// spaces).
+fn parse_proc_stat(s: &str) -> Option<(char, u64)> {
     let rest = &s[s.rfind(')')? + 1..];
     let mut f = rest.split_whitespace();
     let state = f.next()?.chars().next()?;
