@@ -1,19 +1,12 @@
 //! `agent --config FILE --id I --mission-id ID`: one UAV (DESIGN §3).
 //!
 //! It knows its own state and scan (from worldsim) and what the other
-//! agents tell it on the swarm bus; nothing else. Every decision comes from
-//! `crates/formation`, every agreement from `crates/consensus`. One JSON
-//! line per step on stdout (`report::events::AgentEvent`), logs on stderr.
+//! agents tell it on the swarm bus; nothing else. The mission loop is the
+//! `agent` library's ([`agent::fly`]); this binary parses the command
+//! line and opens the mission's transport. One JSON line per step on
+//! stdout (`report::events::AgentEvent`), logs on stderr.
 
-mod awake;
-mod bench;
-mod mission;
-mod params;
-mod peers;
-mod rows;
-mod scan;
-mod setpoint;
-mod vehicle;
+use agent::{bench, mission};
 
 use anyhow::{Context, Result};
 use clap::Parser;
@@ -121,5 +114,5 @@ fn run(args: &Args) -> Result<()> {
     let injected = mission::Injected {
         diverge_at_merge: args.diverge_at_merge,
     };
-    mission::fly(&scenario, args.id, &args.mission_id, &opts, injected)
+    mission::fly_on_bus(&scenario, args.id, &args.mission_id, &opts, injected)
 }

@@ -21,7 +21,8 @@ use crate::params;
 use crate::peers::PeerWatch;
 use crate::scan::obstacle_points;
 use crate::setpoint::{Period, PeriodEnd, SetpointLoop};
-use crate::vehicle::{Sensed, Vehicle};
+use crate::swarm_link::SwarmLinks;
+use crate::vehicle::{Sensed, Vehicle, WorldsimLink};
 use anyhow::{Context, Result, anyhow, bail};
 use bus::liveness::Role as NodeRole;
 use bus::signals::stop_requested;
@@ -272,6 +273,8 @@ struct Agent<'a> {
     /// Faults injected into this agent's own decisions (`launcher run
     /// --diverge`); none in a normal flight.
     injected: Injected,
+    /// Where the agent's events go (stdout in the binary).
+    events: &'a mut dyn FnMut(&AgentEvent),
 }
 
 /// Faults an agent injects into its own decisions, for tests of the
@@ -421,33 +424,58 @@ impl StepCtx {
 }
 
 /// Runs the mission for agent `id` on the transport of `opts` until
-/// worldsim stops or SIGTERM.
-pub fn fly(
+/// worldsim stops or SIGTERM: [`fly`] over the transport's adapters
+/// ([`SwarmLinks::open`], [`WorldsimLink`]), one JSON line per event on
+/// stdout.
+pub fn fly_on_bus(
     s: &Scenario,
     id: u32,
     mission: &str,
     opts: &BusOptions,
     injected: Injected,
 ) -> Result<()> {
-    let n = s.mission.uavs;
     let node = Bus::open(mission, NodeRole::Agent(id), opts)
         .map_err(|e| anyhow!("opening the mission on {}: {e}", opts.transport))?;
-    let link = node
-        .swarm(id)
-        .map_err(|e| anyhow!("opening the swarm bus: {e}"))?;
-    let beacons = node
-        .beacons(id)
-        .map_err(|e| anyhow!("opening the beacon service: {e}"))?;
-    let (link, beacons, faults) = match &s.comms.link_faults {
-        Some(f) => {
-            tracing::info!("agent {id}: link faults {f} on every receipt");
-            let (link, beacons, counters) = bus::impair::impair(f, id, link, beacons);
-            (link, beacons, Some(counters))
-        }
-        None => (link, beacons, None),
-    };
-    let vehicle = Vehicle::open(&node, id, s.run.mode == config::Mode::Realtime)?;
-    let setpoints = SetpointLoop::open(s, &node, id, beacons, params::safety(s))?;
+    let links = SwarmLinks::open(&node, s, id)?;
+    let vehicle = Vehicle::new(
+        Box::new(WorldsimLink::open(&node, id)?),
+        id,
+        s.run.mode == config::Mode::Realtime,
+    );
+    fly(s, id, links, vehicle, &mut emit, injected)
+}
+
+/// Runs the mission of agent `id` (Alg. 3.1 and 3.4 each planning step,
+/// the setpoint loop between them) over its swarm link and its vehicle
+/// until the vehicle is gone ([`crate::vehicle::SimulatorGone`], an
+/// error), SIGTERM, or the swarm leaves it behind. Every event goes to
+/// `events`, the last an [`AgentEvent::Exit`].
+pub fn fly(
+    s: &Scenario,
+    id: u32,
+    links: SwarmLinks,
+    vehicle: Vehicle,
+    events: &mut dyn FnMut(&AgentEvent),
+    injected: Injected,
+) -> Result<()> {
+    let n = s.mission.uavs;
+    let SwarmLinks {
+        mission,
+        rounds: link,
+        beacons,
+        presence,
+        telemetry,
+        faults,
+    } = links;
+    let setpoints = SetpointLoop::new(
+        s,
+        id,
+        &mission,
+        presence.clone(),
+        beacons,
+        telemetry,
+        params::safety(s),
+    );
     let planner = params::planner(s);
     let clock = Rc::new(AwakeClock::new());
     if !clock.discounts_stalls() {
@@ -459,8 +487,8 @@ pub fn fly(
         s,
         p: planner.clone(),
         id,
-        mission: node.presence(),
-        mission_hash: bus::mission::mission_hash(mission),
+        mission: presence,
+        mission_hash: bus::mission::mission_hash(&mission),
         link,
         vehicle,
         setpoints,
@@ -485,6 +513,7 @@ pub fn fly(
         link_dropped: 0,
         rtt: consensus::Pace::new(RESEND_FACTOR),
         injected,
+        events,
     };
     let exit = match a.run() {
         Ok(r) => r,
@@ -521,7 +550,7 @@ impl Agent<'_> {
             }
         }
         tracing::info!("agent {}: exit: {reason}", self.id);
-        emit(&AgentEvent::Exit {
+        (self.events)(&AgentEvent::Exit {
             id: self.id,
             kind,
             reason,
@@ -649,7 +678,7 @@ impl Agent<'_> {
         };
         let positions = self.barrier(first.position)?;
         self.peers.heard(positions.keys().copied());
-        emit(&AgentEvent::Ready { id: self.id });
+        (self.events)(&AgentEvent::Ready { id: self.id });
         let mut swarm = Swarm {
             live: positions.keys().copied().collect(),
             groups: vec![positions.keys().copied().collect()],
@@ -718,7 +747,7 @@ impl Agent<'_> {
             let (end, record) =
                 self.setpoints
                     .fly(&mut self.vehicle, &period, (every, &mut resend))?;
-            emit(&AgentEvent::Safety(record));
+            (self.events)(&AgentEvent::Safety(record));
             let mut next = None;
             match end {
                 PeriodEnd::Flown => {}
@@ -988,7 +1017,8 @@ impl Agent<'_> {
         }
 
         let (gid, heading_deg) = (cx.gid, dir.heading.map(f64::to_degrees));
-        emit(&AgentEvent::Step(Box::new(AgentStep {
+        let link_dropped = self.link_dropped_since_last();
+        (self.events)(&AgentEvent::Step(Box::new(AgentStep {
             id: cx.me,
             step,
             t: msg.t,
@@ -1019,7 +1049,7 @@ impl Agent<'_> {
             target,
             region: region::to_rows(&merged),
             resent_rounds: cx.rounds.resent,
-            link_dropped: self.link_dropped_since_last(),
+            link_dropped,
         })));
         let next_formation = if reassign { None } else { Some(fd.state) };
         self.prev_t = Some(msg.t);

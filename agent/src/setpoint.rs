@@ -152,24 +152,25 @@ pub struct SetpointLoop {
 }
 
 impl SetpointLoop {
-    /// The loop for agent `id` of scenario `s` on `node`.
-    pub fn open(
+    /// The loop for agent `id` of scenario `s`, beaconing on `beacons`
+    /// (and telemetry on `telemetry`, when there is one) of mission
+    /// `mission_name`, whose live agents `mission` tells.
+    pub fn new(
         s: &config::Scenario,
-        node: &bus::Bus,
         id: u32,
+        mission_name: &str,
+        mission: bus::Presence,
         beacons: Box<dyn BeaconPort>,
+        telemetry: Option<Box<dyn bus::telemetry::TelemetryPort>>,
         settings: SafetySettings,
-    ) -> Result<Self> {
+    ) -> Self {
         let ticks = s.setpoint_ticks();
-        let telemetry = node
-            .telemetry(id)
-            .map_err(|e| anyhow!("opening the telemetry publisher: {e}"))?;
-        Ok(Self {
+        Self {
             id,
             telemetry,
-            mission_name: node.mission().as_str().to_string(),
-            mission_hash: bus::mission::mission_hash(node.mission().as_str()),
-            mission: node.presence(),
+            mission_name: mission_name.to_string(),
+            mission_hash: bus::mission::mission_hash(mission_name),
+            mission,
             beacons,
             filter: SafetyFilter::new(settings),
             enabled: s.safety.enabled,
@@ -183,7 +184,7 @@ impl SetpointLoop {
             silent: BTreeSet::new(),
             points: Vec::new(),
             last_command: Vector3::zeros(),
-        })
+        }
     }
 
     /// Beacons dropped on receipt so far.

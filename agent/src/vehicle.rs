@@ -1,13 +1,76 @@
 //! The vehicle link: the agent's seam to its UAV (worldsim over the
 //! mission's transport today; a MAVLink autopilot later). State and scan
 //! in, setpoints out.
+//!
+//! [`VehicleLink`] is the seam: a stream of [`SenseMsg`] states, a sink of
+//! [`CommandMsg`] setpoints and whether the vehicle is still there.
+//! [`WorldsimLink`] is its adapter to worldsim's `sense/<id>` and
+//! `cmd/<id>` services; an in-process simulation (`agent/tests`) is
+//! another. [`Vehicle`] holds what every link shares: waiting for the
+//! state of a stamp, catching up in real time, the scan of a late state.
 
 use anyhow::{Result, anyhow};
 use bus::liveness::{NodeLiveness, Role as NodeRole};
 use bus::signals::stop_requested;
 use bus::world::{CommandMsg, SenseMsg};
-use bus::{Bus, CommandSink, Presence, SenseSource};
+use bus::{Bus, CommandSink, Presence, RecvError, SendError, SenseSource};
 use std::time::{Duration, Instant};
+
+/// One UAV's link to its vehicle (DESIGN §3: state and scan in, setpoints
+/// out).
+pub trait VehicleLink {
+    /// The next state of this UAV, or `None` after `timeout`.
+    fn recv(&mut self, timeout: Duration) -> Result<Option<SenseMsg>, RecvError>;
+    /// Sends a setpoint.
+    fn send(&mut self, cmd: &CommandMsg) -> Result<(), SendError>;
+    /// Whether the vehicle (its simulator, its autopilot) is still there;
+    /// asked only after a state has been awaited for a whole budget.
+    fn present(&self) -> bool;
+}
+
+/// [`VehicleLink`] over worldsim's services on the mission's transport.
+pub struct WorldsimLink {
+    sense: Box<dyn SenseSource>,
+    cmd: Box<dyn CommandSink>,
+    presence: Presence,
+}
+
+impl WorldsimLink {
+    /// Opens `sense/<id>` and `cmd/<id>` on `node`.
+    pub fn open(node: &Bus, id: u32) -> Result<Self> {
+        Ok(Self {
+            sense: node
+                .sense_source(id)
+                .map_err(|e| anyhow!("opening sense/{id}: {e}"))?,
+            cmd: node
+                .command_sink(id)
+                .map_err(|e| anyhow!("opening cmd/{id}: {e}"))?,
+            presence: node.presence(),
+        })
+    }
+}
+
+impl VehicleLink for WorldsimLink {
+    fn recv(&mut self, timeout: Duration) -> Result<Option<SenseMsg>, RecvError> {
+        self.sense.recv(timeout)
+    }
+
+    fn send(&mut self, cmd: &CommandMsg) -> Result<(), SendError> {
+        self.cmd.send(cmd)
+    }
+
+    /// worldsim's node is alive.
+    fn present(&self) -> bool {
+        self.presence
+            .list_nodes()
+            .map(|nodes| {
+                nodes
+                    .iter()
+                    .any(|n| n.role == Some(NodeRole::Worldsim) && n.state == NodeLiveness::Alive)
+            })
+            .unwrap_or(false)
+    }
+}
 
 /// What [`Vehicle::state`] got.
 pub enum Sensed {
@@ -24,11 +87,9 @@ pub enum Sensed {
 /// numbering.
 pub type Stamp = (u64, u32);
 
-/// One UAV's vehicle link over the mission's worldsim services.
+/// One UAV's vehicle: its [`VehicleLink`] and the stamps it waits for.
 pub struct Vehicle {
-    sense: Box<dyn SenseSource>,
-    cmd: Box<dyn CommandSink>,
-    presence: Presence,
+    link: Box<dyn VehicleLink>,
     id: u32,
     /// Real time (`run.mode = "realtime"`): the simulator does not wait,
     /// so a late agent skips to the newest state instead of leaving.
@@ -39,21 +100,15 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
-    /// Opens `sense/<id>` and `cmd/<id>` on `node`; `catch_up` for a
-    /// simulator that runs on the wall clock ([`Vehicle::state`]).
-    pub fn open(node: &Bus, id: u32, catch_up: bool) -> Result<Self> {
-        Ok(Self {
-            sense: node
-                .sense_source(id)
-                .map_err(|e| anyhow!("opening sense/{id}: {e}"))?,
-            cmd: node
-                .command_sink(id)
-                .map_err(|e| anyhow!("opening cmd/{id}: {e}"))?,
-            presence: node.presence(),
+    /// UAV `id` over `link`; `catch_up` for a vehicle that runs on the
+    /// wall clock ([`Vehicle::state`]).
+    pub fn new(link: Box<dyn VehicleLink>, id: u32, catch_up: bool) -> Self {
+        Self {
+            link,
             id,
             catch_up,
             scan: None,
-        })
+        }
     }
 
     /// Whether a late state is skipped to the newest ([`Vehicle::state`]).
@@ -69,7 +124,7 @@ impl Vehicle {
                 self.scan = Some(((m.step, m.tick), m.scan.clone()));
             }
             match self
-                .sense
+                .link
                 .recv(Duration::ZERO)
                 .map_err(|e| anyhow!("sense: {e}"))?
             {
@@ -101,24 +156,14 @@ impl Vehicle {
         }
     }
 
-    fn worldsim_alive(&self) -> bool {
-        self.presence
-            .list_nodes()
-            .map(|nodes| {
-                nodes
-                    .iter()
-                    .any(|n| n.role == Some(NodeRole::Worldsim) && n.state == NodeLiveness::Alive)
-            })
-            .unwrap_or(false)
-    }
-
     /// The state of `(step, tick)`, or why there is none. In catch-up mode
     /// `(step, tick)` is the earliest stamp wanted: a later state is
     /// taken (the newest queued, [`Vehicle::newest`]) and the ticks in
     /// between are skipped, as an autopilot link drops stale telemetry;
     /// otherwise (lockstep) a later state means the simulator went on
     /// without this agent ([`Sensed::Behind`]). Each `budget`
-    /// without one, the simulator's node is checked: not alive is an error
+    /// without one, the link is asked whether the vehicle is still there
+    /// ([`VehicleLink::present`], worldsim's node): not there is an error
     /// (the mission cannot go on), alive means keep waiting (lockstep
     /// worldsim may be waiting for a late agent). `idle` runs every
     /// `idle.0` of waiting (the agent sends its last round message again:
@@ -145,7 +190,7 @@ impl Vehicle {
                 return Ok(Sensed::Stopped);
             }
             match self
-                .sense
+                .link
                 .recv(Duration::from_millis(50).min(budget))
                 .map_err(|e| anyhow!("sense: {e}"))?
             {
@@ -158,7 +203,7 @@ impl Vehicle {
                 Some(m) if (m.step, m.tick) > (step, tick) => return Ok(Sensed::Behind(m.step)),
                 Some(_) => {}
                 None if since.elapsed() >= budget => {
-                    if !self.worldsim_alive() {
+                    if !self.link.present() {
                         return Err(SimulatorGone {
                             step,
                             tick,
@@ -174,15 +219,15 @@ impl Vehicle {
     }
 
     /// Sends a setpoint.
-    pub fn send(&self, cmd: &CommandMsg) -> Result<()> {
-        self.cmd
+    pub fn send(&mut self, cmd: &CommandMsg) -> Result<()> {
+        self.link
             .send(cmd)
             .map_err(|e| anyhow!("cmd/{}: {e}", self.id))
     }
 }
 
 /// The simulator ended (or died): no sense message within the budget and
-/// no live worldsim node. Typed, so that the agent's exit says so
+/// the vehicle link says it is gone (no live worldsim node). Typed, so that the agent's exit says so
 /// (`ExitKind::SimulatorGone`): for agents started apart from their
 /// simulator (`launcher run --only`) it is how a mission ends.
 #[derive(Debug)]
@@ -196,7 +241,7 @@ impl std::fmt::Display for SimulatorGone {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "the simulator is gone (no sense message for step {} tick {} within {} ms and no live worldsim node)",
+            "the simulator is gone (no sense message for step {} tick {} within {} ms and the vehicle is not present: no live worldsim node)",
             self.step, self.tick, self.budget_ms
         )
     }

@@ -7,9 +7,7 @@
 //! Progress goes to stdout as JSON lines (`report::events::WorldEvent`),
 //! logs to stderr.
 
-mod convert;
-mod lidar_log;
-mod serve;
+use worldsim::{convert, serve};
 
 use anyhow::{Context, Result};
 use clap::Parser;

@@ -93,28 +93,9 @@ impl Io {
         (step, tick): (u64, u32),
         ids: impl Iterator<Item = usize>,
     ) -> Result<()> {
-        let states = sim.states();
         let mut out: Vec<SenseMsg> = Vec::new();
         for id in ids {
-            self.scan_buf.clear();
-            if tick == 0 {
-                sim.scan_into(id, &mut self.scan_buf)
-                    .map_err(|e| anyhow!("{e}"))?;
-            }
-            let st = &states[id];
-            out.push(SenseMsg {
-                step,
-                tick,
-                t: sim.time(),
-                id: id as u32,
-                position: st.position.into(),
-                velocity: st.velocity.into(),
-                scan: self
-                    .scan_buf
-                    .iter()
-                    .map(|p| [p.x as f32, p.y as f32, p.z as f32])
-                    .collect(),
-            });
+            out.push(sense(sim, (step, tick), id, &mut self.scan_buf)?);
         }
         for msg in &out {
             let id = msg.id as usize;
@@ -159,7 +140,40 @@ impl Io {
     }
 }
 
-fn apply(sim: &mut Sim, cmd: &CommandMsg) {
+/// UAV `id`'s state at stamp `(step, tick)`, with its lidar scan at tick
+/// 0 (cast into `scan_buf`, reused across calls).
+pub fn sense(
+    sim: &Sim,
+    (step, tick): (u64, u32),
+    id: usize,
+    scan_buf: &mut Vec<Vector3<f64>>,
+) -> Result<SenseMsg> {
+    scan_buf.clear();
+    if tick == 0 {
+        sim.scan_into(id, scan_buf).map_err(|e| anyhow!("{e}"))?;
+    }
+    let st = sim
+        .states()
+        .get(id)
+        .ok_or_else(|| anyhow!("no UAV {id} in the simulation"))?;
+    Ok(SenseMsg {
+        step,
+        tick,
+        t: sim.time(),
+        id: id as u32,
+        position: st.position.into(),
+        velocity: st.velocity.into(),
+        scan: scan_buf
+            .iter()
+            .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+            .collect(),
+    })
+}
+
+/// Applies an agent's setpoint to its UAV: `Hold` is a position target
+/// where the UAV is, `Position` a target with velocity feed-forward,
+/// `Velocity` a velocity setpoint.
+pub fn apply(sim: &mut Sim, cmd: &CommandMsg) {
     let id = cmd.id as usize;
     let sp = match cmd.motion {
         Motion::Hold => Setpoint::position(sim.states()[id].position),
