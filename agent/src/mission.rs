@@ -558,6 +558,22 @@ impl Agent<'_> {
         });
     }
 
+    /// Simulated seconds between the previous step's state (at `prev_t`)
+    /// and `msg`, for the members' velocities ([`StepCtx::since_before`]).
+    /// In lockstep every member senses at the same instant, so its own
+    /// clock is the group's. In real time each member skips to its newest
+    /// state and senses at an instant of its own: each clock would give
+    /// each member velocities of its own and a decision of its own (a
+    /// digest that differs, held: 1 flight in 4 with an agent starved,
+    /// 2026-12-24). There the planning period is what they agree on.
+    fn since(&self, prev_t: f64, msg: &SenseMsg) -> f64 {
+        if self.vehicle.catches_up() {
+            self.s.planning_period()
+        } else {
+            msg.t - prev_t
+        }
+    }
+
     /// Receipts the link faults dropped since the previous step's record.
     fn link_dropped_since_last(&mut self) -> u64 {
         let Some(c) = &self.faults else { return 0 };
@@ -905,7 +921,10 @@ impl Agent<'_> {
             events: Vec::new(),
             stage_ms: [0.0; 3],
             before: swarm.positions.clone(),
-            since_before: self.prev_t.map(|t| msg.t - t).filter(|dt| *dt > 0.0),
+            since_before: self
+                .prev_t
+                .map(|t| self.since(t, msg))
+                .filter(|dt| *dt > 0.0),
             obstacles: Vec::new(),
         };
         let bins = self.direction_costs(&mut cx, msg, swarm);

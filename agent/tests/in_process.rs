@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 use agent::{Injected, SimulatorGone, SwarmLinks, Vehicle, VehicleLink};
 use bus::world::{CommandMsg, SenseMsg};
 use bus::{Bus, BusOptions, RecvError, Role, SendError};
+use consensus::Link;
 use report::events::{AgentEvent, ExitKind};
 use sim::Sim;
 use sim::nalgebra::Vector3;
@@ -311,4 +312,30 @@ fn step_of(e: &AgentEvent) -> Option<&report::events::AgentStep> {
         AgentEvent::Step(r) => Some(r),
         _ => None,
     }
+}
+
+/// In real time the swarm bus may lose (a starved agent's queue overflows
+/// while the others go on, `agent::swarm_link::MayLose`), so the rounds
+/// send again to silent live neighbours; in lockstep it loses nothing and
+/// nothing is sent twice.
+#[test]
+fn in_real_time_the_rounds_run_as_on_a_link_that_may_lose() {
+    let mission = format!("inproc-rt-{}", std::process::id());
+    let files = MissionFiles(mission.clone());
+    let lockstep = config::Scenario::forest().expect("the built-in forest");
+    let mut realtime = lockstep.clone();
+    realtime.run.mode = config::Mode::Realtime;
+    let node = Bus::open(&mission, Role::Agent(0), &BusOptions::iceoryx2(2)).expect("a node");
+    let lossless = SwarmLinks::open(&node, &lockstep, 0).expect("the swarm links");
+    assert!(!lossless.rounds.may_lose());
+    drop(lossless);
+    let lossy = SwarmLinks::open(&node, &realtime, 0).expect("the swarm links");
+    assert!(lossy.rounds.may_lose());
+    drop((lossy, node));
+    drop(files);
+    assert!(
+        bus::mission_files(&mission)
+            .expect("the mission's files")
+            .is_empty()
+    );
 }

@@ -533,6 +533,86 @@ fn a_slow_agent_in_real_time_is_caught_up_not_dropped() {
     );
 }
 
+/// Processes that spin on a core until dropped: a loaded machine.
+struct BusyLoops(Vec<std::process::Child>);
+
+impl BusyLoops {
+    fn spawn(n: usize) -> Self {
+        BusyLoops(
+            (0..n)
+                .map(|_| {
+                    std::process::Command::new("sh")
+                        .args(["-c", "while :; do :; done"])
+                        .spawn()
+                        .expect("sh")
+                })
+                .collect(),
+        )
+    }
+}
+
+impl Drop for BusyLoops {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// A starved agent in real time drops nobody (issue 16): agent 2 gets
+/// 0.2 % of a core (1 ms every 500 ms) for 3 s from step 6, twice real
+/// time, beside two busy loops. The others go on without its rows and it
+/// comes back steps behind, its share of the swarm bus overflowed; the
+/// rounds send the step again to it (`agent::swarm_link::MayLose`).
+/// Before: it heard nobody for three steps and dropped its live peers,
+/// who waited for it until the launcher called a deadlock (4 of 6
+/// flights beside a loaded machine).
+#[test]
+fn a_starved_agent_in_real_time_beside_busy_loops_drops_nobody() {
+    if !swarm_tests::is_root() {
+        swarm_tests::tool_missing("--throttle needs root");
+        return;
+    }
+    let _t = turn();
+    let _load = BusyLoops::spawn(2);
+    let run = launch(
+        "rtstarve",
+        FOREST,
+        &[
+            "--set",
+            "run.mode=\"realtime\"",
+            "--set",
+            "run.realtime_factor=2",
+            "--no-mcap",
+            "--throttle",
+            "2@step:6:cpu=0.2%:for=3",
+        ],
+    );
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal", "{s}");
+    assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
+    assert_eq!(s["collisions"], 0, "{s}");
+    // Recomputed from trajectory.csv and world.json, as for every
+    // filtered flight (centres ≥ 0.5 m, bodies ≥ 0.05 m from trunks).
+    let m = swarm_tests::margins(&run.out);
+    assert!(m.separation >= 0.5 && m.clearance >= 0.05, "{m:?}");
+    // A step the laggard planned with rows the others did not wait for
+    // differs from theirs: it holds (`decision_hold`), never flies it.
+    swarm_tests::checks::assert_flown_decisions_agree(&run);
+    assert!(run.stderr.contains("throttle agent-2"), "{}", run.stderr);
+    // The starvation was real: a step of agent 2's outlasted two planning
+    // periods of wall time (172 ms each; its few ms of CPU at 1 ms per
+    // 500 ms).
+    let slowest = agent_steps(&run)
+        .iter()
+        .filter(|r| r["id"] == 2 && (6..=30).contains(&r["step"].as_u64().unwrap()))
+        .map(|r| r["step_wall_ms"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(slowest >= 400.0, "slowest step {slowest} ms: not starved");
+}
+
 #[test]
 fn garbage_flood_is_dropped_and_counted() {
     let _t = turn();

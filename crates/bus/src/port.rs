@@ -82,10 +82,13 @@ pub struct ServiceSettings {
     /// Participants beyond the agents: worldsim, launcher, recorders,
     /// tests, tools (nodes / ports).
     pub extra_participants: usize,
-    /// Swarm bus: samples queued per publisher→subscriber connection. A
-    /// sender is at most one round ahead of a receiver (it needs the
-    /// receiver's message to finish its round), so two rounds of
+    /// Swarm bus: samples queued per publisher→subscriber connection. In
+    /// lockstep a sender is at most one round ahead of a receiver (it
+    /// needs the receiver's message to finish its round), so two rounds of
     /// envelopes plus a heartbeat fit in 4 when a round is one envelope.
+    /// In real time the others go on without a starved receiver and its
+    /// queue overflows (the oldest dropped): the agent's rounds then
+    /// retransmit (`agent::swarm_link::MayLose`).
     pub swarm_buffer: usize,
     /// Swarm bus: largest encoded envelope (bytes). One full cost row of
     /// 360 bins (≤ 360 × 11 B) plus the header fits in 8 KiB.
