@@ -27,7 +27,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use bus::liveness::Role as NodeRole;
 use bus::signals::stop_requested;
 use bus::world::SenseMsg;
-use bus::{Bus, BusOptions, Presence, SwarmPort};
+use bus::{AgentPresence, Bus, BusOptions, SwarmPort};
 use config::Scenario;
 use consensus::{
     CostRow, DigestFlood, Dissemination, Envelope, Fnv1a, GroupSummary, Header, HyperplaneUnion,
@@ -227,7 +227,7 @@ struct Agent<'a> {
     id: u32,
     /// Who of the mission is alive, on its transport (what the liveness
     /// checks of [`crate::peers`] read).
-    mission: Presence,
+    mission: Rc<dyn AgentPresence>,
     mission_hash: u64,
     link: Box<dyn SwarmPort>,
     vehicle: Vehicle,
@@ -835,8 +835,9 @@ impl Agent<'_> {
         let own = cx.busy.mul_f64(self.s.comms.pace_factor);
         let patience = self.peers.timeout().max(own).saturating_sub(round_timeout);
         let (mission, peers) = (&self.mission, &self.peers);
-        let probe = |silent: &BTreeSet<u32>| peers.worth_waiting_for(mission, silent);
-        let gone = |silent: &BTreeSet<u32>| crate::peers::alive_agents(mission, silent).is_empty();
+        let probe = |silent: &BTreeSet<u32>| peers.worth_waiting_for(&**mission, silent);
+        let gone =
+            |silent: &BTreeSet<u32>| crate::peers::alive_agents(&**mission, silent).is_empty();
         let ctx = RoundCtx::new(
             header,
             membership,
@@ -981,12 +982,12 @@ impl Agent<'_> {
         // A member whose process is dead commands nothing: its missing
         // digest cannot lead to divergent commands (a kill mid-step must
         // not hold the survivors).
-        verdict.missing = crate::peers::alive_agents(&self.mission, &verdict.missing);
+        verdict.missing = crate::peers::alive_agents(&*self.mission, &verdict.missing);
         let lost = self.membership_change(&mut cx, swarm, &present, &others)?;
         if bus::signals::continued() && !stop_requested() {
             return Ok(None);
         }
-        let apart = crate::peers::alive_agents(&self.mission, &lost);
+        let apart = crate::peers::alive_agents(&*self.mission, &lost);
         if !apart.is_empty() {
             cx.events.push(report::events::StepEvent::Apart {
                 agents: apart.clone(),
@@ -1577,7 +1578,7 @@ impl Agent<'_> {
                 agents: absent.clone(),
             });
         }
-        let suspects = self.peers.suspects(&self.mission, &absent);
+        let suspects = self.peers.suspects(&*self.mission, &absent);
         let mut lf = LossFlood::new(suspects, swarm.live.iter().copied(), Dissemination::Delta);
         let header = cx.header(self.mission_hash, Phase::Membership, cx.round_gid);
         self.exchange(header, present, &mut lf, cx)?;

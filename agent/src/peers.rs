@@ -9,7 +9,7 @@
 //! proposals — the group agrees on the drop with
 //! [`consensus::LossFlood`] so every survivor removes it at the same step.
 
-use bus::Presence;
+use bus::AgentPresence;
 use consensus::Clock;
 use std::collections::{BTreeMap, BTreeSet};
 use std::rc::Rc;
@@ -17,7 +17,7 @@ use std::time::Duration;
 
 /// The agents of `ids` whose node in `mission` is alive (all of them
 /// when the nodes cannot be listed: never give up on a peer for that).
-pub fn alive_agents(mission: &Presence, ids: &BTreeSet<u32>) -> BTreeSet<u32> {
+pub fn alive_agents(mission: &dyn AgentPresence, ids: &BTreeSet<u32>) -> BTreeSet<u32> {
     if ids.is_empty() {
         return BTreeSet::new();
     }
@@ -178,7 +178,11 @@ impl PeerWatch {
     /// `peer_timeout_ms` for it in every round would only make this
     /// agent's component fall behind the lockstep simulator while the
     /// heartbeat deadline runs anyway.
-    pub fn worth_waiting_for(&self, mission: &Presence, silent: &BTreeSet<u32>) -> BTreeSet<u32> {
+    pub fn worth_waiting_for(
+        &self,
+        mission: &dyn AgentPresence,
+        silent: &BTreeSet<u32>,
+    ) -> BTreeSet<u32> {
         let fresh: BTreeSet<u32> = silent
             .iter()
             .copied()
@@ -206,7 +210,11 @@ impl PeerWatch {
     /// on as one swarm that cannot agree, and converge on the same goal.
     /// Lists the mission's nodes only when `absent` is non-empty (a
     /// directory scan).
-    pub fn suspects(&mut self, mission: &Presence, absent: &BTreeSet<u32>) -> BTreeSet<u32> {
+    pub fn suspects(
+        &mut self,
+        mission: &dyn AgentPresence,
+        absent: &BTreeSet<u32>,
+    ) -> BTreeSet<u32> {
         let now = self.now();
         self.absent_since.retain(|i, _| absent.contains(i));
         for i in absent {
@@ -331,5 +339,46 @@ mod tests {
         assert!(suspect(false, ABSENT_STEPS, false));
         // A dead node at once.
         assert!(suspect(true, 1, false));
+    }
+
+    /// Liveness answers scripted for the rules below (the transports'
+    /// own answers are tested on real processes in `crates/bus/tests`).
+    struct Alive(Option<BTreeSet<u32>>);
+
+    impl AgentPresence for Alive {
+        fn alive_agents(&self, ids: &BTreeSet<u32>) -> Option<BTreeSet<u32>> {
+            self.0
+                .as_ref()
+                .map(|a| a.intersection(ids).copied().collect())
+        }
+    }
+
+    #[test]
+    fn a_dead_peer_is_suspected_at_once_a_live_one_only_by_its_absence() {
+        let base = Duration::from_secs(60);
+        let mut w = PeerWatch::new(0..4, base, Rc::new(consensus::SystemClock::new()));
+        let three_dead = Alive(Some(BTreeSet::from([0, 1, 2])));
+        let both = BTreeSet::from([2, 3]);
+        w.begin_step(1, base);
+        // Silent in a round: only the live one is worth waiting for.
+        assert_eq!(w.worth_waiting_for(&three_dead, &both), BTreeSet::from([2]));
+        // Absent from the step: the dead one is dropped at once, the live
+        // one after ABSENT_STEPS steps in a row (the timeout is far off).
+        for step in 1..u64::from(ABSENT_STEPS) {
+            w.begin_step(step, base);
+            assert_eq!(
+                w.suspects(&three_dead, &both),
+                BTreeSet::from([3]),
+                "step {step}"
+            );
+        }
+        w.begin_step(u64::from(ABSENT_STEPS), base);
+        assert_eq!(w.suspects(&three_dead, &both), both);
+        // A transport that cannot tell takes nobody for dead.
+        let mut w = PeerWatch::new(0..4, base, Rc::new(consensus::SystemClock::new()));
+        w.begin_step(1, base);
+        assert_eq!(alive_agents(&Alive(None), &both), both);
+        assert_eq!(w.worth_waiting_for(&Alive(None), &both), both);
+        assert!(w.suspects(&Alive(None), &both).is_empty());
     }
 }

@@ -38,6 +38,7 @@ use formation::safety::{Neighbour, NeighbourKind, SafetyFilter, SafetySettings};
 use report::events::SafetyStep;
 use sim::quadrotor::{ControllerParams, Setpoint, position_loop};
 use std::collections::{BTreeMap, BTreeSet};
+use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 /// When silent peers' processes are checked during the beacon wait.
@@ -132,7 +133,7 @@ pub struct SetpointLoop {
     mission_name: String,
     mission_hash: u64,
     /// Who of the mission is alive (dead agents are not waited for).
-    mission: bus::Presence,
+    mission: Rc<dyn bus::AgentPresence>,
     beacons: Box<dyn BeaconPort>,
     filter: SafetyFilter,
     enabled: bool,
@@ -159,7 +160,7 @@ impl SetpointLoop {
         s: &config::Scenario,
         id: u32,
         mission_name: &str,
-        mission: bus::Presence,
+        mission: Rc<dyn bus::AgentPresence>,
         beacons: Box<dyn BeaconPort>,
         telemetry: Option<Box<dyn bus::telemetry::TelemetryPort>>,
         settings: SafetySettings,
@@ -212,7 +213,7 @@ impl SetpointLoop {
         // stops commanding it: its process is dead, or it stopped beaconing.
         let dead: BTreeSet<u32> = p
             .fallen
-            .difference(&crate::peers::alive_agents(&self.mission, p.fallen))
+            .difference(&crate::peers::alive_agents(&*self.mission, p.fallen))
             .copied()
             .collect();
         let stopped_age = STOPPED_PERIODS * self.tick_s;
@@ -379,7 +380,7 @@ impl SetpointLoop {
                 None if !checked => {
                     checked = true;
                     // Dead processes will not beacon: stop waiting for them.
-                    let alive = crate::peers::alive_agents(&self.mission, &waiting);
+                    let alive = crate::peers::alive_agents(&*self.mission, &waiting);
                     for i in waiting.difference(&alive).copied().collect::<Vec<_>>() {
                         waiting.remove(&i);
                         self.silent.insert(i);

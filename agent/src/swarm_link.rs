@@ -4,17 +4,19 @@
 //! Everything an agent exchanges with the other agents goes through the
 //! ports of a [`SwarmLinks`]: the consensus rounds of Alg. 3.1 / 3.4
 //! ([`bus::SwarmPort`]), the setpoint loop's beacons
-//! ([`bus::BeaconPort`]), who of the mission is alive ([`bus::Presence`])
+//! ([`bus::BeaconPort`]), who of the mission is alive
+//! ([`bus::AgentPresence`], answered by [`bus::Presence`])
 //! and, on Zenoh, the telemetry stream. [`SwarmLinks::open`] is the
 //! adapter to a mission's transport ([`bus::Bus`]); the mission loop
 //! ([`crate::mission::fly`]) knows only the ports.
 
+use std::rc::Rc;
 use std::time::Duration;
 
 use anyhow::{Result, anyhow};
 use bus::impair::FaultCounters;
 use bus::telemetry::TelemetryPort;
-use bus::{BeaconPort, Bus, Presence, RejectCounts, SendError, SwarmPort};
+use bus::{AgentPresence, BeaconPort, Bus, RejectCounts, SendError, SwarmPort};
 use consensus::{Envelope, Link, LinkError};
 
 /// One agent's ports to its peers.
@@ -27,7 +29,7 @@ pub struct SwarmLinks {
     /// The beacons of the setpoint loop.
     pub beacons: Box<dyn BeaconPort>,
     /// Who of the mission is alive (shared by every liveness check).
-    pub presence: Presence,
+    pub presence: Rc<dyn AgentPresence>,
     /// `fc/<mission>/telemetry/<id>` (Zenoh only).
     pub telemetry: Option<Box<dyn TelemetryPort>>,
     /// What `comms.link_faults` dropped so far (`None`: no link faults).
@@ -57,7 +59,7 @@ impl SwarmLinks {
             mission: node.mission().as_str().to_string(),
             rounds,
             beacons,
-            presence: node.presence(),
+            presence: Rc::new(node.presence()),
             telemetry,
             faults: None,
         };

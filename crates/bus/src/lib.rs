@@ -39,8 +39,8 @@ pub use port::{ChannelSpec, MemoryEstimate, MissionNode, ServiceSettings};
 pub use role::Role;
 pub use swarm::{RejectCounts, SwarmLink};
 pub use transport::{
-    BeaconPort, Bus, BusOptions, CommandSink, CommandSource, Presence, SenseSink, SenseSource,
-    SwarmPort, Transport, ZenohOptions, is_built,
+    AgentPresence, BeaconPort, Bus, BusOptions, CommandSink, CommandSource, Presence, SenseSink,
+    SenseSource, SwarmPort, Transport, ZenohOptions, is_built,
 };
 pub use world::{
     CommandMsg, CommandPublisher, CommandSubscriber, Motion, SenseMsg, SensePublisher,

@@ -169,6 +169,22 @@ pub trait BeaconPort {
     fn rejected(&self) -> u64;
 }
 
+/// Which of a mission's agents may be alive: what the agent's liveness
+/// checks ask of their swarm link (a silent peer whose process runs is
+/// waited for, a dead one is not). [`Presence`] answers it on iceoryx2
+/// and Zenoh.
+pub trait AgentPresence {
+    /// Of the agents `ids`, those that may be alive; `None` when the
+    /// transport cannot tell (never give up on a peer for that).
+    fn alive_agents(&self, ids: &BTreeSet<u32>) -> Option<BTreeSet<u32>>;
+}
+
+impl AgentPresence for Presence {
+    fn alive_agents(&self, ids: &BTreeSet<u32>) -> Option<BTreeSet<u32>> {
+        Presence::alive_agents(self, ids)
+    }
+}
+
 /// Who is alive in a mission, as the transport sees it: iceoryx2 node
 /// states, or Zenoh liveliness tokens. Cheap to clone.
 #[derive(Debug, Clone)]
