@@ -53,6 +53,23 @@ pub fn assert_safe_arrival(run: &Run) {
     assert_flown_decisions_agree(run);
 }
 
+/// The goal reached without contact and nobody dropped, the margins
+/// recomputed from trajectory.csv and world.json (centres ≥ 0.5 m, bodies
+/// ≥ 0.05 m from obstacles, as for every filtered flight), where a fault
+/// may make members disagree: every decision flown was the same on every
+/// member that flew it, a disagreement was held
+/// ([`assert_flown_decisions_agree`]).
+pub fn assert_arrival_without_loss(run: &Run) {
+    let s = &run.summary;
+    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
+    assert_eq!(s["outcome"], "reached_goal", "{s}");
+    assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
+    assert_eq!(s["collisions"], 0, "{s}");
+    let m = crate::margins(&run.out);
+    assert!(m.separation >= 0.5 && m.clearance >= 0.05, "{m:?}");
+    assert_flown_decisions_agree(run);
+}
+
 /// Decision columns of steps.csv (everything but the timing).
 pub fn decisions(run: &Run) -> Vec<Vec<String>> {
     const KEYS: [&str; 12] = [

@@ -290,13 +290,7 @@ fn a_merge_one_group_drops_is_checked_and_nobody_is_dropped() {
     let _t = turn();
     let run = launch("divmerge", FOREST, &["--diverge", "4@merge", "--no-mcap"]);
     let s = &run.summary;
-    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
-    assert_eq!(s["outcome"], "reached_goal", "{s}");
-    assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
-    assert_eq!(s["collisions"], 0, "{s}");
-    let m = swarm_tests::margins(&run.out);
-    assert!(m.separation >= 0.5 && m.clearance >= 0.05, "{m:?}");
-    swarm_tests::checks::assert_flown_decisions_agree(&run);
+    swarm_tests::checks::assert_arrival_without_loss(&run);
     let steps = agent_steps(&run);
     let kinds = |r: &Value| -> Vec<String> {
         r["events"]
@@ -501,19 +495,7 @@ fn a_slow_agent_in_real_time_is_caught_up_not_dropped() {
         return;
     }
     let _t = turn();
-    let run = launch(
-        "rtslow",
-        FOREST,
-        &[
-            "--set",
-            "run.mode=\"realtime\"",
-            "--set",
-            "run.realtime_factor=2",
-            "--no-mcap",
-            "--throttle",
-            "2@step:6:cpu=0.5%:for=3",
-        ],
-    );
+    let run = forest_in_real_time("rtslow", "2@step:6:cpu=0.5%:for=3");
     let s = &run.summary;
     swarm_tests::checks::assert_safe_arrival(&run);
     assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
@@ -531,6 +513,24 @@ fn a_slow_agent_in_real_time_is_caught_up_not_dropped() {
         s["safety"]["skipped_ticks"].as_u64().unwrap() > 0,
         "nothing skipped: {s}"
     );
+}
+
+/// The forest twice real time (`run.mode = "realtime"`), one agent
+/// throttled by `throttle` (`launcher run --throttle`), no recording.
+fn forest_in_real_time(test: &str, throttle: &str) -> swarm_tests::Run {
+    launch(
+        test,
+        FOREST,
+        &[
+            "--set",
+            "run.mode=\"realtime\"",
+            "--set",
+            "run.realtime_factor=2",
+            "--no-mcap",
+            "--throttle",
+            throttle,
+        ],
+    )
 }
 
 /// Processes that spin on a core until dropped: a loaded machine.
@@ -576,31 +576,10 @@ fn a_starved_agent_in_real_time_beside_busy_loops_drops_nobody() {
     }
     let _t = turn();
     let _load = BusyLoops::spawn(2);
-    let run = launch(
-        "rtstarve",
-        FOREST,
-        &[
-            "--set",
-            "run.mode=\"realtime\"",
-            "--set",
-            "run.realtime_factor=2",
-            "--no-mcap",
-            "--throttle",
-            "2@step:6:cpu=0.2%:for=3",
-        ],
-    );
-    let s = &run.summary;
-    assert_eq!(run.code, 0, "{s}\n{}", run.stderr);
-    assert_eq!(s["outcome"], "reached_goal", "{s}");
-    assert_eq!(s["agents_lost"], serde_json::json!([]), "{s}");
-    assert_eq!(s["collisions"], 0, "{s}");
-    // Recomputed from trajectory.csv and world.json, as for every
-    // filtered flight (centres ≥ 0.5 m, bodies ≥ 0.05 m from trunks).
-    let m = swarm_tests::margins(&run.out);
-    assert!(m.separation >= 0.5 && m.clearance >= 0.05, "{m:?}");
+    let run = forest_in_real_time("rtstarve", "2@step:6:cpu=0.2%:for=3");
     // A step the laggard planned with rows the others did not wait for
     // differs from theirs: it holds (`decision_hold`), never flies it.
-    swarm_tests::checks::assert_flown_decisions_agree(&run);
+    swarm_tests::checks::assert_arrival_without_loss(&run);
     assert!(run.stderr.contains("throttle agent-2"), "{}", run.stderr);
     // The starvation was real: a step of agent 2's outlasted two planning
     // periods of wall time (172 ms each; its few ms of CPU at 1 ms per
