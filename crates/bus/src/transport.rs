@@ -528,7 +528,7 @@ impl ProcessMark {
     /// The process `pid` now, if it runs (not a zombie).
     fn of(pid: i32) -> Option<Self> {
         let (state, start) = proc_stat(pid)?;
-        (!matches!(state, 'Z' | 'X' | 'x')).then_some(Self { pid, start })
+        runs(state).then_some(Self { pid, start })
     }
 
     /// Whether the process still runs: `Some(false)` when it is gone, a
@@ -539,10 +539,16 @@ impl ProcessMark {
             Err(_) => None,
             Ok(s) => {
                 let (state, start) = parse_proc_stat(&s)?;
-                Some(start == self.start && !matches!(state, 'Z' | 'X' | 'x'))
+                Some(start == self.start && runs(state))
             }
         }
     }
+}
+
+/// Whether a process in `/proc` state `state` runs: not a zombie (`Z`)
+/// and not dead (`X`, `x`).
+fn runs(state: char) -> bool {
+    !matches!(state, 'Z' | 'X' | 'x')
 }
 
 /// `/proc/<pid>/stat`, one read (NotFound: no such process).
